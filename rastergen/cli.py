@@ -1,0 +1,167 @@
+"""The ``rastergen`` command line.
+
+Every command validates its whole input before writing anything; output files
+are written into a staging folder and moved into place only when all of them
+are complete, so a failed run leaves the output folder as it was. Bad input
+exits with status 2 and a message naming the field, the value and what is
+allowed; a missing system component (e.g. EGL) exits with status 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+from rastergen import __version__
+from rastergen.errors import ConfigError, RastergenError
+from rastergen.resources import config_path
+
+
+def _say(msg: str) -> None:
+    sys.stderr.write(msg + "\n")
+
+
+class Staging:
+    """Write files into a temporary sibling folder; ``commit`` moves them into ``out``."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+        self.dir = out.parent / f".{out.name}.partial"
+
+    def __enter__(self) -> Staging:
+        if self.out.exists() and not self.out.is_dir():
+            raise ConfigError([f"--out: {self.out} exists and is not a folder"])
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(self.dir, ignore_errors=True)
+        self.dir.mkdir()
+        return self
+
+    def path(self, name: str) -> Path:
+        return self.dir / name
+
+    def commit(self) -> list[Path]:
+        self.out.mkdir(parents=True, exist_ok=True)
+        written = []
+        for f in sorted(self.dir.iterdir()):
+            target = self.out / f.name
+            f.replace(target)
+            written.append(target)
+        return written
+
+    def __exit__(self, *exc) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def cmd_building(args: argparse.Namespace) -> int:
+    """Build the configured building and export it (glb, summary, preview)."""
+    from rastergen.geometry import build_building
+    from rastergen.geometry.export import export_glb, summary
+    from rastergen.spec import load_config
+
+    t0 = time.perf_counter()
+    config = load_config(args.config)
+    spec = config.building_spec()
+    building = build_building(spec, texel_mm=config.geometry.texel_mm)
+    t_build = time.perf_counter() - t0
+    resolved = {
+        "seed": config.seed,
+        "building": spec.model_dump(mode="json"),
+        "geometry": config.geometry.model_dump(mode="json"),
+    }
+    info = summary(building, config.seed, config.building_seeds().label)
+    with Staging(Path(args.out)) as stage:
+        stage.path("building.glb").write_bytes(export_glb(building))
+        stage.path("building.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+        if not args.no_preview:
+            _write_preview(building, stage.path("preview.png"), args.preview_size)
+        info["timing_s"] = {"build": round(t_build, 3), "total": round(time.perf_counter() - t0, 3)}
+        stage.path("summary.json").write_text(json.dumps(info, indent=2) + "\n")
+        written = stage.commit()
+    counts = ", ".join(f"{v} {k}" for k, v in info["components"].items() if v)
+    _say(
+        f"{spec.name}: {info['component_total']} components ({counts}), "
+        f"{info['triangles']} triangles"
+    )
+    for path in written:
+        _say(f"  wrote {path}")
+    return 0
+
+
+def _write_preview(building, path: Path, size: tuple[int, int]) -> None:
+    import cv2
+
+    from rastergen.render.preview import render_preview
+
+    rgb = render_preview(building, *size)
+    if not cv2.imwrite(str(path), rgb[:, :, ::-1]):
+        raise RastergenError(f"could not write {path}")
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    """List the bundled building presets and families."""
+    for kind in ("families", "buildings"):
+        folder = config_path(kind)
+        sys.stdout.write(f"{kind} ({folder}):\n")
+        for p in sorted(folder.glob("*.yaml")):
+            sys.stdout.write(f"  {p.stem}\n")
+    return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 960x720") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"{text!r}: each side must be 16..8192 pixels")
+    return w, h
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rastergen",
+        description="Synthetic inspection testbeds of earthquake-damaged RC buildings.",
+    )
+    parser.add_argument("--version", action="version", version=f"rastergen {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("building", help=cmd_building.__doc__, description=cmd_building.__doc__)
+    p.add_argument("config", help="run config YAML (e.g. configs/default.yaml)")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.add_argument("--no-preview", action="store_true", help="skip the PNG preview (no OpenGL)")
+    p.add_argument(
+        "--preview-size",
+        type=_size,
+        default=(960, 720),
+        metavar="WxH",
+        help="preview image size (default 960x720)",
+    )
+    p.set_defaults(func=cmd_building)
+
+    p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)
+    p.set_defaults(func=cmd_presets)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except RastergenError as err:
+        _say(f"rastergen {args.command}: error: {err}")
+        return err.exit_code
+    except KeyboardInterrupt:
+        _say("interrupted")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Frames to files on disk: manifest, label key, previews (stage ``dataset``); see DESIGN.md."""

@@ -1,0 +1,1 @@
+"""Procedural PBR materials and damage appearance (stage ``materials``); see DESIGN.md."""

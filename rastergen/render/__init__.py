@@ -1,0 +1,1 @@
+"""Rendering (stage ``render``): headless OpenGL on EGL."""

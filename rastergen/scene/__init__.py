@@ -1,0 +1,1 @@
+"""City context, sun and sky (stage ``scene``); see DESIGN.md."""

@@ -1,0 +1,84 @@
+# Sourced by scripts/run.sh and scripts/test.sh: make sure this machine can run
+# rastergen, then activate its virtual environment. Safe to run again: each step
+# only does work when something is missing or has changed.
+#
+#   RASTERGEN_VENV   where the virtual environment lives (default: .venv in the repo)
+#   RASTERGEN_EXTRAS pip extras to install, e.g. "test" (set by the calling script)
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="${RASTERGEN_VENV:-$ROOT/.venv}"
+EXTRAS="${RASTERGEN_EXTRAS:-}"
+
+# Debian packages: Python with venv, and Mesa's EGL for headless OpenGL (llvmpipe).
+SYSTEM_PACKAGES=(python3 python3-venv libegl1 libgl1-mesa-dri libgbm1)
+
+log() { printf '[rastergen setup] %s\n' "$*" >&2; }
+
+missing_packages() {
+    local p
+    command -v dpkg-query >/dev/null 2>&1 || return 0  # not Debian: nothing to check
+    for p in "${SYSTEM_PACKAGES[@]}"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || echo "$p"
+    done
+}
+
+python_ok() {  # a Python >= 3.11 with venv and ensurepip
+    "$1" -c 'import sys, venv, ensurepip; sys.exit(sys.version_info < (3, 11))' 2>/dev/null
+}
+
+find_python() {
+    local c
+    for c in "${PYTHON:-}" python3.13 python3.12 python3.11 python3; do
+        [ -n "$c" ] && command -v "$c" >/dev/null 2>&1 && python_ok "$c" && { echo "$c"; return 0; }
+    done
+    return 1
+}
+
+install_system_packages() {
+    local need
+    need=$(missing_packages | tr '\n' ' ')
+    # A Python that already works (e.g. pyenv) makes the Debian python packages optional.
+    if find_python >/dev/null; then
+        need=$(echo "$need" | tr ' ' '\n' | grep -v '^python3' | tr '\n' ' ' || true)
+    fi
+    [ -z "${need// /}" ] && return 0
+    local sudo=""
+    if [ "$(id -u)" -ne 0 ]; then
+        if command -v sudo >/dev/null 2>&1; then sudo="sudo"; else
+            log "missing system packages: $need"
+            log "install them as root: apt-get install $need"
+            exit 1
+        fi
+    fi
+    log "installing system packages: $need"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $need >/dev/null
+}
+
+make_venv() {
+    local py
+    py=$(find_python) || { log "no Python >= 3.11 with venv found"; exit 1; }
+    if [ ! -x "$VENV/bin/python" ]; then
+        log "creating virtual environment $VENV ($($py --version))"
+        "$py" -m venv "$VENV"
+        "$VENV/bin/python" -m pip install -q --upgrade pip
+    fi
+}
+
+install_package() {
+    # reinstall only when the project's metadata or the requested extras changed
+    local stamp="$VENV/.rastergen-install-${EXTRAS:-base}" want
+    want="$(cat "$ROOT/pyproject.toml" | sha256sum | cut -c1-16) extras=[$EXTRAS]"
+    if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then return 0; fi
+    log "installing rastergen${EXTRAS:+[$EXTRAS]} into $VENV"
+    "$VENV/bin/python" -m pip install -q -e "$ROOT${EXTRAS:+[$EXTRAS]}"
+    echo "$want" > "$stamp"
+}
+
+install_system_packages
+make_venv
+install_package
+# shellcheck disable=SC1091
+source "$VENV/bin/activate"
+cd "$ROOT"

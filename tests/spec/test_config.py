@@ -1,0 +1,57 @@
+from pathlib import Path
+
+import pytest
+
+from rastergen.errors import ConfigError
+from rastergen.spec import load_config, parse_config
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_default_config_names_a_bundled_preset():
+    config = load_config(REPO / "configs" / "default.yaml")
+    assert config.building_spec().name == "corner-1"
+
+
+def test_building_by_path_and_family_by_name(tmp_path):
+    (tmp_path / "b.yaml").write_text("building: {name: mine, stories: 2}\n")
+    (tmp_path / "run.yaml").write_text("building: b.yaml\n")
+    assert load_config(tmp_path / "run.yaml").building_spec().name == "mine"
+    (tmp_path / "fam.yaml").write_text("seed: 2\nfamily: narrow\n")
+    assert load_config(tmp_path / "fam.yaml").building_spec().stories == 5
+
+
+@pytest.mark.parametrize(
+    ("text", "needles"),
+    [
+        ("building: {stories: 0}\n", ["building.stories", "0", "greater than or equal to 1"]),
+        ("building: {stories: four}\n", ["building.stories", "'four'", "integer"]),
+        ("buildin: {}\n", ["buildin", "unknown field", "allowed fields here: seed, building"]),
+        ("building: {column: {widht: 1}}\n", ["building.column.widht", "width_x, width_y"]),
+        ("seed: -1\nbuilding: {}\n", ["seed", "-1"]),
+        ("building: {}\nfamily: corner\n", ["exactly one of"]),
+        ("{}\n", ["exactly one of"]),
+        ("building: nosuchpreset\n", ["nosuchpreset", "corner-1"]),
+        ("building: [1, 2\n", ["malformed YAML", ":1:"]),
+        ("- 1\n", ["expected a mapping"]),
+        ("", ["empty"]),
+    ],
+)
+def test_bad_configs_name_the_problem(tmp_path, text, needles):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    for needle in needles:
+        assert needle in str(info.value)
+    assert info.value.exit_code == 2
+
+
+def test_missing_config_file(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        load_config(tmp_path / "nope.yaml")
+
+
+def test_geometry_options_are_validated():
+    with pytest.raises(ConfigError, match=r"geometry\.texel_mm"):
+        parse_config({"building": {}, "geometry": {"texel_mm": 0}})

@@ -1,0 +1,118 @@
+"""The command line as a user runs it: real processes, real files, exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import pytest
+import trimesh
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def run(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "rastergen", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize("command", [[], ["building"], ["presets"]])
+def test_help_on_every_command(command):
+    out = run(*command, "--help")
+    assert out.returncode == 0 and "usage: rastergen" in out.stdout
+
+
+def test_building_writes_glb_summary_and_preview(tmp_path):
+    out = run(
+        "building",
+        "configs/default.yaml",
+        "--out",
+        str(tmp_path / "b"),
+        "--preview-size",
+        "160x120",
+    )
+    assert out.returncode == 0, out.stderr
+    folder = tmp_path / "b"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "building.glb",
+        "building.yaml",
+        "preview.png",
+        "summary.json",
+    ]
+    info = json.loads((folder / "summary.json").read_text())
+    assert info["name"] == "corner-1" and info["seed"] == 1
+    scene = trimesh.load(folder / "building.glb")
+    assert len(scene.geometry) == info["component_total"]
+    assert cv2.imread(str(folder / "preview.png")).shape == (120, 160, 3)
+    # the resolved config rebuilds the same building
+    again = run(
+        "building", str(folder / "building.yaml"), "--out", str(tmp_path / "c"), "--no-preview"
+    )
+    assert again.returncode == 0, again.stderr
+    assert (tmp_path / "c" / "building.glb").read_bytes() == (folder / "building.glb").read_bytes()
+    assert not list(tmp_path.glob(".*partial"))
+
+
+BAD = {
+    "unknown key": ("building: {stories: 3, balcony: []}\n", "building.balcony"),
+    "wrong type": ("building: {stories: three}\n", "building.stories"),
+    "out of range": ("building: {stories: 0}\n", "building.stories"),
+    "window wider than bay": (
+        "building: {bay_widths_x: 3.0, openings: {south: {typical: {width: 3.5}}}}\n",
+        "building.openings.south.typical.width",
+    ),
+    "sill above story": (
+        "building: {openings: {north: {typical: {sill: 3.5, height: 1.0}}}}\n",
+        "building.openings.north.typical.sill",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BAD, ids=list(BAD))
+def test_bad_input_exits_2_names_the_field_and_writes_nothing(tmp_path, case):
+    text, field = BAD[case]
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(text)
+    out_dir = tmp_path / "out"
+    out = run("building", str(cfg), "--out", str(out_dir))
+    assert out.returncode == 2
+    assert field in out.stderr
+    assert "Traceback" not in out.stderr
+    assert not out_dir.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml"]
+
+
+def test_bad_input_leaves_an_existing_output_folder_untouched(tmp_path):
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    (out_dir / "keep.txt").write_text("earlier result")
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text("building: {stories: 0}\n")
+    assert run("building", str(cfg), "--out", str(out_dir)).returncode == 2
+    assert [p.name for p in out_dir.iterdir()] == ["keep.txt"]
+    assert (out_dir / "keep.txt").read_text() == "earlier result"
+
+
+def test_missing_config_and_bad_flags(tmp_path):
+    out = run("building", str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "o"))
+    assert out.returncode == 2 and "file not found" in out.stderr
+    out = run(
+        "building", "configs/default.yaml", "--out", str(tmp_path / "o"), "--preview-size", "big"
+    )
+    assert out.returncode == 2 and "WIDTHxHEIGHT" in out.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_presets_lists_the_bundled_configs():
+    out = run("presets")
+    assert out.returncode == 0
+    for name in ("corner", "narrow", "commercial", "corner-1", "commercial-4"):
+        assert f"  {name}\n" in out.stdout
