@@ -13,7 +13,8 @@ Panel frames (``Component.panel``), by class:
 * window pane, window frame, door: their exterior face, in the same orientation.
 * column: the face looking along -y; beam along x: the face looking along -y;
   beam along y: the face looking along +x; slab and balcony: the top face;
-  railing and parapet: the face looking away from the building.
+  parapet: its face looking away from the building; railing: the outward face of
+  its front rail (the whole front wall for a solid railing).
 """
 
 from __future__ import annotations
@@ -167,9 +168,13 @@ class _Assembler:
         self.layout = _Layout(spec)
         self.components: list[Component] = []
 
-    def add(self, builder: MeshBuilder, panel_chart: str | None = None, **identity) -> Component:
+    def add(self, builder: MeshBuilder, facing=None, **identity) -> Component:
+        """Build the mesh and record the component; its panel frame is its first chart,
+        or the first chart whose outward normal is ``facing``."""
         mesh, charts, atlas = builder.build()
-        chart = next(c for c in charts if c.name == (panel_chart or charts[0].name))
+        chart = charts[0]
+        if facing is not None:
+            chart = next(c for c in charts if np.allclose(c.normal, facing))
         panel = PanelFrame(chart.name, chart.origin, chart.u, chart.v, *chart.size)
         comp = Component(
             instance_id=len(self.components) + 1,
@@ -371,6 +376,7 @@ class _Assembler:
         _railing(b, lay.point(facade, a0, face + bal.depth, ztop), u, v, a1 - a0, bal)
         self.add(
             b,
+            facing=_N[facade],
             cls=C.RAILING,
             name=f"railing/{facade}/s{story}/b{bay}",
             parent=slab.instance_id,
@@ -393,10 +399,9 @@ class _Assembler:
             lo, hi = boxes[facade]
             b = self.builder()
             b.box("", lo, hi)
-            outward = next(f.name for f in b.faces if _faces(f, _N[facade]))
             self.add(
                 b,
-                panel_chart=outward,
+                facing=_N[facade],
                 cls=C.PARAPET,
                 name=f"parapet/{facade}",
                 story=s.stories,
@@ -405,10 +410,6 @@ class _Assembler:
                 facade=facade,
                 bay=None,
             )
-
-
-def _faces(face, direction) -> bool:
-    return bool(np.allclose(cross3(face.u, face.v), direction))
 
 
 def _railing(b: MeshBuilder, front_left, u, v, length: float, bal: Balcony) -> None:

@@ -172,6 +172,12 @@ class Finish(SpecModel):
     door: Colour = "#5a3b22"
 
 
+def _running_sum(values: list[float]) -> np.ndarray:
+    out = np.concatenate([[0.0], np.cumsum(values)])
+    out.setflags(write=False)
+    return out
+
+
 _LISTS = {"story_heights": "stories", "bay_widths_x": "bays_x", "bay_widths_y": "bays_y"}
 
 
@@ -216,38 +222,27 @@ class BuildingSpec(SpecModel):
                 data[field] = value * n
         return data
 
-    # -- derived layout -------------------------------------------------------------
-    @property
-    def heights(self) -> list[float]:
-        return self.story_heights
-
-    @property
-    def widths_x(self) -> list[float]:
-        return self.bay_widths_x
-
-    @property
-    def widths_y(self) -> list[float]:
-        return self.bay_widths_y
-
+    # -- derived layout (read-only arrays) ---------------------------------------------
     @cached_property
     def x_lines(self) -> np.ndarray:
         """Grid line x coordinates, (bays_x + 1,) float64."""
-        return np.concatenate([[0.0], np.cumsum(self.widths_x)])
+        return _running_sum(self.bay_widths_x)
 
     @cached_property
     def y_lines(self) -> np.ndarray:
-        return np.concatenate([[0.0], np.cumsum(self.widths_y)])
+        """Grid line y coordinates, (bays_y + 1,) float64."""
+        return _running_sum(self.bay_widths_y)
 
     @cached_property
     def levels(self) -> np.ndarray:
         """``z_s`` for s = 0..stories: top of slab at each level, (stories + 1,) float64."""
-        return np.concatenate([[0.0], np.cumsum(self.heights)])
+        return _running_sum(self.story_heights)
 
     def facade_bays(self, facade: Facade) -> int:
         return self.bays_x if facade in ("south", "north") else self.bays_y
 
     def bay_width(self, facade: Facade, bay: int) -> float:
-        return (self.widths_x if facade in ("south", "north") else self.widths_y)[bay]
+        return (self.bay_widths_x if facade in ("south", "north") else self.bay_widths_y)[bay]
 
     def column_width_along(self, facade: Facade) -> float:
         return self.column.width_x if facade in ("south", "north") else self.column.width_y
@@ -258,7 +253,7 @@ class BuildingSpec(SpecModel):
 
     def clear_height(self, story: int) -> float:
         """Clear height of an infill panel, floor to beam soffit (m)."""
-        return self.heights[story - 1] - self.beam.depth
+        return self.story_heights[story - 1] - self.beam.depth
 
     def opening_at(self, facade: Facade, story: int, bay: int) -> tuple[str, Opening]:
         """The opening of one panel and the config path it came from."""
@@ -288,17 +283,18 @@ def _check_counts(spec: BuildingSpec) -> None:
         n, given = getattr(spec, count), len(getattr(spec, field))
         if given != n:
             raise FieldProblem(field, f"lists {given} values for {count} = {n}; give {n} or one")
-    for name, value in (("bay_widths_x", spec.widths_x), ("bay_widths_y", spec.widths_y)):
+    for name, value in (("bay_widths_x", spec.bay_widths_x), ("bay_widths_y", spec.bay_widths_y)):
         if max(value) > 30.0:
             raise FieldProblem(name, f"{max(value)} m; allowed: bays up to 30 m")
-    for h in spec.heights:
+    for h in spec.story_heights:
         if h > 10.0:
             raise FieldProblem("story_heights", f"{h} m; allowed: stories up to 10 m")
 
 
 def _check_sections(spec: BuildingSpec) -> None:
     col, beam = spec.column, spec.beam
-    for axis, width, bays in (("x", col.width_x, spec.widths_x), ("y", col.width_y, spec.widths_y)):
+    along = (("x", col.width_x, spec.bay_widths_x), ("y", col.width_y, spec.bay_widths_y))
+    for axis, width, bays in along:
         if width >= min(bays) - 2 * MIN_PIER:
             raise FieldProblem(
                 f"column.width_{axis}",
@@ -325,8 +321,9 @@ def _check_sections(spec: BuildingSpec) -> None:
         if spec.clear_height(s) < MIN_CLEAR_HEIGHT:
             raise FieldProblem(
                 "story_heights",
-                f"story {s} is {spec.heights[s - 1]} m high, leaving {spec.clear_height(s):.3f} m "
-                f"below a {beam.depth} m beam; allowed: >= {beam.depth + MIN_CLEAR_HEIGHT:.3f} m",
+                f"story {s} is {spec.story_heights[s - 1]} m high, leaving "
+                f"{spec.clear_height(s):.3f} m"
+                f" below a {beam.depth} m beam; allowed: >= {beam.depth + MIN_CLEAR_HEIGHT:.3f} m",
             )
     win, wall = spec.windows, spec.infill.thickness
     for name in ("frame_depth", "door_thickness"):
@@ -424,7 +421,7 @@ def _check_balconies(spec: BuildingSpec) -> None:
     thickest = max((b.thickness for b in spec.balconies), default=0.0)
     for k, bal in enumerate(spec.balconies):
         for s in bal.stories:
-            room = spec.heights[s - 1] - thickest
+            room = spec.story_heights[s - 1] - thickest
             if bal.railing.height >= room:
                 raise FieldProblem(
                     f"balconies.{k}.railing.height",

@@ -80,10 +80,10 @@ def _exterior_wall_area(building, facade):
 
 def _analytic_wall_area(spec, facade, opening_area):
     """Facade envelope minus column strips, floor bands (slab + beam) and openings."""
-    along = spec.widths_x if facade in ("south", "north") else spec.widths_y
+    along = spec.bay_widths_x if facade in ("south", "north") else spec.bay_widths_y
     col = spec.column.width_x if facade in ("south", "north") else spec.column.width_y
     envelope_width = sum(along) + col
-    height = sum(spec.heights)
+    height = sum(spec.story_heights)
     net_width = envelope_width - (len(along) + 1) * col
     return net_width * (height - spec.stories * spec.beam.depth) - opening_area
 
@@ -244,3 +244,11 @@ def test_same_spec_same_geometry(small_spec, small_building):
     for a, b in zip(small_building.components, again.components, strict=True):
         assert np.array_equal(a.mesh.vertices, b.mesh.vertices)
         assert np.array_equal(a.mesh.uvs, b.mesh.uvs)
+
+
+def test_outward_panels_of_railings_and_parapets(small_building):
+    for c in small_building.components:
+        if c.cls in (C.RAILING, C.PARAPET):
+            assert np.allclose(np.cross(c.panel.u, c.panel.v), OUTWARD[c.facade]), c.name
+        if c.cls in (C.SLAB, C.BALCONY):
+            assert np.allclose(np.cross(c.panel.u, c.panel.v), (0, 0, 1)), c.name

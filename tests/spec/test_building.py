@@ -6,7 +6,7 @@ from rastergen.spec import BuildingSpec, parse_config
 
 def test_defaults_are_a_valid_building():
     spec = BuildingSpec()
-    assert spec.heights == [3.0] * 4 and len(spec.x_lines) == 4
+    assert spec.story_heights == [3.0] * 4 and len(spec.x_lines) == 4
     assert spec.levels[-1] == pytest.approx(12.0)
 
 
