@@ -1,16 +1,27 @@
-"""Pinhole cameras in the OpenCV convention.
+"""Pinhole cameras in the OpenCV convention, with OpenCV lens distortion.
 
 Camera axes: x right, y down, z forward (optical axis). A pose is the world-to-
 camera transform ``x_cam = R @ x_world + t``. Intrinsics ``K`` follow OpenCV:
 the centre of the top-left pixel is at (0, 0), so a point at camera coordinates
-``(X, Y, Z)`` lands at pixel ``(fx X/Z + cx, fy Y/Z + cy)``.
+``(X, Y, Z)`` lands at pixel ``(fx X/Z + cx, fy Y/Z + cy)`` before distortion.
+``distortion`` holds OpenCV's ``(k1, k2, p1, p2, k3)``; a distorted camera's
+images are those of the ideal camera warped by that model (``cv2.projectPoints``
+gives the pixel of a world point).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from rastergen.errors import RastergenError
+
+
+class CameraError(RastergenError, ValueError):
+    """An impossible camera: names the field and what is allowed (bad input, exit 2)."""
+
+    exit_code = 2
 
 
 @dataclass(frozen=True)
@@ -22,17 +33,33 @@ class Camera:
     t: np.ndarray  # (3,) float64, world -> camera translation
     near: float = 0.1
     far: float = 1000.0
+    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    name: str = field(default="pinhole", compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "K", np.asarray(self.K, np.float64).reshape(3, 3))
+        object.__setattr__(self, "R", np.asarray(self.R, np.float64).reshape(3, 3))
+        object.__setattr__(self, "t", np.asarray(self.t, np.float64).reshape(3))
+        object.__setattr__(self, "distortion", tuple(float(x) for x in self.distortion))
+        _validate(self)
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, R, t, near=0.1, far=1000.0):
+        """A camera with square pixels, principal point at the centre, horizontal FOV."""
+        if not 0 < hfov_deg < 180:
+            raise CameraError(f"hfov_deg: {hfov_deg}; allowed: 0 < hfov_deg < 180")
         fx = (width / 2) / np.tan(np.radians(hfov_deg) / 2)
         K = np.array([[fx, 0, (width - 1) / 2], [0, fx, (height - 1) / 2], [0, 0, 1.0]])
-        return cls(K, width, height, np.asarray(R, float), np.asarray(t, float), near, far)
+        return cls(K, width, height, R, t, near, far)
 
     @property
     def center(self) -> np.ndarray:
         """Camera centre in world coordinates (3,)."""
         return -self.R.T @ self.t
+
+    @property
+    def distorted(self) -> bool:
+        return any(abs(x) > 0 for x in self.distortion)
 
     def view_matrix(self) -> np.ndarray:
         """(4, 4) world -> OpenCV camera coordinates."""
@@ -43,9 +70,10 @@ class Camera:
     def gl_projection(self) -> np.ndarray:
         """(4, 4) OpenCV camera coordinates -> GL clip space for this K and image size.
 
-        The image's row 0 ends up at the top of the GL framebuffer's *last* row, so a
-        read-back must be flipped vertically once to give OpenCV row order. The y flip
-        also mirrors triangle winding: world CCW triangles are CW in window space.
+        This is GL's usual perspective matrix composed with the OpenCV-to-GL axis change
+        (a rotation by 180 degrees about x), so triangle winding is preserved: faces
+        counter-clockwise seen from outside stay front faces. Image row 0 is the *last*
+        row of the GL framebuffer, so a read-back is flipped vertically once.
         """
         (fx, _, cx), (_, fy, cy) = self.K[0], self.K[1]
         w, h, n, f = self.width, self.height, self.near, self.far
@@ -59,10 +87,73 @@ class Camera:
         )
 
     def project(self, points: np.ndarray) -> np.ndarray:
-        """(N, 3) world points -> (N, 3) pixel u, v and depth z (m)."""
-        cam = points @ self.R.T + self.t
+        """(N, 3) world points -> (N, 3): pixel u, v (ideal pinhole) and depth z (m)."""
+        cam = np.asarray(points, float) @ self.R.T + self.t
         uv = cam @ self.K.T
         return np.column_stack([uv[:, 0] / uv[:, 2], uv[:, 1] / uv[:, 2], cam[:, 2]])
+
+    def rays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ray origin (3,) and unit world directions (H, W, 3) through every pixel centre,
+        for the ideal (undistorted) camera."""
+        u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
+        pix = np.stack([u, v, np.ones_like(u)], -1).astype(np.float64)
+        d_cam = pix @ np.linalg.inv(self.K).T
+        d = d_cam @ self.R  # R^T applied to row vectors
+        return self.center, d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def with_size(self, width: int, height: int) -> Camera:
+        """The same camera at another resolution (intrinsics scaled, same field of view)."""
+        sx, sy = width / self.width, height / self.height
+        K = self.K.copy()
+        K[0, 0] *= sx
+        K[1, 1] *= sy
+        K[0, 2] = (K[0, 2] + 0.5) * sx - 0.5
+        K[1, 2] = (K[1, 2] + 0.5) * sy - 0.5
+        return Camera(
+            K, width, height, self.R, self.t, self.near, self.far, self.distortion, self.name
+        )
+
+    def to_json(self) -> dict:
+        return {
+            "name": self.name,
+            "width": self.width,
+            "height": self.height,
+            "K": self.K.tolist(),
+            "distortion": {
+                "k1": self.distortion[0],
+                "k2": self.distortion[1],
+                "p1": self.distortion[2],
+                "p2": self.distortion[3],
+                "k3": self.distortion[4],
+            },
+            "R_world_to_camera": self.R.tolist(),
+            "t_world_to_camera": self.t.tolist(),
+            "center_world": self.center.tolist(),
+            "near": self.near,
+            "far": self.far,
+            "convention": "OpenCV: x right, y down, z forward; x_cam = R x_world + t; "
+            "top-left pixel centre at (0, 0); depth = z_cam in metres",
+        }
+
+
+def _validate(cam: Camera) -> None:
+    if not (isinstance(cam.width, int | np.integer) and isinstance(cam.height, int | np.integer)):
+        raise CameraError(f"image size: {cam.width}x{cam.height}; allowed: integers")
+    if cam.width < 1 or cam.height < 1 or cam.width > 16384 or cam.height > 16384:
+        raise CameraError(f"image size: {cam.width}x{cam.height}; allowed: 1..16384 per side")
+    if not (np.isfinite(cam.near) and np.isfinite(cam.far)) or cam.near <= 0:
+        raise CameraError(f"near: {cam.near}; allowed: finite, > 0")
+    if cam.far <= cam.near:
+        raise CameraError(f"near {cam.near} >= far {cam.far}; allowed: near < far")
+    fx, fy = cam.K[0, 0], cam.K[1, 1]
+    if not (fx > 0 and fy > 0) or cam.K[2, 2] != 1 or np.any(cam.K[1:, 0]) or cam.K[2, 1] != 0:
+        raise CameraError(
+            f"K: {cam.K.tolist()}; allowed: [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"
+        )
+    if not np.allclose(cam.R @ cam.R.T, np.eye(3), atol=1e-6) or np.linalg.det(cam.R) < 0:
+        raise CameraError("R: not a rotation (orthonormal with determinant +1)")
+    if not np.all(np.isfinite(cam.t)) or not np.all(np.isfinite(cam.distortion)):
+        raise CameraError("t and distortion must be finite")
 
 
 def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
@@ -70,11 +161,11 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     eye, target, up = (np.asarray(x, float) for x in (eye, target, up))
     z = target - eye
     if np.linalg.norm(z) < 1e-12:
-        raise ValueError("look_at: eye and target coincide")
+        raise CameraError("look_at: eye and target coincide")
     z /= np.linalg.norm(z)
     x = np.cross(z, up)
     if np.linalg.norm(x) < 1e-9:
-        raise ValueError("look_at: viewing direction is parallel to 'up'")
+        raise CameraError("look_at: viewing direction is parallel to 'up'")
     x /= np.linalg.norm(x)
     y = np.cross(z, x)  # down in the image
     R = np.stack([x, y, z])

@@ -1,0 +1,499 @@
+"""The raster backend: moderngl on a standalone EGL context (llvmpipe without a GPU).
+
+One ``RasterRenderer`` holds one GL context for its whole life. A scene is uploaded
+once (vertex buffer, textures) and re-rendered from any camera; render targets are
+kept per image size and the sun's shadow map per (scene, sun), so a frame costs
+only its passes. Per frame:
+
+1. label pass (when any label, depth or normal pass is asked): one geometry pass
+   into integer targets (class, instance, damage state, damage), linear depth
+   (R32F) and normals; no multisampling, no blending;
+2. image pass: PBR shading; without MSAA it reuses the label pass's depth buffer
+   (depth test LEQUAL, no depth writes, ``invariant gl_Position``), so each pixel is
+   shaded once; then the sky fills the pixels that no geometry covered.
+
+GL objects are released explicitly (``close``), never left to the garbage collector.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from rastergen.cameras import Camera, look_at
+from rastergen.labels import COMPONENT_CLASS, paper_component_id
+from rastergen.labels import ComponentClass as C
+from rastergen.render.context import create_context
+from rastergen.render.distortion import DistortionWarp, distortion_warp
+from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
+from rastergen.render.shaders import load_program
+from rastergen.scene import Material, Scene
+from rastergen.scene.sky import sh_irradiance
+
+_STRIDE = 60  # bytes per vertex: pos 3f, normal 3f, uv 2f, tangent 4f, ids 3u
+_FORMATS = {
+    "label": ("3f 3f 2f 16x 3u", ("in_position", "in_normal", "in_uv", "in_ids")),
+    "pbr": ("3f 3f 2f 4f 12x", ("in_position", "in_normal", "in_uv", "in_tangent")),
+    "shadow": ("3f 48x", ("in_position",)),
+}
+_SRGB8_ALPHA8 = 0x8C43
+_PAPER_LUT = np.array([paper_component_id(c) for c in C], np.uint8)
+assert len(COMPONENT_CLASS.labels) == len(_PAPER_LUT)
+
+
+def tangents(vertices: np.ndarray, uvs: np.ndarray, faces: np.ndarray, normals) -> np.ndarray:
+    """(V, 4) float32 tangents (xyz, handedness w) from UV gradients, per triangle corner."""
+    v = vertices[faces].astype(np.float64)
+    t = uvs[faces].astype(np.float64)
+    e1, e2 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    det = np.where(np.abs(det) < 1e-20, 1e-20, det)
+    tan = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) / det[:, None]
+    bit = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
+    out = np.zeros((len(vertices), 4))
+    for k in range(3):  # accumulate onto the corners' vertices
+        np.add.at(out[:, :3], faces[:, k], tan)
+    n = normals.astype(np.float64)
+    out[:, :3] -= n * np.sum(out[:, :3] * n, axis=1, keepdims=True)
+    out[:, :3] /= np.maximum(np.linalg.norm(out[:, :3], axis=1, keepdims=True), 1e-12)
+    hand = np.zeros(len(vertices))
+    np.add.at(hand, faces[:, 0], np.sum(np.cross(n[faces[:, 0]], tan) * bit, axis=1))
+    out[:, 3] = np.where(hand < 0, -1.0, 1.0)
+    return out.astype(np.float32)
+
+
+@dataclass
+class _Group:
+    first: int  # first index in the index buffer
+    count: int
+    material: int
+    damage: moderngl.Texture | None
+    casts_shadow: bool
+
+
+class _GpuScene:
+    """A scene's buffers and textures on one context."""
+
+    def __init__(self, ctx: moderngl.Context, scene: Scene, anisotropy: float) -> None:
+        self.ctx, self.uid = ctx, scene.uid
+        self.materials: list[Material] = []
+        self.textures: list[moderngl.Texture] = []
+        self._mat_tex: dict[int, dict[str, moderngl.Texture]] = {}
+        self.groups: list[_Group] = []
+        verts, idx, base = [], [], 0
+        mat_index: dict[int, int] = {}
+        order = sorted(
+            range(len(scene.meshes)),
+            key=lambda i: (id(scene.meshes[i].material), scene.meshes[i].damage_map is None),
+        )
+        for i in order:
+            m = scene.meshes[i]
+            key = id(m.material)
+            if key not in mat_index:
+                mat_index[key] = len(self.materials)
+                self.materials.append(m.material)
+                self._mat_tex[mat_index[key]] = self._material_textures(m.material, anisotropy)
+            n = len(m.vertices)
+            ids = np.tile(
+                np.array([m.component_class, m.instance_id, m.damage_state], np.uint32), (n, 1)
+            )
+            block = np.zeros((n, 15), np.float32)
+            block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, m.uvs
+            block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
+            block[:, 12:15] = ids.view(np.float32)
+            verts.append(block)
+            damage = self._damage_texture(m.damage_map) if m.damage_map is not None else None
+            first = sum(len(x) for x in idx)
+            idx.append((m.faces.astype(np.uint32) + base).ravel())
+            self._add_group(first, m.faces.size, mat_index[key], damage, m.casts_shadow)
+            base += n
+        self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
+        self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
+        self.sh = sh_irradiance(scene.sky, scene.sun).astype(np.float32)
+        self.bounds = scene.bounds()
+        self.caster_bounds = scene.bounds(casters_only=True)
+        self.vaos: dict[str, moderngl.VertexArray] = {}
+
+    def _add_group(self, first, count, material, damage, casts) -> None:
+        g = self.groups[-1] if self.groups else None
+        if (
+            g
+            and g.material == material
+            and g.damage is None
+            and damage is None
+            and g.casts_shadow == casts
+            and g.first + g.count == first
+        ):
+            g.count += count
+        else:
+            self.groups.append(_Group(first, count, material, damage, casts))
+
+    def _damage_texture(self, damage_map: np.ndarray) -> moderngl.Texture:
+        arr = np.ascontiguousarray(damage_map[::-1], np.uint8)  # row 0 = v = 0 at the bottom
+        tex = self.ctx.texture((arr.shape[1], arr.shape[0]), 1, arr.tobytes(), dtype="u1")
+        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        tex.repeat_x = tex.repeat_y = False
+        self.textures.append(tex)
+        return tex
+
+    def _material_textures(self, mat: Material, anisotropy: float) -> dict[str, moderngl.Texture]:
+        out = {}
+        for name, arr, srgb in (
+            ("base", mat.base_color_map, True),
+            ("normal", mat.normal_map, False),
+            ("mr", mat.metallic_roughness_map, False),
+        ):
+            if arr is None:
+                continue
+            arr = np.ascontiguousarray(arr[::-1], np.uint8)
+            if arr.shape[2] == 3:
+                arr = np.concatenate([arr, np.full((*arr.shape[:2], 1), 255, np.uint8)], 2)
+            size = (arr.shape[1], arr.shape[0])
+            tex = self.ctx.texture(
+                size, 4, arr.tobytes(), internal_format=_SRGB8_ALPHA8 if srgb else None
+            )
+            tex.build_mipmaps()
+            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            tex.anisotropy = anisotropy
+            self.textures.append(tex)
+            out[name] = tex
+        return out
+
+    def vao(self, name: str, prog: moderngl.Program) -> moderngl.VertexArray:
+        if name not in self.vaos:
+            fmt, attrs = _FORMATS[name]
+            self.vaos[name] = self.ctx.vertex_array(prog, [(self.vbo, fmt, *attrs)], self.ibo)
+        return self.vaos[name]
+
+    def material_textures(self, index: int) -> dict[str, moderngl.Texture]:
+        return self._mat_tex[index]
+
+    def release(self) -> None:
+        for obj in (*self.vaos.values(), *self.textures, self.vbo, self.ibo):
+            obj.release()
+        self.vaos.clear()
+        self.textures.clear()
+
+
+class _Targets:
+    """Render targets for one image size (and MSAA setting)."""
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], msaa: int) -> None:
+        self.size, self.msaa = size, msaa
+        self.depth = ctx.depth_texture(size)
+        self.labels = ctx.texture(size, 4, dtype="u2")
+        self.zcam = ctx.texture(size, 1, dtype="f4")
+        self.normals = ctx.texture(size, 4, dtype="f2")
+        for t in (self.labels, self.zcam, self.normals):
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.label_fbo = ctx.framebuffer([self.labels, self.zcam, self.normals], self.depth)
+        self.color = ctx.texture(size, 4)
+        self.owned = [self.label_fbo, self.labels, self.zcam, self.normals, self.color, self.depth]
+        if msaa > 1:
+            self.ms_color = ctx.renderbuffer(size, 4, samples=msaa)
+            self.ms_depth = ctx.depth_renderbuffer(size, samples=msaa)
+            self.rgb_fbo = ctx.framebuffer([self.ms_color], self.ms_depth)
+            self.resolve_fbo = ctx.framebuffer([self.color])
+            self.owned += [self.rgb_fbo, self.resolve_fbo, self.ms_color, self.ms_depth]
+        else:
+            self.rgb_fbo = ctx.framebuffer([self.color], self.depth)  # shares label depth
+            self.owned.append(self.rgb_fbo)
+
+    def release(self) -> None:
+        for obj in self.owned:
+            obj.release()
+
+
+def _write_mat(uniform, m: np.ndarray) -> None:
+    uniform.write(np.ascontiguousarray(m.T, np.float32).tobytes())  # GL is column-major
+
+
+def _set(prog: moderngl.Program, name: str, value) -> None:
+    if name in prog:  # uniforms the compiler optimised away are absent
+        prog[name].value = value
+
+
+class RasterRenderer:
+    """The ``raster`` backend (see module docstring)."""
+
+    backend = "raster"
+    supported_passes = frozenset(PASSES)
+
+    def __init__(self, msaa: int = 1, shadow_map_size: int = 2048, anisotropy: float = 8.0):
+        if msaa not in (1, 2, 4, 8):
+            raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
+        self.ctx = create_context()
+        self.msaa = min(msaa, max(1, self.ctx.max_samples))
+        self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
+        self.shadow_map_size = shadow_map_size
+        self.progs = {
+            n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "pbr", "sky", "shadow")
+        }
+        self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [])
+        self._scene: _GpuScene | None = None
+        self._targets: _Targets | None = None
+        self._shadow: tuple | None = None  # (key, texture, fbo, light matrix)
+        self._warps: dict[tuple, DistortionWarp] = {}
+
+    # -- lifecycle --------------------------------------------------------------------
+    def close(self) -> None:
+        if self.ctx is None:
+            return
+        for obj in (self._scene, self._targets):
+            if obj is not None:
+                obj.release()
+        if self._shadow is not None:
+            self._shadow[1].release()
+            self._shadow[2].release()
+        self._sky_vao.release()
+        for p in self.progs.values():
+            p.release()
+        self.ctx.release()
+        self.ctx = None
+
+    def __enter__(self) -> RasterRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- rendering -----------------------------------------------------------------------
+    def render(self, scene: Scene, camera: Camera, passes=PASSES) -> Frame:
+        if self.ctx is None:
+            raise RenderError("this renderer has been closed")
+        passes = check_passes(passes, self.supported_passes)
+        gpu = self._upload(scene)
+        _check_visible(gpu.bounds, camera)
+        warp = self._warp(camera) if camera.distorted else None
+        cam = warp.render_camera if warp else camera
+        targets = self._targets_for((cam.width, cam.height))
+        arrays: dict[str, np.ndarray] = {}
+        want_labels = any(p != "rgb" for p in passes)
+        if want_labels:
+            arrays.update(self._label_pass(gpu, cam, targets, passes))
+        if "rgb" in passes:
+            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets, reuse_depth=want_labels)
+        if warp is not None:
+            arrays = {k: warp.apply(v, nearest=(k != "rgb")) for k, v in arrays.items()}
+        return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
+
+    def _upload(self, scene: Scene) -> _GpuScene:
+        if self._scene is None or self._scene.uid != scene.uid:
+            if self._scene is not None:
+                self._scene.release()
+            self._scene = None
+            self._scene = _GpuScene(self.ctx, scene, self.anisotropy)
+        return self._scene
+
+    def _targets_for(self, size: tuple[int, int]) -> _Targets:
+        if self._targets is None or self._targets.size != size:
+            if self._targets is not None:
+                self._targets.release()
+            self._targets = _Targets(self.ctx, size, self.msaa)
+        return self._targets
+
+    def _warp(self, camera: Camera) -> DistortionWarp:
+        key = (camera.width, camera.height, camera.K.tobytes(), camera.distortion)
+        if key not in self._warps:
+            self._warps = {key: distortion_warp(camera)}  # keep only the latest
+        w = self._warps[key]
+        render = Camera(
+            w.render_camera.K,
+            w.render_camera.width,
+            w.render_camera.height,
+            camera.R,
+            camera.t,
+            camera.near,
+            camera.far,
+        )
+        return DistortionWarp(render, w.map_x, w.map_y)
+
+    def _label_pass(self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes) -> dict:
+        ctx, prog = self.ctx, self.progs["label"]
+        tg.label_fbo.use()
+        tg.label_fbo.viewport = (0, 0, *tg.size)
+        ctx.disable(moderngl.BLEND)
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.front_face = "ccw"
+        ctx.depth_func = "<"
+        tg.label_fbo.depth_mask = True
+        tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        _write_mat(prog["u_view"], cam.view_matrix())
+        _write_mat(prog["u_proj"], cam.gl_projection())
+        vao = gpu.vao("label", prog)
+        for g in gpu.groups:
+            has = g.damage is not None
+            _set(prog, "u_has_damage", has)
+            if has:
+                g.damage.use(location=0)
+                _set(prog, "u_damage", 0)
+            vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+        return self._read_labels(tg, passes)
+
+    def _read_labels(self, tg: _Targets, passes) -> dict:
+        w, h = tg.size
+        out = {}
+        lab = np.frombuffer(tg.labels.read(), np.uint16).reshape(h, w, 4)[::-1]
+        if "component_class" in passes or "component" in passes:
+            cls = lab[..., 0].astype(np.uint8)
+            out["component_class"] = cls
+            out["component"] = _PAPER_LUT[cls]
+        if "instance" in passes:
+            out["instance"] = np.ascontiguousarray(lab[..., 1])
+        if "damage_state" in passes:
+            out["damage_state"] = lab[..., 2].astype(np.uint8)
+        if "damage" in passes:
+            out["damage"] = lab[..., 3].astype(np.uint8)
+        if "depth" in passes:
+            out["depth"] = np.ascontiguousarray(
+                np.frombuffer(tg.zcam.read(), np.float32).reshape(h, w)[::-1]
+            )
+        if "normals" in passes:
+            n = np.frombuffer(tg.normals.read(), np.float16).reshape(h, w, 4)[::-1, :, :3]
+            out["normals"] = n.astype(np.float32)
+        return out
+
+    def _shadow_map(self, gpu: _GpuScene, scene: Scene):
+        key = (gpu.uid, tuple(scene.sun.direction), self.shadow_map_size)
+        if self._shadow is not None and self._shadow[0] == key:
+            return self._shadow[1], self._shadow[3]
+        if self._shadow is not None:
+            self._shadow[1].release()
+            self._shadow[2].release()
+        ctx, size = self.ctx, self.shadow_map_size
+        tex = ctx.depth_texture((size, size))
+        tex.compare_func = "<="
+        tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        tex.repeat_x = tex.repeat_y = False
+        fbo = ctx.framebuffer(depth_attachment=tex)
+        light = _light_matrix(gpu.caster_bounds, scene.sun.unit())
+        prog = self.progs["shadow"]
+        _write_mat(prog["u_light"], light)
+        fbo.use()
+        fbo.viewport = (0, 0, size, size)
+        fbo.clear(depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE)
+        ctx.depth_func = "<"
+        vao = gpu.vao("shadow", prog)
+        for g in gpu.groups:
+            if g.casts_shadow:
+                vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+        self._shadow = (key, tex, fbo, light)
+        return tex, light
+
+    def _rgb_pass(
+        self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets, reuse_depth: bool
+    ) -> np.ndarray:
+        ctx = self.ctx
+        shadow_tex, light = self._shadow_map(gpu, scene)
+        fbo = tg.rgb_fbo
+        fbo.use()
+        fbo.viewport = (0, 0, *tg.size)
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.front_face = "ccw"
+        shared = reuse_depth and self.msaa == 1
+        if shared:  # depth from the label pass: shade each pixel once
+            fbo.depth_mask = False  # clear() then leaves the depth buffer as it is
+            fbo.clear(0.0, 0.0, 0.0, 1.0)
+            ctx.depth_func = "<="
+        else:
+            fbo.depth_mask = True
+            fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+            ctx.depth_func = "<"
+        prog = self.progs["pbr"]
+        self._set_lighting(prog, gpu, scene, cam)
+        _write_mat(prog["u_view"], cam.view_matrix())
+        _write_mat(prog["u_proj"], cam.gl_projection())
+        _write_mat(prog["u_light"], light)
+        shadow_tex.use(location=3)
+        _set(prog, "u_shadow", 3)
+        _set(prog, "u_has_shadow", True)
+        _set(prog, "u_shadow_texel", 1.0 / self.shadow_map_size)
+        vao = gpu.vao("pbr", prog)
+        for g in gpu.groups:
+            self._set_material(prog, gpu, g.material)
+            vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+        self._sky(gpu, scene, cam, tg)
+        fbo.depth_mask = True
+        if self.msaa > 1:
+            ctx.copy_framebuffer(tg.resolve_fbo, tg.rgb_fbo)
+        w, h = tg.size
+        rgba = np.frombuffer(tg.color.read(), np.uint8).reshape(h, w, 4)
+        return np.ascontiguousarray(rgba[::-1, :, :3])
+
+    def _set_lighting(self, prog, gpu: _GpuScene, scene: Scene, cam: Camera) -> None:
+        _set(prog, "u_sun_dir", tuple(scene.sun.unit()))
+        _set(prog, "u_sun_radiance", tuple(scene.sun.radiance))
+        _set(prog, "u_sky_zenith", tuple(scene.sky.zenith))
+        _set(prog, "u_sky_horizon", tuple(scene.sky.horizon))
+        _set(prog, "u_sky_overcast", int(scene.sky.overcast))
+        _set(prog, "u_exposure", float(scene.exposure))
+        _set(prog, "u_eye", tuple(cam.center))
+        if "u_sh" in prog:
+            prog["u_sh"].write(gpu.sh.tobytes())
+
+    def _set_material(self, prog, gpu: _GpuScene, index: int) -> None:
+        mat, tex = gpu.materials[index], gpu.material_textures(index)
+        _set(prog, "u_base_color", tuple(mat.base_color))
+        _set(prog, "u_roughness", float(mat.roughness))
+        _set(prog, "u_metallic", float(mat.metallic))
+        for loc, (name, uniform) in enumerate(
+            (("base", "u_base_map"), ("normal", "u_normal_map"), ("mr", "u_mr_map"))
+        ):
+            _set(prog, f"u_has_{name}_map", name in tex)
+            if name in tex:
+                tex[name].use(location=loc)
+                _set(prog, uniform, loc)
+
+    def _sky(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> None:
+        prog = self.progs["sky"]
+        self._set_lighting(prog, gpu, scene, cam)
+        ray = cam.R.T @ np.linalg.inv(cam.K)
+        prog["u_ray"].write(np.ascontiguousarray(ray.T, np.float32).tobytes())
+        _set(prog, "u_size", (float(tg.size[0]), float(tg.size[1])))
+        self.ctx.depth_func = "<="
+        tg.rgb_fbo.depth_mask = False
+        self.ctx.disable(moderngl.CULL_FACE)
+        self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+
+
+def _light_matrix(bounds: np.ndarray, sun: np.ndarray) -> np.ndarray:
+    """World -> light clip space: orthographic along the sun, framing the casters."""
+    centre = bounds.mean(axis=0)
+    radius = float(np.linalg.norm(bounds[1] - bounds[0]) / 2) + 1e-3
+    up = (0.0, 0.0, 1.0) if abs(sun[2]) < 0.99 else (1.0, 0.0, 0.0)
+    R, t = look_at(centre + sun * 2 * radius, centre, up)
+    view = np.eye(4)
+    view[:3, :3], view[:3, 3] = R, t
+    near, far = radius * 0.5, radius * 3.5
+    ortho = np.diag([1 / radius, 1 / radius, 2 / (far - near), 1.0])
+    ortho[2, 3] = -(far + near) / (far - near)
+    return ortho @ view
+
+
+def _check_visible(bounds: np.ndarray, cam: Camera) -> None:
+    """Refuse a camera whose view frustum misses the whole scene."""
+    lo, hi = bounds
+    corners = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    clip = np.c_[corners, np.ones(8)] @ (cam.gl_projection() @ cam.view_matrix()).T
+    x, y, z, w = clip.T
+    outside = (
+        (x > w).all()
+        or (x < -w).all()
+        or (y > w).all()
+        or (y < -w).all()
+        or (z > w).all()
+        or (z < -w).all()
+    )
+    if outside:
+        raise RenderError(
+            f"camera at {np.round(cam.center, 2).tolist()} sees no scene geometry: the scene "
+            f"spans {np.round(lo, 2).tolist()} to {np.round(hi, 2).tolist()} (check the pose, "
+            "near and far)"
+        )

@@ -1,0 +1,64 @@
+"""The renderer-neutral scene: plain data that every backend translates.
+
+A ``Scene`` is a list of ``SceneMesh`` (geometry in world coordinates, one material,
+its labels), a sun and a sky. Backends never own state that another backend could
+not rebuild from it.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rastergen.scene.sky import Sky, Sun
+
+_ids = itertools.count(1)
+
+
+@dataclass(frozen=True, eq=False)
+class Material:
+    """Metallic-roughness material (glTF 2.0 / Principled BSDF parameters)."""
+
+    name: str
+    base_color: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)  # linear RGBA
+    roughness: float = 0.8
+    metallic: float = 0.0
+    base_color_map: np.ndarray | None = None  # (H, W, 3|4) uint8, sRGB
+    normal_map: np.ndarray | None = None  # (H, W, 3) uint8, tangent space
+    metallic_roughness_map: np.ndarray | None = None  # (H, W, 3) uint8: G rough, B metal
+
+
+@dataclass(frozen=True, eq=False)
+class SceneMesh:
+    """One mesh to draw; labels are ids of the sets in ``rastergen.labels``."""
+
+    name: str
+    vertices: np.ndarray  # (V, 3) float32 world
+    normals: np.ndarray  # (V, 3) float32
+    uvs: np.ndarray  # (V, 2) float32
+    faces: np.ndarray  # (F, 3) uint32
+    material: Material
+    component_class: int = 0
+    instance_id: int = 0
+    damage_state: int = 0  # DAMAGE_STATE id: 0 none, DS + 1
+    damage_map: np.ndarray | None = None  # (H, W) uint8 DAMAGE ids over the UV atlas
+    casts_shadow: bool = True
+
+    def bounds(self) -> np.ndarray:
+        return np.stack([self.vertices.min(0), self.vertices.max(0)])
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    meshes: tuple[SceneMesh, ...]
+    sun: Sun = field(default_factory=Sun)
+    sky: Sky = field(default_factory=Sky)
+    exposure: float = 1.0
+    uid: int = field(default_factory=lambda: next(_ids))  # identity for backend caches
+
+    def bounds(self, casters_only: bool = False) -> np.ndarray:
+        meshes = [m for m in self.meshes if m.casts_shadow or not casters_only]
+        b = np.stack([m.bounds() for m in meshes])
+        return np.stack([b[:, 0].min(0), b[:, 1].max(0)])

@@ -1,0 +1,48 @@
+#version 330 core
+// Exact label pass: one geometry pass into integer targets, no blending, no MSAA.
+// A label pixel is the label of the surface point seen at the pixel centre.
+
+#if defined(VERTEX_SHADER)
+#include "common/camera.glsl"
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+in uvec3 in_ids;  // component class, instance id, damage-state label
+out float v_zcam;
+out vec3 v_normal;
+out vec2 v_uv;
+flat out uvec3 v_ids;
+
+void main() {
+    vec4 cam = u_view * vec4(in_position, 1.0);
+    v_zcam = cam.z;
+    v_normal = in_normal;
+    v_uv = in_uv;
+    v_ids = in_ids;
+    gl_Position = u_proj * cam;
+}
+#endif
+
+#if defined(FRAGMENT_SHADER)
+uniform usampler2D u_damage;  // damage class per texel of the component atlas
+uniform bool u_has_damage;
+in float v_zcam;
+in vec3 v_normal;
+in vec2 v_uv;
+flat in uvec3 v_ids;
+layout(location = 0) out uvec4 out_labels;  // class, instance, damage state, damage
+layout(location = 1) out float out_depth;   // z along the optical axis, metres
+layout(location = 2) out vec4 out_normal;   // world-space unit normal
+
+void main() {
+    uint damage = 0u;
+    if (u_has_damage) {
+        ivec2 size = textureSize(u_damage, 0);
+        ivec2 texel = clamp(ivec2(floor(v_uv * vec2(size))), ivec2(0), size - 1);
+        damage = texelFetch(u_damage, texel, 0).r;  // nearest by construction
+    }
+    out_labels = uvec4(v_ids.x, v_ids.y, v_ids.z, damage);
+    out_depth = v_zcam;
+    out_normal = vec4(normalize(v_normal), 1.0);
+}
+#endif

@@ -1,0 +1,105 @@
+#version 330 core
+// Image pass: metallic-roughness PBR with normal mapping, a sun with a filtered shadow
+// map, and ambient light from the analytic sky (SH irradiance + environment BRDF).
+
+#if defined(VERTEX_SHADER)
+#include "common/camera.glsl"
+uniform mat4 u_light;
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+in vec4 in_tangent;
+out vec3 v_world;
+out vec3 v_normal;
+out vec2 v_uv;
+out vec4 v_tangent;
+out vec4 v_light;
+invariant gl_Position;
+
+void main() {
+    v_world = in_position;
+    v_normal = in_normal;
+    v_uv = in_uv;
+    v_tangent = in_tangent;
+    v_light = u_light * vec4(in_position, 1.0);
+    gl_Position = u_proj * (u_view * vec4(in_position, 1.0));
+}
+#endif
+
+#if defined(FRAGMENT_SHADER)
+#include "common/brdf.glsl"
+#include "common/sh.glsl"
+#include "common/sky.glsl"
+#include "common/tonemap.glsl"
+uniform vec4 u_base_color;  // linear RGBA factor
+uniform float u_roughness;
+uniform float u_metallic;
+uniform bool u_has_base_map;
+uniform bool u_has_normal_map;
+uniform bool u_has_mr_map;
+uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
+uniform sampler2D u_normal_map;  // tangent space, glTF convention
+uniform sampler2D u_mr_map;      // G: roughness, B: metallic (glTF)
+uniform vec3 u_eye;
+uniform sampler2DShadow u_shadow;
+uniform float u_shadow_texel;
+uniform bool u_has_shadow;
+in vec3 v_world;
+in vec3 v_normal;
+in vec2 v_uv;
+in vec4 v_tangent;
+in vec4 v_light;
+out vec4 out_color;
+
+float sun_visibility(float nol) {
+    if (!u_has_shadow) return 1.0;
+    vec3 p = v_light.xyz / v_light.w * 0.5 + 0.5;
+    if (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0) return 1.0;
+    float bias = u_shadow_texel * (1.0 + 2.0 * sqrt(1.0 - nol * nol) / max(nol, 0.1));
+    float ref = min(p.z, 1.0) - bias;
+    float sum = 0.0;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+            sum += texture(u_shadow, vec3(p.xy + vec2(dx, dy) * u_shadow_texel, ref));
+    return sum / 9.0;
+}
+
+void main() {
+    vec4 base = u_base_color;
+    if (u_has_base_map) base *= texture(u_base_map, v_uv);
+    float rough = u_roughness, metal = u_metallic;
+    if (u_has_mr_map) {
+        vec4 mr = texture(u_mr_map, v_uv);
+        rough *= mr.g;
+        metal *= mr.b;
+    }
+    rough = clamp(rough, 0.03, 1.0);
+    vec3 n = normalize(v_normal);
+    if (u_has_normal_map) {
+        vec3 t = normalize(v_tangent.xyz - n * dot(n, v_tangent.xyz));
+        vec3 b = cross(n, t) * v_tangent.w;
+        vec3 tn = texture(u_normal_map, v_uv).xyz * 2.0 - 1.0;
+        n = normalize(mat3(t, b, n) * tn);
+    }
+    vec3 v = normalize(u_eye - v_world);
+    if (dot(n, v) < 0.0) n = -n;  // thin or back-facing surfaces shade from the viewed side
+    vec3 l = u_sun_dir;
+    vec3 h = normalize(v + l);
+    float nov = max(dot(n, v), 1e-4), nol = max(dot(n, l), 0.0);
+    float alpha = rough * rough;
+    vec3 f0 = mix(vec3(0.04), base.rgb, metal);
+    vec3 diffuse_color = base.rgb * (1.0 - metal);
+
+    vec3 color = vec3(0.0);
+    if (nol > 0.0) {
+        vec3 f = f_schlick(max(dot(v, h), 0.0), f0);
+        vec3 spec = d_ggx(max(dot(n, h), 0.0), alpha) * v_smith_ggx(nov, nol, alpha) * f;
+        vec3 diff = (1.0 - f) * diffuse_color / PI;
+        color += (diff + spec) * u_sun_radiance * nol * sun_visibility(nol);
+    }
+    vec3 r = reflect(-v, n);
+    vec3 env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough);
+    color += diffuse_color * sh_irradiance(n) / PI + env_spec * env_brdf(f0, rough, nov);
+    out_color = vec4(tonemap(color), 1.0);
+}
+#endif
