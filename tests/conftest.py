@@ -45,3 +45,26 @@ def small_spec() -> BuildingSpec:
 @pytest.fixture(scope="session")
 def small_building(small_spec):
     return build_building(small_spec, texel_mm=2.0)
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--regen-golden",
+        action="store_true",
+        help="rewrite the golden images under tests/**/golden/ from the current renderer",
+    )
+
+
+@pytest.fixture(scope="session")
+def regen_golden(request) -> bool:
+    return request.config.getoption("--regen-golden")
+
+
+@pytest.fixture(scope="session")
+def renderer():
+    """One raster renderer (one EGL context) for the whole session, as users keep one."""
+    from rastergen.render.raster import RasterRenderer
+
+    r = RasterRenderer()
+    yield r
+    r.close()

@@ -266,16 +266,20 @@ class RasterRenderer:
             raise RenderError("this renderer has been closed")
         passes = check_passes(passes, self.supported_passes)
         gpu = self._upload(scene)
-        _check_visible(gpu.bounds, camera)
         warp = self._warp(camera) if camera.distorted else None
         cam = warp.render_camera if warp else camera
         targets = self._targets_for((cam.width, cam.height))
-        arrays: dict[str, np.ndarray] = {}
-        want_labels = any(p != "rgb" for p in passes)
-        if want_labels:
-            arrays.update(self._label_pass(gpu, cam, targets, passes))
+        # the label pass always runs: it is the image pass's depth pre-pass too
+        arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"})
+        if not arrays["depth"].any():
+            raise RenderError(
+                f"camera at {np.round(camera.center, 2).tolist()} looking along "
+                f"{np.round(camera.R[2], 3).tolist()} sees no scene geometry (the scene spans "
+                f"{np.round(gpu.bounds[0], 1).tolist()} to {np.round(gpu.bounds[1], 1).tolist()}"
+                f"; near {camera.near}, far {camera.far})"
+            )
         if "rgb" in passes:
-            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets, reuse_depth=want_labels)
+            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets, reuse_depth=True)
         if warp is not None:
             arrays = {k: warp.apply(v, nearest=(k != "rgb")) for k, v in arrays.items()}
         return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
@@ -473,27 +477,3 @@ def _light_matrix(bounds: np.ndarray, sun: np.ndarray) -> np.ndarray:
     ortho = np.diag([1 / radius, 1 / radius, 2 / (far - near), 1.0])
     ortho[2, 3] = -(far + near) / (far - near)
     return ortho @ view
-
-
-def _check_visible(bounds: np.ndarray, cam: Camera) -> None:
-    """Refuse a camera whose view frustum misses the whole scene."""
-    lo, hi = bounds
-    corners = np.array(
-        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
-    clip = np.c_[corners, np.ones(8)] @ (cam.gl_projection() @ cam.view_matrix()).T
-    x, y, z, w = clip.T
-    outside = (
-        (x > w).all()
-        or (x < -w).all()
-        or (y > w).all()
-        or (y < -w).all()
-        or (z > w).all()
-        or (z < -w).all()
-    )
-    if outside:
-        raise RenderError(
-            f"camera at {np.round(cam.center, 2).tolist()} sees no scene geometry: the scene "
-            f"spans {np.round(lo, 2).tolist()} to {np.round(hi, 2).tolist()} (check the pose, "
-            "near and far)"
-        )
