@@ -104,6 +104,62 @@ def _write_preview(building, path: Path, size: tuple[int, int]) -> None:
         raise RastergenError(f"could not write {path}")
 
 
+def _render_overrides(args: argparse.Namespace) -> dict:
+    render: dict = {}
+    camera: dict = {}
+    if args.width is not None:
+        render["width"] = args.width
+    if args.height is not None:
+        render["height"] = args.height
+    if args.passes is not None:
+        render["passes"] = [p.strip() for p in args.passes.split(",") if p.strip()]
+    if args.msaa is not None:
+        render["msaa"] = args.msaa
+    if args.sensor is not None:
+        camera["sensor"] = None if args.sensor == "none" else args.sensor
+    if args.hfov is not None:
+        camera["hfov_deg"] = args.hfov
+    if (args.eye is None) != (args.target is None):
+        raise ConfigError(["--eye and --target go together: give both or neither"])
+    if args.eye is not None:
+        camera["look_at"] = {"eye": args.eye, "target": args.target}
+        camera["orbit"] = None
+    if camera:
+        render["camera"] = camera
+    return {"render": render} if render else {}
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """Render the configured building from one camera: RGB, every label, depth, camera."""
+    from rastergen.cameras.from_spec import camera_from_options
+    from rastergen.dataset.writer import write_frame
+    from rastergen.geometry import build_building
+    from rastergen.render.raster import RasterRenderer
+    from rastergen.scene import Sky, Sun, scene_from_building
+    from rastergen.spec import load_config
+
+    config = load_config(args.config, _render_overrides(args))
+    opts = config.render
+    building = build_building(config.building_spec(), texel_mm=config.geometry.texel_mm)
+    sun = Sun(tuple(opts.sun.direction), tuple(opts.sun.radiance))
+    scene = scene_from_building(building, sun=sun, sky=Sky(overcast=opts.overcast))
+    scene = type(scene)(scene.meshes, scene.sun, scene.sky, opts.exposure)
+    camera = camera_from_options(opts, building.bounds())
+    t0 = time.perf_counter()
+    with RasterRenderer(msaa=opts.msaa) as renderer:
+        frame = renderer.render(scene, camera, opts.passes)
+    t_render = time.perf_counter() - t0
+    with Staging(Path(args.out)) as stage:
+        write_frame(frame, stage.dir, stem="frame")
+        written = stage.commit()
+    _say(
+        f"{building.spec.name}: {camera.width}x{camera.height} from "
+        f"{[round(float(x), 2) for x in camera.center]} in {t_render * 1000:.0f} ms "
+        f"(context start included), {len(written)} files in {args.out}"
+    )
+    return 0
+
+
 def cmd_presets(args: argparse.Namespace) -> int:
     """List the bundled building presets and families."""
     for kind in ("families", "buildings"):
@@ -144,6 +200,27 @@ def build_parser() -> argparse.ArgumentParser:
         help="preview image size (default 960x720)",
     )
     p.set_defaults(func=cmd_building)
+
+    p = sub.add_parser("render", help=cmd_render.__doc__, description=cmd_render.__doc__)
+    p.add_argument("config", help="run config YAML; its 'render' section sets the camera")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.add_argument("--width", type=int, help="image width in pixels")
+    p.add_argument("--height", type=int, help="image height in pixels")
+    p.add_argument(
+        "--eye",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="camera centre (world metres); with --target, replaces the orbit",
+    )
+    p.add_argument(
+        "--target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="point the camera looks at"
+    )
+    p.add_argument("--sensor", help="dji_phantom3, nikon_d3300, or none (pinhole, --hfov)")
+    p.add_argument("--hfov", type=float, help="horizontal field of view of a pinhole (deg)")
+    p.add_argument("--passes", help="comma-separated passes (default: all)")
+    p.add_argument("--msaa", type=int, help="RGB multisampling: 1, 2, 4 or 8")
+    p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)
     p.set_defaults(func=cmd_presets)

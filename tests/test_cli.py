@@ -116,3 +116,77 @@ def test_presets_lists_the_bundled_configs():
     assert out.returncode == 0
     for name in ("corner", "narrow", "commercial", "corner-1", "commercial-4"):
         assert f"  {name}\n" in out.stdout
+
+
+def test_render_writes_every_pass_and_the_camera(tmp_path):
+    out = run(
+        "render",
+        "configs/default.yaml",
+        "--out",
+        str(tmp_path / "r"),
+        "--width",
+        "80",
+        "--height",
+        "60",
+        "--sensor",
+        "none",
+        "--hfov",
+        "70",
+    )
+    assert out.returncode == 0, out.stderr
+    folder = tmp_path / "r"
+    names = {p.name for p in folder.iterdir()}
+    assert {
+        "frame_rgb.png",
+        "frame_instance.png",
+        "frame_depth_mm.png",
+        "frame_depth.npy",
+        "frame_component.png",
+        "frame_damage.png",
+        "frame_camera.json",
+        "preview",
+    } <= names
+    cam = json.loads((folder / "frame_camera.json").read_text())
+    assert (cam["width"], cam["height"]) == (80, 60) and cam["backend"] == "raster"
+    inst = cv2.imread(str(folder / "frame_instance.png"), cv2.IMREAD_UNCHANGED)
+    assert inst.dtype.name == "uint16" and inst.shape == (60, 80) and inst.max() > 0
+    rgb = cv2.imread(str(folder / "frame_rgb.png"))
+    assert rgb.shape == (60, 80, 3)
+
+
+def test_render_camera_flags_and_bad_requests(tmp_path):
+    out = run(
+        "render",
+        "configs/default.yaml",
+        "--out",
+        str(tmp_path / "a"),
+        "--width",
+        "40",
+        "--height",
+        "30",
+        "--eye",
+        "7",
+        "-25",
+        "6",
+        "--target",
+        "7",
+        "5",
+        "6",
+        "--passes",
+        "depth,instance",
+    )
+    assert out.returncode == 0, out.stderr
+    cam = json.loads((tmp_path / "a" / "frame_camera.json").read_text())
+    assert cam["center_world"] == pytest.approx([7, -25, 6])
+    assert not (tmp_path / "a" / "frame_rgb.png").exists()
+    for flags, needle in (
+        (["--passes", "rgb,albedo"], "render.passes.1"),
+        (["--width", "0"], "render.width"),
+        (["--eye", "0", "-30", "5", "--target", "0", "-60", "40"], "sees no scene geometry"),
+        (["--eye", "0", "-30", "5"], "--eye and --target"),
+        (["--sensor", "gopro"], "render.camera.sensor"),
+    ):
+        bad = run("render", "configs/default.yaml", "--out", str(tmp_path / "b"), *flags)
+        assert bad.returncode == 2, (flags, bad.stderr)
+        assert needle in bad.stderr and "Traceback" not in bad.stderr
+        assert not (tmp_path / "b").exists()

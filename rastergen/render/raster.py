@@ -113,7 +113,7 @@ class _GpuScene:
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
         self.sh = sh_irradiance(scene.sky, scene.sun).astype(np.float32)
-        self.bounds = scene.bounds()
+        self.bounds = scene.bounds().astype(np.float64)
         self.caster_bounds = scene.bounds(casters_only=True)
         self.vaos: dict[str, moderngl.VertexArray] = {}
 

@@ -25,6 +25,7 @@ class Material:
     base_color: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)  # linear RGBA
     roughness: float = 0.8
     metallic: float = 0.0
+    # textures are images: row 0 is the top (v = 1)
     base_color_map: np.ndarray | None = None  # (H, W, 3|4) uint8, sRGB
     normal_map: np.ndarray | None = None  # (H, W, 3) uint8, tangent space
     metallic_roughness_map: np.ndarray | None = None  # (H, W, 3) uint8: G rough, B metal
@@ -43,7 +44,9 @@ class SceneMesh:
     component_class: int = 0
     instance_id: int = 0
     damage_state: int = 0  # DAMAGE_STATE id: 0 none, DS + 1
-    damage_map: np.ndarray | None = None  # (H, W) uint8 DAMAGE ids over the UV atlas
+    # (H, W) uint8 DAMAGE ids over the UV atlas; like every texture here it is stored as an
+    # image: row 0 is the top of the atlas (v = 1)
+    damage_map: np.ndarray | None = None
     casts_shadow: bool = True
 
     def bounds(self) -> np.ndarray:

@@ -28,6 +28,7 @@ from rastergen.resources import config_path
 from rastergen.seeding import Seeds
 from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
 from rastergen.spec.family import BuildingFamily, field_shape
+from rastergen.spec.render import RenderOptions
 
 
 class GeometryOptions(SpecModel):
@@ -41,6 +42,7 @@ class RunConfig(SpecModel):
     building: BuildingSpec | None = None
     family: BuildingFamily | None = None
     geometry: GeometryOptions = GeometryOptions()
+    render: RenderOptions = RenderOptions()
 
     @model_validator(mode="after")
     def _one_source(self) -> RunConfig:
@@ -121,11 +123,25 @@ def _resolve(data: dict[str, Any], base: Path) -> dict[str, Any]:
     return data
 
 
-def load_config(path: str | Path) -> RunConfig:
-    """Read, resolve and validate a run config; raises ``ConfigError`` naming every problem."""
+def load_config(path: str | Path, overrides: dict[str, Any] | None = None) -> RunConfig:
+    """Read, resolve and validate a run config; raises ``ConfigError`` naming every problem.
+
+    ``overrides`` (e.g. from command-line flags) are merged into the file's data before
+    validation, so they are checked and reported exactly like the file's own values.
+    """
     path = Path(path)
     data = _resolve(_mapping(read_yaml(path), path), path.parent)
-    return parse_config(data, source=str(path))
+    return parse_config(_merge(data, overrides or {}), source=str(path))
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def parse_config(data: dict[str, Any], source: str | None = None) -> RunConfig:

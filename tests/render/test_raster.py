@@ -38,8 +38,9 @@ def ray_cast(scene: Scene, cam: Camera):
     mesh, owner = scene_trimesh(scene)
     origin, dirs = cam.rays()
     d = dirs.reshape(-1, 3)
-    tri, ray, loc = mesh.ray.intersects_id(np.repeat(origin[None], len(d), 0), d,
-                                           multiple_hits=False, return_locations=True)
+    tri, ray, loc = mesh.ray.intersects_id(
+        np.repeat(origin[None], len(d), 0), d, multiple_hits=False, return_locations=True
+    )
     inst = np.zeros(len(d), np.int64)
     depth = np.zeros(len(d))
     normal = np.zeros((len(d), 3))
@@ -71,8 +72,9 @@ def clearly_seen(scene: Scene, cam: Camera, point, uv, instance: int) -> bool:
     for cu, cv in corners:
         d = cam.R.T @ np.linalg.solve(cam.K, [cu, cv, 1.0])
         dirs.append(d / np.linalg.norm(d))
-    tri, ray, loc = mesh.ray.intersects_id(np.repeat(c[None], 5, 0), np.array(dirs),
-                                           multiple_hits=False, return_locations=True)
+    tri, ray, loc = mesh.ray.intersects_id(
+        np.repeat(c[None], 5, 0), np.array(dirs), multiple_hits=False, return_locations=True
+    )
     if len(ray) < 5:
         return False
     hit = dict(zip(ray, zip(tri, loc, strict=True), strict=True))
@@ -107,26 +109,42 @@ def test_labels_and_depth_agree_with_ray_casting(renderer, scene, small_building
     on = frame["instance"] > 0
     expect = np.vectorize(cls.get)(frame["instance"][on])
     assert (frame["component_class"][on] == expect).all()
-    assert frame["component"][frame["component_class"] == ComponentClass.WALL].max() == \
-        COMPONENT.by_name("wall").id
+    assert (
+        frame["component"][frame["component_class"] == ComponentClass.WALL].max()
+        == COMPONENT.by_name("wall").id
+    )
 
 
 def test_box_and_ground_give_the_analytic_depth(renderer):
     b = MeshBuilder(0.01)
     b.box("", (-1.0, 5.0, 0.0), (1.0, 7.0, 2.0))
     m, _, _ = b.build()
-    box = SceneMesh("box", m.vertices.astype(np.float32), m.normals, m.uvs,
-                    m.faces.astype(np.uint32), Material("m"), 1, 7)
+    box = SceneMesh(
+        "box",
+        m.vertices.astype(np.float32),
+        m.normals,
+        m.uvs,
+        m.faces.astype(np.uint32),
+        Material("m"),
+        1,
+        7,
+    )
     g = np.array([[-50, -50, 0], [50, -50, 0], [50, 50, 0], [-50, 50, 0]], np.float32)
-    ground = SceneMesh("ground", g, np.tile(np.float32([0, 0, 1]), (4, 1)),
-                       np.zeros((4, 2), np.float32), np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
-                       Material("g"), casts_shadow=False)
+    ground = SceneMesh(
+        "ground",
+        g,
+        np.tile(np.float32([0, 0, 1]), (4, 1)),
+        np.zeros((4, 2), np.float32),
+        np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+        Material("g"),
+        casts_shadow=False,
+    )
     eye = np.array([0.0, 0.0, 1.0])
     R, t = look_at(eye, (0.0, 5.0, 0.6))
     cam = Camera.from_fov(W, H, 50.0, R, t, near=0.5, far=100.0)
     frame = renderer.render(Scene((box, ground)), cam, ["depth", "instance"])
     on_box = frame["instance"] == 7
-    origin, dirs = cam.rays()
+    _, dirs = cam.rays()
     # front face of the box is the plane y = 5: depth = (5 - eye_y) / (ray_y / ray_z_cam)
     d_cam = dirs @ cam.R.T
     depth_box = (5.0 - eye[1]) / (dirs[..., 1] / d_cam[..., 2])
@@ -146,8 +164,11 @@ def test_projected_points_land_on_their_component(renderer, scene, small_buildin
             continue  # panels many pixels wide: a point's pixel is well inside its panel
         p = comp.panel
         for fa, fb in ((0.25, 0.5), (0.5, 0.5), (0.75, 0.5), (0.5, 0.2), (0.5, 0.8)):
-            point = np.asarray(p.origin) + fa * p.width * np.asarray(p.u) + fb * p.height * \
-                np.asarray(p.v)
+            point = (
+                np.asarray(p.origin)
+                + fa * p.width * np.asarray(p.u)
+                + fb * p.height * np.asarray(p.v)
+            )
             u, v, _ = cam.project(point[None])[0]
             ui, vi = round(u), round(v)
             if not (0 <= ui < 160 and 0 <= vi < 120):
@@ -198,14 +219,23 @@ def test_rgb_shows_sun_shadow_and_sky(renderer, scene, small_building):
 def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer):
     b = MeshBuilder(0.01)
     b.box("", (-1.0, 5.0, 0.0), (1.0, 5.2, 2.0))
-    m, charts, atlas = b.build()
+    m, _, atlas = b.build()
     dmg = np.zeros((atlas[1], atlas[0]), np.uint8)  # row 0 = v = 0 (bottom)
     yy, xx = np.mgrid[0 : atlas[1], 0 : atlas[0]]
     dmg[(xx // 7 + yy // 5) % 3 == 1] = 1
     dmg[(xx // 7 + yy // 5) % 3 == 2] = 2
-    mesh = SceneMesh("panel", m.vertices.astype(np.float32), m.normals, m.uvs,
-                     m.faces.astype(np.uint32), Material("m"), 4, 9, damage_state=3,
-                     damage_map=dmg[::-1].copy())  # images are stored top row first
+    mesh = SceneMesh(
+        "panel",
+        m.vertices.astype(np.float32),
+        m.normals,
+        m.uvs,
+        m.faces.astype(np.uint32),
+        Material("m"),
+        4,
+        9,
+        damage_state=3,
+        damage_map=dmg[::-1].copy(),
+    )  # images are stored top row first
     R, t = look_at((0.3, 0.0, 1.1), (0.0, 5.0, 1.0))
     cam = Camera.from_fov(W, H, 30.0, R, t, near=0.5, far=50.0)
     scene = Scene((mesh,))
@@ -214,8 +244,9 @@ def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer):
     tm = trimesh.Trimesh(m.vertices, m.faces, process=False)
     origin, dirs = cam.rays()
     d = dirs.reshape(-1, 3)
-    tri, ray, loc = tm.ray.intersects_id(np.repeat(origin[None], len(d), 0), d,
-                                         multiple_hits=False, return_locations=True)
+    tri, ray, loc = tm.ray.intersects_id(
+        np.repeat(origin[None], len(d), 0), d, multiple_hits=False, return_locations=True
+    )
     bary = trimesh.triangles.points_to_barycentric(tm.triangles[tri], loc)
     uv = np.einsum("ij,ijk->ik", bary, m.uvs[m.faces[tri]].astype(np.float64))
     tx = np.clip(np.floor(uv * atlas).astype(int), 0, np.array(atlas) - 1)
@@ -231,8 +262,16 @@ def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer):
 
 def test_lens_distortion_moves_labels_like_cv2_project_points(renderer, scene, small_building):
     base = corner_camera(small_building, 160, 120)
-    cam = Camera(base.K, 160, 120, base.R, base.t, base.near, base.far,
-                 distortion=(-0.25, 0.08, 0.001, -0.001, 0.0))
+    cam = Camera(
+        base.K,
+        160,
+        120,
+        base.R,
+        base.t,
+        base.near,
+        base.far,
+        distortion=(-0.25, 0.08, 0.001, -0.001, 0.0),
+    )
     frame = renderer.render(scene, cam, ["instance", "depth", "rgb"])
     ideal = renderer.render(scene, base, ["instance"])
     assert (frame["instance"] != ideal["instance"]).mean() > 0.02  # distortion did something
@@ -241,15 +280,21 @@ def test_lens_distortion_moves_labels_like_cv2_project_points(renderer, scene, s
     for comp in small_building.of_class(ComponentClass.WALL):
         p = comp.panel
         for fa, fb in ((0.2, 0.5), (0.8, 0.5), (0.5, 0.15), (0.5, 0.85)):
-            point = np.asarray(p.origin) + fa * p.width * np.asarray(p.u) + fb * p.height * \
-                np.asarray(p.v)
+            point = (
+                np.asarray(p.origin)
+                + fa * p.width * np.asarray(p.u)
+                + fb * p.height * np.asarray(p.v)
+            )
             uv, _ = cv2.projectPoints(point[None], rvec, cam.t, cam.K, np.asarray(cam.distortion))
             u, v = np.rint(uv.reshape(2)).astype(int)
             ideal_uv = cam.project(point[None])[0, :2]
             # visibility and distance to edges judged in the ideal image, then the label is
             # read where the lens puts the point
-            if 0 <= u < 160 and 0 <= v < 120 and clearly_seen(scene, base, point, ideal_uv,
-                                                                comp.instance_id):
+            if (
+                0 <= u < 160
+                and 0 <= v < 120
+                and clearly_seen(scene, base, point, ideal_uv, comp.instance_id)
+            ):
                 assert frame["instance"][v, u] == comp.instance_id, comp.name
                 checked += 1
     assert checked >= 10
@@ -311,8 +356,16 @@ def _textured_wall(material: Material, texel_m: float = 0.01) -> SceneMesh:
     b = MeshBuilder(texel_m)
     b.box("", (-2.0, 0.0, 0.0), (2.0, 0.2, 3.0))
     m, _, _ = b.build()
-    return SceneMesh("wall", m.vertices.astype(np.float32), m.normals, m.uvs,
-                     m.faces.astype(np.uint32), material, 4, 1)
+    return SceneMesh(
+        "wall",
+        m.vertices.astype(np.float32),
+        m.normals,
+        m.uvs,
+        m.faces.astype(np.uint32),
+        material,
+        4,
+        1,
+    )
 
 
 def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
@@ -321,22 +374,33 @@ def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
     R, t = look_at((0.5, -6.0, 1.5), (0.0, 0.0, 1.5))
     cam = Camera.from_fov(W, H, 30.0, R, t, near=0.5, far=100.0)
     flat = np.full((64, 64, 3), (200, 100, 50), np.uint8)
-    a = renderer.render(Scene((_textured_wall(Material("t", (1, 1, 1, 1), base_color_map=flat)),)),
-                        cam, ["rgb", "instance"])
-    b = renderer.render(Scene((_textured_wall(Material("f", srgb_to_linear("#c86432"))),)),
-                        cam, ["rgb"])
+    a = renderer.render(
+        Scene((_textured_wall(Material("t", (1, 1, 1, 1), base_color_map=flat)),)),
+        cam,
+        ["rgb", "instance"],
+    )
+    b = renderer.render(
+        Scene((_textured_wall(Material("f", srgb_to_linear("#c86432"))),)), cam, ["rgb"]
+    )
     on = a["instance"] == 1
     assert np.abs(a["rgb"][on].astype(int) - b["rgb"][on]).max() <= 1
-    # a 1-texel black/white checker seen from afar averages to linear 0.5, without aliasing
+    # a 1-texel black/white checker seen from afar averages to linear 0.5, without aliasing;
+    # anisotropic filtering off, so that this is the mipmaps' doing alone
+    from rastergen.render.raster import RasterRenderer
+
     yy, xx = np.mgrid[0:1024, 0:1024]
     checker = np.repeat((((xx + yy) % 2) * 255).astype(np.uint8)[..., None], 3, axis=2)
     R, t = look_at((0.0, -60.0, 1.5), (0.0, 0.0, 1.5))
     far = Camera.from_fov(W, H, 6.0, R, t, near=1.0, far=200.0)
-    grey = renderer.render(Scene((_textured_wall(Material("g", (0.5, 0.5, 0.5, 1))),)), far,
-                           ["rgb", "instance"])
-    chk = renderer.render(
-        Scene((_textured_wall(Material("c", (1, 1, 1, 1), base_color_map=checker), 0.004),)),
-        far, ["rgb"])
+    with RasterRenderer(anisotropy=1.0) as plain:
+        grey = plain.render(
+            Scene((_textured_wall(Material("g", (0.5, 0.5, 0.5, 1))),)), far, ["rgb", "instance"]
+        )
+        chk = plain.render(
+            Scene((_textured_wall(Material("c", (1, 1, 1, 1), base_color_map=checker), 0.004),)),
+            far,
+            ["rgb"],
+        )
     inner = grey["instance"] == 1
     inner[:, :2] = inner[:, -2:] = False
     diff = chk["rgb"][inner].astype(float) - grey["rgb"][inner]

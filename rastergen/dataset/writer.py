@@ -1,0 +1,110 @@
+"""Writing one rendered frame to disk: images, index labels, depth, previews, camera.
+
+Files for a frame with stem ``S`` (only for the passes rendered):
+
+=============================  ==========================================================
+``S_rgb.png``                  8-bit sRGB image
+``S_<label>.png``              index PNG of ``component_class``, ``component``,
+                               ``damage_state``, ``damage`` (8-bit) and ``instance`` (16-bit)
+``S_depth_mm.png``             16-bit depth in millimetres: 0 = no surface, 65535 = 65.535 m
+                               or farther (saturated); the float file has the full range
+``S_depth.npy``                float32 depth in metres (z along the optical axis), 0 = none
+``S_normals.npy``              float32 (H, W, 3) world normals
+``S_camera.json``              K, distortion, pose, image size, conventions
+``preview/S_<pass>.png``       colourised previews (label palettes, depth in turbo)
+=============================  ==========================================================
+
+PNGs use zlib level 1 with a fixed filter per kind (SUB for RGB, NONE for 8-bit
+labels, UP for 16-bit images), about twice as fast as libpng's adaptive choice for
+the same size (``shared/reference/raster-notes.md``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from rastergen.errors import RastergenError
+from rastergen.labels import COMPONENT, COMPONENT_CLASS, DAMAGE, DAMAGE_STATE
+from rastergen.render.frame import Frame
+
+INDEX_LABELS = {
+    "component_class": COMPONENT_CLASS,
+    "component": COMPONENT,
+    "damage_state": DAMAGE_STATE,
+    "damage": DAMAGE,
+}
+DEPTH_SATURATED_MM = 65535
+
+
+def _png(path: Path, image: np.ndarray, filt: int) -> None:
+    params = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, filt]
+    if not cv2.imwrite(str(path), image, params):
+        raise RastergenError(f"could not write {path}")
+
+
+def depth_to_mm(depth: np.ndarray) -> np.ndarray:
+    """(H, W) float32 metres -> uint16 millimetres; 0 stays 0, far values saturate."""
+    mm = np.rint(depth.astype(np.float64) * 1000.0)
+    return np.clip(mm, 0, DEPTH_SATURATED_MM).astype(np.uint16)
+
+
+def colourise(name: str, array: np.ndarray) -> np.ndarray:
+    """A BGR preview image of one pass."""
+    if name in INDEX_LABELS:
+        palette = np.asarray(INDEX_LABELS[name].palette(), np.uint8)
+        return palette[np.minimum(array, len(palette) - 1)][..., ::-1]
+    if name == "instance":
+        # a fixed pseudo-random colour per id (golden-ratio hue walk); 0 stays black
+        hue = ((array.astype(np.float64) * 0.618033988749895) % 1.0 * 179).astype(np.uint8)
+        hsv = np.stack(
+            [hue, np.full_like(hue, 200), np.where(array > 0, 230, 0).astype(np.uint8)], -1
+        )
+        return cv2.cvtColor(hsv, cv2.COLOR_HSV2BGR)
+    if name == "depth":
+        valid = array > 0
+        if not valid.any():
+            return np.zeros((*array.shape, 3), np.uint8)
+        lo, hi = np.percentile(array[valid], [1, 99])
+        norm = np.clip((array - lo) / max(hi - lo, 1e-6), 0, 1)
+        img = cv2.applyColorMap((norm * 255).astype(np.uint8), cv2.COLORMAP_TURBO)
+        img[~valid] = 0
+        return img
+    if name == "normals":
+        return (np.clip(array * 0.5 + 0.5, 0, 1) * 255).astype(np.uint8)[..., ::-1]
+    raise KeyError(name)
+
+
+def write_frame(frame: Frame, folder: Path, stem: str = "frame", previews: bool = True) -> list:
+    """Write every pass of ``frame`` into ``folder``; returns the paths written."""
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+
+    def emit(name: str) -> Path:
+        p = folder / name
+        out.append(p)
+        return p
+
+    for name, arr in frame.arrays.items():
+        if name == "rgb":
+            _png(emit(f"{stem}_rgb.png"), arr[..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
+        elif name in INDEX_LABELS:
+            _png(emit(f"{stem}_{name}.png"), arr, cv2.IMWRITE_PNG_FILTER_NONE)
+        elif name == "instance":
+            _png(emit(f"{stem}_instance.png"), arr.astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP)
+        elif name == "depth":
+            _png(emit(f"{stem}_depth_mm.png"), depth_to_mm(arr), cv2.IMWRITE_PNG_FILTER_UP)
+            np.save(emit(f"{stem}_depth.npy"), arr.astype(np.float32))
+        elif name == "normals":
+            np.save(emit(f"{stem}_normals.npy"), arr.astype(np.float32))
+        if previews and name != "rgb":
+            (folder / "preview").mkdir(exist_ok=True)
+            _png(
+                emit(f"preview/{stem}_{name}.png"), colourise(name, arr), cv2.IMWRITE_PNG_FILTER_SUB
+            )
+    camera = {**frame.camera.to_json(), "backend": frame.backend}
+    emit(f"{stem}_camera.json").write_text(json.dumps(camera, indent=2) + "\n")
+    return out

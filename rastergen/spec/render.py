@@ -1,0 +1,92 @@
+"""Render options of a run config: the camera, its pose, the passes and the light."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from rastergen.spec.building import FieldProblem, SpecModel
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+PassName = Literal[
+    "rgb",
+    "depth",
+    "normals",
+    "component_class",
+    "component",
+    "instance",
+    "damage_state",
+    "damage",
+]
+
+
+class LookAt(SpecModel):
+    eye: Vec3 = Field(description="camera centre, world metres")
+    target: Vec3 = Field(description="point the optical axis goes through")
+
+
+class Orbit(SpecModel):
+    """A pose on a sphere around the building, framing it by default."""
+
+    azimuth_deg: float = Field(-55.0, ge=-360, le=360, description="from +x towards +y")
+    elevation_deg: float = Field(25.0, ge=-89, le=89)
+    distance_m: float | None = Field(None, gt=0, le=5000, description="null: frame the building")
+    target: Vec3 | None = Field(None, description="null: the building's centre")
+
+
+class CameraSpec(SpecModel):
+    sensor: Literal["dji_phantom3", "nikon_d3300"] | None = Field(
+        "dji_phantom3", description="real sensor preset; null: a pinhole with hfov_deg"
+    )
+    focal_mm: float | None = Field(None, gt=0, description="zoom lenses: focal length")
+    hfov_deg: float = Field(60.0, gt=1, lt=179, description="pinhole without a sensor")
+    distortion: Annotated[list[float], Field(min_length=5, max_length=5)] = Field(
+        [0.0, 0.0, 0.0, 0.0, 0.0], description="OpenCV k1, k2, p1, p2, k3"
+    )
+    near: float = Field(0.1, gt=0)
+    far: float = Field(1000.0, gt=0)
+    look_at: LookAt | None = None
+    orbit: Orbit | None = None
+
+    @model_validator(mode="after")
+    def _pose(self) -> CameraSpec:
+        if self.look_at is not None and self.orbit is not None:
+            raise FieldProblem("look_at", "give one of 'look_at' and 'orbit', not both")
+        if self.far <= self.near:
+            raise FieldProblem("far", f"{self.far} <= near {self.near}; allowed: far > near")
+        return self
+
+
+class SunSpec(SpecModel):
+    direction: Vec3 = Field([-0.45, -0.55, 0.70], description="towards the sun, Z up")
+    radiance: Vec3 = Field([3.2, 3.0, 2.7], description="linear RGB irradiance facing the sun")
+
+    @model_validator(mode="after")
+    def _above(self) -> SunSpec:
+        if self.direction[2] <= 0:
+            raise FieldProblem("direction", f"{self.direction}: the sun must be above the horizon")
+        return self
+
+
+class RenderOptions(SpecModel):
+    width: int = Field(640, ge=1, le=16384)
+    height: int = Field(360, ge=1, le=16384)
+    camera: CameraSpec = CameraSpec()
+    passes: list[PassName] = Field(
+        [
+            "rgb",
+            "depth",
+            "normals",
+            "component_class",
+            "component",
+            "instance",
+            "damage_state",
+            "damage",
+        ],
+        min_length=1,
+    )
+    msaa: Literal[1, 2, 4, 8] = 1
+    sun: SunSpec = SunSpec()
+    overcast: bool = False
+    exposure: float = Field(1.0, gt=0, le=100)
