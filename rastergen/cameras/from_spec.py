@@ -12,8 +12,9 @@ from rastergen.spec.render import Orbit, RenderOptions
 def _intrinsics_camera(opts: RenderOptions, R, t) -> Camera:
     c = opts.camera
     if c.sensor is None:
-        cam = Camera.from_fov(opts.width, opts.height, c.hfov_deg, R, t, c.near, c.far)
-        return Camera(cam.K, cam.width, cam.height, R, t, c.near, c.far, tuple(c.distortion))
+        return Camera.from_fov(
+            opts.width, opts.height, c.hfov_deg, R, t, c.near, c.far, tuple(c.distortion)
+        )
     return camera_from_sensor(
         c.sensor, opts.width, opts.height, R, t, c.focal_mm, c.near, c.far, tuple(c.distortion)
     )

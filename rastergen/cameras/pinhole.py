@@ -44,13 +44,23 @@ class Camera:
         _validate(self)
 
     @classmethod
-    def from_fov(cls, width: int, height: int, hfov_deg: float, R, t, near=0.1, far=1000.0):
+    def from_fov(
+        cls,
+        width: int,
+        height: int,
+        hfov_deg: float,
+        R,
+        t,
+        near=0.1,
+        far=1000.0,
+        distortion=(0.0, 0.0, 0.0, 0.0, 0.0),
+    ) -> Camera:
         """A camera with square pixels, principal point at the centre, horizontal FOV."""
         if not 0 < hfov_deg < 180:
             raise CameraError(f"hfov_deg: {hfov_deg}; allowed: 0 < hfov_deg < 180")
         fx = (width / 2) / np.tan(np.radians(hfov_deg) / 2)
         K = np.array([[fx, 0, (width - 1) / 2], [0, fx, (height - 1) / 2], [0, 0, 1.0]])
-        return cls(K, width, height, R, t, near, far)
+        return cls(K, width, height, R, t, near, far, tuple(distortion))
 
     @property
     def center(self) -> np.ndarray:
