@@ -30,9 +30,13 @@ in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
 flat in uvec3 v_ids;
-layout(location = 0) out uvec4 out_labels;  // class, instance, damage state, damage
-layout(location = 1) out float out_depth;   // z along the optical axis, metres
-layout(location = 2) out vec4 out_normal;   // world-space unit normal
+// one target per label, so that each reads back as a contiguous image
+layout(location = 0) out uint out_class;     // component_class id (R8UI)
+layout(location = 1) out uint out_instance;  // instance id (R16UI)
+layout(location = 2) out uint out_state;     // damage_state id (R8UI)
+layout(location = 3) out uint out_damage;    // damage id (R8UI)
+layout(location = 4) out float out_depth;    // z along the optical axis, metres (R32F)
+layout(location = 5) out vec4 out_normal;    // world-space unit normal (RGBA32F)
 
 void main() {
     uint damage = 0u;
@@ -41,7 +45,10 @@ void main() {
         ivec2 texel = clamp(ivec2(floor(v_uv * vec2(size))), ivec2(0), size - 1);
         damage = texelFetch(u_damage, texel, 0).r;  // nearest by construction
     }
-    out_labels = uvec4(v_ids.x, v_ids.y, v_ids.z, damage);
+    out_class = v_ids.x;
+    out_instance = v_ids.y;
+    out_state = v_ids.z;
+    out_damage = damage;
     out_depth = v_zcam;
     out_normal = vec4(normalize(v_normal), 1.0);
 }

@@ -1,6 +1,11 @@
 #version 330 core
 // Image pass: metallic-roughness PBR with normal mapping, a sun with a filtered shadow
 // map, and ambient light from the analytic sky (SH irradiance + environment BRDF).
+//
+// Compiled in variants (defines set by the renderer per material): BASE_MAP,
+// NORMAL_MAP, MR_MAP (textures), GLOSSY (roughness < 0.3: reflect the sky itself) and
+// SHADOW. On llvmpipe both sides of a branch cost time, so features are compiled in or
+// out rather than switched by uniforms.
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
@@ -34,16 +39,12 @@ void main() {
 uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
 uniform float u_metallic;
-uniform bool u_has_base_map;
-uniform bool u_has_normal_map;
-uniform bool u_has_mr_map;
 uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
 uniform sampler2D u_normal_map;  // tangent space, glTF convention
 uniform sampler2D u_mr_map;      // G: roughness, B: metallic (glTF)
 uniform vec3 u_eye;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
-uniform bool u_has_shadow;
 in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -52,35 +53,37 @@ in vec4 v_light;
 out vec4 out_color;
 
 float sun_visibility(float nol) {
-    if (!u_has_shadow) return 1.0;
+#if !defined(SHADOW)
+    return 1.0;
+#else
     vec3 p = v_light.xyz / v_light.w * 0.5 + 0.5;
     if (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0) return 1.0;
     float bias = u_shadow_texel * (1.0 + 2.0 * sqrt(1.0 - nol * nol) / max(nol, 0.1));
     float ref = min(p.z, 1.0) - bias;
-    float sum = 0.0;
-    for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx)
-            sum += texture(u_shadow, vec3(p.xy + vec2(dx, dy) * u_shadow_texel, ref));
-    return sum / 9.0;
+    // one bilinear comparison tap: the hardware's 2x2 percentage-closer filter
+    return texture(u_shadow, vec3(p.xy, ref));
+#endif
 }
 
 void main() {
     vec4 base = u_base_color;
-    if (u_has_base_map) base *= texture(u_base_map, v_uv);
+#if defined(BASE_MAP)
+    base *= texture(u_base_map, v_uv);
+#endif
     float rough = u_roughness, metal = u_metallic;
-    if (u_has_mr_map) {
-        vec4 mr = texture(u_mr_map, v_uv);
-        rough *= mr.g;
-        metal *= mr.b;
-    }
+#if defined(MR_MAP)
+    vec4 mr = texture(u_mr_map, v_uv);
+    rough *= mr.g;
+    metal *= mr.b;
+#endif
     rough = clamp(rough, 0.03, 1.0);
     vec3 n = normalize(v_normal);
-    if (u_has_normal_map) {
-        vec3 t = normalize(v_tangent.xyz - n * dot(n, v_tangent.xyz));
-        vec3 b = cross(n, t) * v_tangent.w;
-        vec3 tn = texture(u_normal_map, v_uv).xyz * 2.0 - 1.0;
-        n = normalize(mat3(t, b, n) * tn);
-    }
+#if defined(NORMAL_MAP)
+    vec3 t = normalize(v_tangent.xyz - n * dot(n, v_tangent.xyz));
+    vec3 b = cross(n, t) * v_tangent.w;
+    vec3 tn = texture(u_normal_map, v_uv).xyz * 2.0 - 1.0;
+    n = normalize(mat3(t, b, n) * tn);
+#endif
     vec3 v = normalize(u_eye - v_world);
     if (dot(n, v) < 0.0) n = -n;  // thin or back-facing surfaces shade from the viewed side
     vec3 l = u_sun_dir;
@@ -97,9 +100,15 @@ void main() {
         vec3 diff = (1.0 - f) * diffuse_color / PI;
         color += (diff + spec) * u_sun_radiance * nol * sun_visibility(nol);
     }
+    // ambient: SH irradiance once; rough surfaces reflect that blurred sky, glossy ones
+    // (glass, wet paint: the GLOSSY variant) the sky along the reflected ray
+    vec3 irradiance = sh_irradiance(n) / PI;
+    vec3 env_spec = irradiance;
+#if defined(GLOSSY)
     vec3 r = reflect(-v, n);
-    vec3 env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough);
-    color += diffuse_color * sh_irradiance(n) / PI + env_spec * env_brdf(f0, rough, nov);
+    env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / 0.3);
+#endif
+    color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
     out_color = vec4(tonemap(color), 1.0);
 }
 #endif

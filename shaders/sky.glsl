@@ -1,25 +1,29 @@
 #version 330 core
-// Sky background: a full-screen triangle at the far plane, radiance along each pixel's ray.
+// Sky background: a screen-filling grid at the far plane (drawn only where no geometry
+// is). The sky is smooth (the sun's disc is not drawn), so its radiance is evaluated
+// at the grid's vertices and interpolated: a few hundred evaluations instead of one
+// per pixel.
 
 #if defined(VERTEX_SHADER)
-out vec2 v_ndc;
+#include "common/sky.glsl"
+#include "common/tonemap.glsl"
+uniform mat3 u_ray;   // image pixel (u, v, 1) -> world ray direction
+uniform vec2 u_size;  // image width, height in pixels
+in vec2 in_ndc;       // grid vertex in normalised device coordinates
+out vec3 v_color;
+
 void main() {
-    vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2)) * 2.0 - 1.0;
-    v_ndc = p;
-    gl_Position = vec4(p, 1.0, 1.0);  // z = w: depth 1.0, drawn only where nothing is
+    vec2 pix = (in_ndc * 0.5 + 0.5) * u_size - 0.5;  // window rows are image rows
+    v_color = tonemap(sky_radiance(normalize(u_ray * vec3(pix, 1.0))));
+    gl_Position = vec4(in_ndc, 1.0, 1.0);  // z = w: depth 1.0
 }
 #endif
 
 #if defined(FRAGMENT_SHADER)
-#include "common/sky.glsl"
-#include "common/tonemap.glsl"
-uniform mat3 u_ray;  // pixel (u, v, 1) of the OpenCV image -> world ray direction
-uniform vec2 u_size;
+in vec3 v_color;
 out vec4 out_color;
 
 void main() {
-    vec2 pix = vec2(gl_FragCoord.x - 0.5, u_size.y - gl_FragCoord.y - 0.5);
-    vec3 dir = normalize(u_ray * vec3(pix, 1.0));
-    out_color = vec4(tonemap(sky_radiance(dir)), 1.0);
+    out_color = vec4(v_color, 1.0);
 }
 #endif

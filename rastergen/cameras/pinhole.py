@@ -80,17 +80,18 @@ class Camera:
     def gl_projection(self) -> np.ndarray:
         """(4, 4) OpenCV camera coordinates -> GL clip space for this K and image size.
 
-        This is GL's usual perspective matrix composed with the OpenCV-to-GL axis change
-        (a rotation by 180 degrees about x), so triangle winding is preserved: faces
-        counter-clockwise seen from outside stay front faces. Image row 0 is the *last*
-        row of the GL framebuffer, so a read-back is flipped vertically once.
+        GL window row r is image row r (window y = v + 0.5 for pixel row v), so a
+        framebuffer read back with ``glReadPixels`` is already in image order, row 0 at
+        the top, with no flip. That mirror reverses triangle winding: faces that are
+        counter-clockwise seen from outside are clockwise in window space, so the
+        front face is ``cw``.
         """
         (fx, _, cx), (_, fy, cy) = self.K[0], self.K[1]
         w, h, n, f = self.width, self.height, self.near, self.far
         return np.array(
             [
                 [2 * fx / w, 0, 2 * (cx + 0.5) / w - 1, 0],
-                [0, -2 * fy / h, 1 - 2 * (cy + 0.5) / h, 0],
+                [0, 2 * fy / h, 2 * (cy + 0.5) / h - 1, 0],
                 [0, 0, (f + n) / (f - n), -2 * f * n / (f - n)],
                 [0, 0, 1, 0],
             ]

@@ -80,5 +80,4 @@ def render_preview(building: Building, width: int = 960, height: int = 720) -> n
             obj.release()
     finally:
         ctx.release()
-    img = np.frombuffer(data, np.uint8).reshape(height, width, 3)
-    return np.ascontiguousarray(img[::-1])
+    return np.frombuffer(data, np.uint8).reshape(height, width, 3).copy()  # image row order

@@ -32,12 +32,15 @@ from rastergen.render.shaders import load_program
 from rastergen.scene import Material, Scene
 from rastergen.scene.sky import sh_irradiance
 
-_STRIDE = 60  # bytes per vertex: pos 3f, normal 3f, uv 2f, tangent 4f, ids 3u
-_FORMATS = {
-    "label": ("3f 3f 2f 16x 3u", ("in_position", "in_normal", "in_uv", "in_ids")),
-    "pbr": ("3f 3f 2f 4f 12x", ("in_position", "in_normal", "in_uv", "in_tangent")),
-    "shadow": ("3f 48x", ("in_position",)),
-}
+# one interleaved vertex layout for every program (60 bytes): attribute, format, bytes
+_LAYOUT = (
+    ("in_position", "3f", 12),
+    ("in_normal", "3f", 12),
+    ("in_uv", "2f", 8),
+    ("in_tangent", "4f", 16),
+    ("in_ids", "3u", 12),
+)
+_GLOSSY_BELOW = 0.3  # materials smoother than this reflect the sky itself (GLOSSY variant)
 _SRGB8_ALPHA8 = 0x8C43
 _PAPER_LUT = np.array([paper_component_id(c) for c in C], np.uint8)
 assert len(COMPONENT_CLASS.labels) == len(_PAPER_LUT)
@@ -115,7 +118,7 @@ class _GpuScene:
         self.sh = sh_irradiance(scene.sky, scene.sun).astype(np.float32)
         self.bounds = scene.bounds().astype(np.float64)
         self.caster_bounds = scene.bounds(casters_only=True)
-        self.vaos: dict[str, moderngl.VertexArray] = {}
+        self.vaos: dict[int, moderngl.VertexArray] = {}
 
     def _add_group(self, first, count, material, damage, casts) -> None:
         g = self.groups[-1] if self.groups else None
@@ -162,11 +165,22 @@ class _GpuScene:
             out[name] = tex
         return out
 
-    def vao(self, name: str, prog: moderngl.Program) -> moderngl.VertexArray:
-        if name not in self.vaos:
-            fmt, attrs = _FORMATS[name]
-            self.vaos[name] = self.ctx.vertex_array(prog, [(self.vbo, fmt, *attrs)], self.ibo)
-        return self.vaos[name]
+    def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
+        """The vertex array binding this scene's buffers to ``prog``'s attributes (the
+        attributes a program does not use are skipped as padding)."""
+        key = prog.glo
+        if key not in self.vaos:
+            fmt, names = [], []
+            for name, f, size in _LAYOUT:
+                if name in prog:
+                    fmt.append(f)
+                    names.append(name)
+                else:
+                    fmt.append(f"{size}x")
+            self.vaos[key] = self.ctx.vertex_array(
+                prog, [(self.vbo, " ".join(fmt), *names)], self.ibo
+            )
+        return self.vaos[key]
 
     def material_textures(self, index: int) -> dict[str, moderngl.Texture]:
         return self._mat_tex[index]
@@ -184,14 +198,20 @@ class _Targets:
     def __init__(self, ctx: moderngl.Context, size: tuple[int, int], msaa: int) -> None:
         self.size, self.msaa = size, msaa
         self.depth = ctx.depth_texture(size)
-        self.labels = ctx.texture(size, 4, dtype="u2")
-        self.zcam = ctx.texture(size, 1, dtype="f4")
-        self.normals = ctx.texture(size, 4, dtype="f2")
-        for t in (self.labels, self.zcam, self.normals):
+        # one target per label (order = label.glsl's output locations)
+        self.labels = {
+            "component_class": ctx.texture(size, 1, dtype="u1"),
+            "instance": ctx.texture(size, 1, dtype="u2"),
+            "damage_state": ctx.texture(size, 1, dtype="u1"),
+            "damage": ctx.texture(size, 1, dtype="u1"),
+            "depth": ctx.texture(size, 1, dtype="f4"),
+            "normals": ctx.texture(size, 4, dtype="f4"),
+        }
+        for t in self.labels.values():
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        self.label_fbo = ctx.framebuffer([self.labels, self.zcam, self.normals], self.depth)
+        self.label_fbo = ctx.framebuffer(list(self.labels.values()), self.depth)
         self.color = ctx.texture(size, 4)
-        self.owned = [self.label_fbo, self.labels, self.zcam, self.normals, self.color, self.depth]
+        self.owned = [self.label_fbo, *self.labels.values(), self.color, self.depth]
         if msaa > 1:
             self.ms_color = ctx.renderbuffer(size, 4, samples=msaa)
             self.ms_depth = ctx.depth_renderbuffer(size, samples=msaa)
@@ -207,8 +227,9 @@ class _Targets:
             obj.release()
 
 
-def _write_mat(uniform, m: np.ndarray) -> None:
-    uniform.write(np.ascontiguousarray(m.T, np.float32).tobytes())  # GL is column-major
+def _write_mat(prog: moderngl.Program, name: str, m: np.ndarray) -> None:
+    if name in prog:  # GL is column-major
+        prog[name].write(np.ascontiguousarray(m.T, np.float32).tobytes())
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
@@ -229,10 +250,10 @@ class RasterRenderer:
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
         self.shadow_map_size = shadow_map_size
-        self.progs = {
-            n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "pbr", "sky", "shadow")
-        }
-        self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [])
+        self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "sky", "shadow")}
+        self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
+        self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [(self._sky_vbo, "2f", "in_ndc")])
+        self._pbr: dict[tuple[str, ...], moderngl.Program] = {}  # variants by defines
         self._scene: _GpuScene | None = None
         self._targets: _Targets | None = None
         self._shadow: tuple | None = None  # (key, texture, fbo, light matrix)
@@ -249,7 +270,8 @@ class RasterRenderer:
             self._shadow[1].release()
             self._shadow[2].release()
         self._sky_vao.release()
-        for p in self.progs.values():
+        self._sky_vbo.release()
+        for p in (*self.progs.values(), *self._pbr.values()):
             p.release()
         self.ctx.release()
         self.ctx = None
@@ -321,13 +343,13 @@ class RasterRenderer:
         tg.label_fbo.viewport = (0, 0, *tg.size)
         ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        ctx.front_face = "ccw"
+        ctx.front_face = "cw"  # window space mirrors the image (Camera.gl_projection)
         ctx.depth_func = "<"
         tg.label_fbo.depth_mask = True
         tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        _write_mat(prog["u_view"], cam.view_matrix())
-        _write_mat(prog["u_proj"], cam.gl_projection())
-        vao = gpu.vao("label", prog)
+        _write_mat(prog, "u_view", cam.view_matrix())
+        _write_mat(prog, "u_proj", cam.gl_projection())
+        vao = gpu.vao(prog)
         for g in gpu.groups:
             has = g.damage is not None
             _set(prog, "u_has_damage", has)
@@ -338,32 +360,27 @@ class RasterRenderer:
         return self._read_labels(tg, passes)
 
     def _read_labels(self, tg: _Targets, passes) -> dict:
+        """Read back the requested label targets; arrays are read-only, in image order."""
         w, h = tg.size
+        dtypes = {"instance": np.uint16, "depth": np.float32, "normals": np.float32}
+        wanted = set(passes) | ({"component_class"} if "component" in passes else set())
         out = {}
-        lab = np.frombuffer(tg.labels.read(), np.uint16).reshape(h, w, 4)[::-1]
-        if "component_class" in passes or "component" in passes:
-            cls = lab[..., 0].astype(np.uint8)
-            out["component_class"] = cls
-            out["component"] = _PAPER_LUT[cls]
-        if "instance" in passes:
-            out["instance"] = np.ascontiguousarray(lab[..., 1])
-        if "damage_state" in passes:
-            out["damage_state"] = lab[..., 2].astype(np.uint8)
-        if "damage" in passes:
-            out["damage"] = lab[..., 3].astype(np.uint8)
-        if "depth" in passes:
-            out["depth"] = np.ascontiguousarray(
-                np.frombuffer(tg.zcam.read(), np.float32).reshape(h, w)[::-1]
-            )
-        if "normals" in passes:
-            n = np.frombuffer(tg.normals.read(), np.float16).reshape(h, w, 4)[::-1, :, :3]
-            out["normals"] = n.astype(np.float32)
+        for name, tex in tg.labels.items():
+            if name in wanted:
+                arr = np.frombuffer(tex.read(), dtypes.get(name, np.uint8))
+                out[name] = (
+                    arr.reshape(h, w, 4)[..., :3] if name == "normals" else arr.reshape(h, w)
+                )
+        if "component" in passes:
+            out["component"] = np.take(_PAPER_LUT, out["component_class"])
         return out
 
     def _shadow_map(self, gpu: _GpuScene, scene: Scene):
         key = (gpu.uid, tuple(scene.sun.direction), self.shadow_map_size)
         if self._shadow is not None and self._shadow[0] == key:
             return self._shadow[1], self._shadow[3]
+        if gpu.caster_bounds is None:
+            return None, np.eye(4)
         if self._shadow is not None:
             self._shadow[1].release()
             self._shadow[2].release()
@@ -375,14 +392,14 @@ class RasterRenderer:
         fbo = ctx.framebuffer(depth_attachment=tex)
         light = _light_matrix(gpu.caster_bounds, scene.sun.unit())
         prog = self.progs["shadow"]
-        _write_mat(prog["u_light"], light)
+        _write_mat(prog, "u_light", light)
         fbo.use()
         fbo.viewport = (0, 0, size, size)
         fbo.clear(depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE)
         ctx.depth_func = "<"
-        vao = gpu.vao("shadow", prog)
+        vao = gpu.vao(prog)
         for g in gpu.groups:
             if g.casts_shadow:
                 vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
@@ -398,7 +415,7 @@ class RasterRenderer:
         fbo.use()
         fbo.viewport = (0, 0, *tg.size)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        ctx.front_face = "ccw"
+        ctx.front_face = "cw"  # window space mirrors the image (Camera.gl_projection)
         shared = reuse_depth and self.msaa == 1
         if shared:  # depth from the label pass: shade each pixel once
             fbo.depth_mask = False  # clear() then leaves the depth buffer as it is
@@ -408,26 +425,46 @@ class RasterRenderer:
             fbo.depth_mask = True
             fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
             ctx.depth_func = "<"
-        prog = self.progs["pbr"]
-        self._set_lighting(prog, gpu, scene, cam)
-        _write_mat(prog["u_view"], cam.view_matrix())
-        _write_mat(prog["u_proj"], cam.gl_projection())
-        _write_mat(prog["u_light"], light)
-        shadow_tex.use(location=3)
-        _set(prog, "u_shadow", 3)
-        _set(prog, "u_has_shadow", True)
-        _set(prog, "u_shadow_texel", 1.0 / self.shadow_map_size)
-        vao = gpu.vao("pbr", prog)
+        ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
+            prog = self._pbr_program(gpu, g.material, shadow_tex is not None)
+            if prog.glo not in ready:
+                ready.add(prog.glo)
+                self._set_lighting(prog, gpu, scene, cam)
+                _write_mat(prog, "u_view", cam.view_matrix())
+                _write_mat(prog, "u_proj", cam.gl_projection())
+                _write_mat(prog, "u_light", light)
+                _set(prog, "u_shadow", 3)
+                _set(prog, "u_shadow_texel", 1.0 / self.shadow_map_size)
+            if shadow_tex is not None:
+                shadow_tex.use(location=3)
             self._set_material(prog, gpu, g.material)
-            vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+            gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         self._sky(gpu, scene, cam, tg)
         fbo.depth_mask = True
         if self.msaa > 1:
             ctx.copy_framebuffer(tg.resolve_fbo, tg.rgb_fbo)
         w, h = tg.size
-        rgba = np.frombuffer(tg.color.read(), np.uint8).reshape(h, w, 4)
-        return np.ascontiguousarray(rgba[::-1, :, :3])
+        fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
+        return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
+
+    def _pbr_program(self, gpu: _GpuScene, material: int, shadow: bool) -> moderngl.Program:
+        """The PBR variant for a material: features compiled in, not branched on."""
+        mat, tex = gpu.materials[material], gpu.material_textures(material)
+        defines = tuple(
+            d
+            for d, on in (
+                ("BASE_MAP", "base" in tex),
+                ("NORMAL_MAP", "normal" in tex),
+                ("MR_MAP", "mr" in tex),
+                ("GLOSSY", mat.roughness < _GLOSSY_BELOW),
+                ("SHADOW", shadow),
+            )
+            if on
+        )
+        if defines not in self._pbr:
+            self._pbr[defines] = load_program(self.ctx, "pbr.glsl", defines=defines)
+        return self._pbr[defines]
 
     def _set_lighting(self, prog, gpu: _GpuScene, scene: Scene, cam: Camera) -> None:
         _set(prog, "u_sun_dir", tuple(scene.sun.unit()))
@@ -448,7 +485,6 @@ class RasterRenderer:
         for loc, (name, uniform) in enumerate(
             (("base", "u_base_map"), ("normal", "u_normal_map"), ("mr", "u_mr_map"))
         ):
-            _set(prog, f"u_has_{name}_map", name in tex)
             if name in tex:
                 tex[name].use(location=loc)
                 _set(prog, uniform, loc)
@@ -462,7 +498,17 @@ class RasterRenderer:
         self.ctx.depth_func = "<="
         tg.rgb_fbo.depth_mask = False
         self.ctx.disable(moderngl.CULL_FACE)
-        self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+        self._sky_vao.render(moderngl.TRIANGLES)
+
+
+def _sky_grid(nx: int = 48, ny: int = 27) -> np.ndarray:
+    """Triangles of a screen-filling grid in NDC, (6 nx ny, 2) float32."""
+    x = np.linspace(-1, 1, nx + 1, dtype=np.float32)
+    y = np.linspace(-1, 1, ny + 1, dtype=np.float32)
+    x0, y0 = np.meshgrid(x[:-1], y[:-1])
+    x1, y1 = np.meshgrid(x[1:], y[1:])
+    quads = np.stack([x0, y0, x1, y0, x1, y1, x0, y0, x1, y1, x0, y1], -1)
+    return quads.reshape(-1, 2)
 
 
 def _light_matrix(bounds: np.ndarray, sun: np.ndarray) -> np.ndarray:

@@ -55,13 +55,19 @@ class _Source:
         return out
 
 
-def stage_source(name: str, stage: str, root: Path | None = None) -> tuple[str, list[str]]:
-    """Full source of one stage of program ``name``, and the file of each source id."""
+def stage_source(
+    name: str, stage: str, root: Path | None = None, defines: tuple[str, ...] = ()
+) -> tuple[str, list[str]]:
+    """Full source of one stage of program ``name``, and the file of each source id.
+
+    ``defines`` are added as ``#define NAME`` lines (feature variants of one program).
+    """
     src = _Source(root or data_dir("shaders"))
     lines = src.expand(name)
     if not lines or not lines[0].startswith("#version"):
         raise ShaderError(f"{name}:1: a program file must start with a #version line")
-    body = [lines[0], f"#define {_STAGES[stage]}", _line(0, 2), *lines[1:]]
+    extra = [f"#define {d}" for d in (_STAGES[stage], *defines)]
+    body = [lines[0], *extra, _line(0, 2), *lines[1:]]
     return "\n".join(body) + "\n", src.files
 
 
@@ -80,11 +86,13 @@ def _rename(message: str, files: list[str]) -> str:
     return re.sub(r"\b\d+(?::(\d+)\(\d+\)|\((\d+)\))", sub, message)
 
 
-def load_program(ctx: moderngl.Context, name: str, root: Path | None = None) -> moderngl.Program:
+def load_program(
+    ctx: moderngl.Context, name: str, root: Path | None = None, defines: tuple[str, ...] = ()
+) -> moderngl.Program:
     """Compile and link the program in ``shaders/<name>``; errors name file and line."""
     sources, files = {}, []
     for stage in _STAGES:
-        sources[stage], files = stage_source(name, stage, root)
+        sources[stage], files = stage_source(name, stage, root, defines)
     try:
         return ctx.program(**sources)
     except moderngl.Error as err:

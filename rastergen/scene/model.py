@@ -61,7 +61,10 @@ class Scene:
     exposure: float = 1.0
     uid: int = field(default_factory=lambda: next(_ids))  # identity for backend caches
 
-    def bounds(self, casters_only: bool = False) -> np.ndarray:
+    def bounds(self, casters_only: bool = False) -> np.ndarray | None:
+        """(2, 3) min and max corner of all meshes (or of the shadow casters; None if none)."""
         meshes = [m for m in self.meshes if m.casts_shadow or not casters_only]
+        if not meshes:
+            return None
         b = np.stack([m.bounds() for m in meshes])
         return np.stack([b[:, 0].min(0), b[:, 1].max(0)])

@@ -1,0 +1,150 @@
+"""Benchmark: rastergen's raster backend against pyrender on the same geometry and camera.
+
+Per image size, median wall time per frame (after warm-up), read back to numpy:
+  * rastergen: RGB (PBR, shadow map, sky) + every label pass + depth + normals;
+  * rastergen, RGB only;
+  * pyrender 0.1.45 (EGL): RGB + depth, plus its segmentation pass (8-bit colour ids),
+    the closest equivalent of rastergen's full output.
+Each renderer runs in its own process (two EGL stacks in one process would fight over
+the current context), one after the other, in this one command. Not a test.
+
+    python tools/bench_render.py [--frames 20] [--preset corner-1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SIZES = ((1920, 1080), (640, 360))
+
+
+def _setup(preset: str, width: int, height: int):
+    from rastergen.cameras.from_spec import camera_from_options
+    from rastergen.geometry import build_building
+    from rastergen.scene import scene_from_building
+    from rastergen.spec import load_config
+    from rastergen.spec.render import RenderOptions
+
+    spec = load_config(ROOT / "configs" / "buildings" / f"{preset}.yaml").building_spec()
+    building = build_building(spec)
+    scene = scene_from_building(building)
+    cams = []
+    for az in range(-80, 80, 10):  # a short orbit: every frame a new pose
+        opts = RenderOptions.model_validate(
+            {"width": width, "height": height, "camera": {"orbit": {"azimuth_deg": az}}}
+        )
+        cams.append(camera_from_options(opts, building.bounds()))
+    return scene, cams
+
+
+def _median_ms(render, cams, frames: int) -> float:
+    for cam in cams[:2]:
+        render(cam)
+    times = []
+    for k in range(frames):
+        t = time.perf_counter()
+        render(cams[k % len(cams)])
+        times.append((time.perf_counter() - t) * 1000)
+    return statistics.median(times)
+
+
+def run_rastergen(preset: str, frames: int) -> dict:
+    from rastergen.render.raster import RasterRenderer
+
+    out = {}
+    with RasterRenderer() as r:
+        for w, h in SIZES:
+            scene, cams = _setup(preset, w, h)
+            out[f"{w}x{h} full"] = _median_ms(lambda c, s=scene: r.render(s, c), cams, frames)
+            out[f"{w}x{h} rgb"] = _median_ms(lambda c, s=scene: r.render(s, c, ["rgb"]), cams,
+                                             frames)
+        out["triangles"] = int(sum(len(m.faces) for m in scene.meshes))
+    return out
+
+
+def run_pyrender(preset: str, frames: int) -> dict:
+    import os
+
+    os.environ["PYOPENGL_PLATFORM"] = "egl"
+    import numpy as np
+
+    np.infty = np.inf  # pyrender 0.1.45 still uses the alias numpy 2 removed
+    import pyrender
+    import trimesh
+
+    out = {}
+    for w, h in SIZES:
+        scene_rg, cams = _setup(preset, w, h)
+        scene = pyrender.Scene(ambient_light=(0.3, 0.3, 0.3), bg_color=(0.5, 0.6, 0.8, 1.0))
+        seg = {}
+        for m in scene_rg.meshes:
+            tm = trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.normals, process=False)
+            mat = pyrender.MetallicRoughnessMaterial(
+                baseColorFactor=m.material.base_color, roughnessFactor=m.material.roughness,
+                metallicFactor=m.material.metallic)
+            node = scene.add(pyrender.Mesh.from_trimesh(tm, material=mat))
+            seg[node] = ((m.instance_id * 37) % 256, (m.instance_id * 91) % 256, m.component_class)
+        scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0))
+        renderer = pyrender.OffscreenRenderer(w, h)
+        cam0 = cams[0]
+        K = cam0.K
+        pcam = pyrender.IntrinsicsCamera(K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam0.near, cam0.far)
+        cam_node = scene.add(pcam)
+        cv_to_gl = np.diag([1.0, -1.0, -1.0, 1.0])
+
+        def render(cam, full, scene=scene, renderer=renderer, cam_node=cam_node, seg=seg):
+            pose = np.linalg.inv(cam.view_matrix()) @ cv_to_gl
+            scene.set_pose(cam_node, pose)
+            rgb, depth = renderer.render(scene)
+            if full:
+                renderer.render(scene, pyrender.RenderFlags.SEG, seg)
+            return rgb, depth
+
+        out[f"{w}x{h} full"] = _median_ms(lambda c, f=render: f(c, True), cams, frames)
+        out[f"{w}x{h} rgb"] = _median_ms(lambda c, f=render: f(c, False), cams, frames)
+        renderer.delete()
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--preset", default="corner-1")
+    parser.add_argument("--worker", choices=["rastergen", "pyrender"], help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.worker:
+        fn = run_rastergen if args.worker == "rastergen" else run_pyrender
+        print(json.dumps(fn(args.preset, args.frames)))
+        return
+    results = {}
+    for worker in ("rastergen", "pyrender"):
+        proc = subprocess.run(
+            [sys.executable, __file__, "--worker", worker, "--frames", str(args.frames),
+             "--preset", args.preset], capture_output=True, text=True, check=True)
+        results[worker] = json.loads(proc.stdout.strip().splitlines()[-1])
+    rg, pr = results["rastergen"], results["pyrender"]
+    print(f"preset {args.preset}, {rg['triangles']} triangles, median of {args.frames} frames, "
+          "ms per frame read back to numpy\n")
+    head = f"{'size':<11}{'output':<34}{'rastergen':>10}{'pyrender':>10}{'speed-up':>10}"
+    print(head)
+    print("-" * len(head))
+    for w, h in SIZES:
+        for key, label in (("full", "RGB + all labels + depth (+seg)"), ("rgb", "RGB (+depth)")):
+            a, b = rg[f"{w}x{h} {key}"], pr[f"{w}x{h} {key}"]
+            print(f"{f'{w}x{h}':<11}{label:<34}{a:>10.1f}{b:>10.1f}{b / a:>9.1f}x")
+    full360 = rg["640x360 full"]
+    print(f"\n640x360 full output: {1000 / full360:.1f} frames/s; targets: 1080p full <= 150 ms, "
+          "640x360 >= 25 frames/s, >= 5x pyrender")
+    print("pyrender 'full' = RGB + depth + its segmentation pass; rastergen 'full' = RGB, "
+          "component class, paper component, instance, damage state, damage, depth, normals")
+
+
+if __name__ == "__main__":
+    main()
