@@ -63,8 +63,9 @@ def run_rastergen(preset: str, frames: int) -> dict:
         for w, h in SIZES:
             scene, cams = _setup(preset, w, h)
             out[f"{w}x{h} full"] = _median_ms(lambda c, s=scene: r.render(s, c), cams, frames)
-            out[f"{w}x{h} rgb"] = _median_ms(lambda c, s=scene: r.render(s, c, ["rgb"]), cams,
-                                             frames)
+            out[f"{w}x{h} rgb"] = _median_ms(
+                lambda c, s=scene: r.render(s, c, ["rgb"]), cams, frames
+            )
         out["triangles"] = int(sum(len(m.faces) for m in scene.meshes))
     return out
 
@@ -75,7 +76,7 @@ def run_pyrender(preset: str, frames: int) -> dict:
     os.environ["PYOPENGL_PLATFORM"] = "egl"
     import numpy as np
 
-    np.infty = np.inf  # pyrender 0.1.45 still uses the alias numpy 2 removed
+    setattr(np, "infty", np.inf)  # noqa: B010 - pyrender 0.1.45 uses the alias numpy 2 removed
     import pyrender
     import trimesh
 
@@ -87,8 +88,10 @@ def run_pyrender(preset: str, frames: int) -> dict:
         for m in scene_rg.meshes:
             tm = trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.normals, process=False)
             mat = pyrender.MetallicRoughnessMaterial(
-                baseColorFactor=m.material.base_color, roughnessFactor=m.material.roughness,
-                metallicFactor=m.material.metallic)
+                baseColorFactor=m.material.base_color,
+                roughnessFactor=m.material.roughness,
+                metallicFactor=m.material.metallic,
+            )
             node = scene.add(pyrender.Mesh.from_trimesh(tm, material=mat))
             seg[node] = ((m.instance_id * 37) % 256, (m.instance_id * 91) % 256, m.component_class)
         scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0))
@@ -99,7 +102,9 @@ def run_pyrender(preset: str, frames: int) -> dict:
         cam_node = scene.add(pcam)
         cv_to_gl = np.diag([1.0, -1.0, -1.0, 1.0])
 
-        def render(cam, full, scene=scene, renderer=renderer, cam_node=cam_node, seg=seg):
+        def render(
+            cam, full, scene=scene, renderer=renderer, cam_node=cam_node, seg=seg, cv_to_gl=cv_to_gl
+        ):
             pose = np.linalg.inv(cam.view_matrix()) @ cv_to_gl
             scene.set_pose(cam_node, pose)
             rgb, depth = renderer.render(scene)
@@ -126,12 +131,26 @@ def main() -> None:
     results = {}
     for worker in ("rastergen", "pyrender"):
         proc = subprocess.run(
-            [sys.executable, __file__, "--worker", worker, "--frames", str(args.frames),
-             "--preset", args.preset], capture_output=True, text=True, check=True)
+            [
+                sys.executable,
+                __file__,
+                "--worker",
+                worker,
+                "--frames",
+                str(args.frames),
+                "--preset",
+                args.preset,
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         results[worker] = json.loads(proc.stdout.strip().splitlines()[-1])
     rg, pr = results["rastergen"], results["pyrender"]
-    print(f"preset {args.preset}, {rg['triangles']} triangles, median of {args.frames} frames, "
-          "ms per frame read back to numpy\n")
+    print(
+        f"preset {args.preset}, {rg['triangles']} triangles, median of {args.frames} frames, "
+        "ms per frame read back to numpy\n"
+    )
     head = f"{'size':<11}{'output':<34}{'rastergen':>10}{'pyrender':>10}{'speed-up':>10}"
     print(head)
     print("-" * len(head))
@@ -140,10 +159,14 @@ def main() -> None:
             a, b = rg[f"{w}x{h} {key}"], pr[f"{w}x{h} {key}"]
             print(f"{f'{w}x{h}':<11}{label:<34}{a:>10.1f}{b:>10.1f}{b / a:>9.1f}x")
     full360 = rg["640x360 full"]
-    print(f"\n640x360 full output: {1000 / full360:.1f} frames/s; targets: 1080p full <= 150 ms, "
-          "640x360 >= 25 frames/s, >= 5x pyrender")
-    print("pyrender 'full' = RGB + depth + its segmentation pass; rastergen 'full' = RGB, "
-          "component class, paper component, instance, damage state, damage, depth, normals")
+    print(
+        f"\n640x360 full output: {1000 / full360:.1f} frames/s; targets: 1080p full <= 150 ms, "
+        "640x360 >= 25 frames/s, >= 5x pyrender"
+    )
+    print(
+        "pyrender 'full' = RGB + depth + its segmentation pass; rastergen 'full' = RGB, "
+        "component class, paper component, instance, damage state, damage, depth, normals"
+    )
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import numpy as np
 from rastergen.cameras import Camera, look_at
 from rastergen.labels import COMPONENT_CLASS, paper_component_id
 from rastergen.labels import ComponentClass as C
-from rastergen.render.context import create_context
+from rastergen.render.context import create_context, pin_large_allocations_to_mmap
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
 from rastergen.render.shaders import load_program
@@ -246,6 +246,7 @@ class RasterRenderer:
     def __init__(self, msaa: int = 1, shadow_map_size: int = 2048, anisotropy: float = 8.0):
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
+        pin_large_allocations_to_mmap()  # flat memory over long render loops
         self.ctx = create_context()
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
@@ -263,6 +264,12 @@ class RasterRenderer:
     def close(self) -> None:
         if self.ctx is None:
             return
+        with self.ctx:
+            self._release_all()
+        self.ctx.release()
+        self.ctx = None
+
+    def _release_all(self) -> None:
         for obj in (self._scene, self._targets):
             if obj is not None:
                 obj.release()
@@ -273,8 +280,6 @@ class RasterRenderer:
         self._sky_vbo.release()
         for p in (*self.progs.values(), *self._pbr.values()):
             p.release()
-        self.ctx.release()
-        self.ctx = None
 
     def __enter__(self) -> RasterRenderer:
         return self
@@ -287,6 +292,10 @@ class RasterRenderer:
         if self.ctx is None:
             raise RenderError("this renderer has been closed")
         passes = check_passes(passes, self.supported_passes)
+        with self.ctx:  # current for this call, whatever other contexts the process has
+            return self._render(scene, camera, passes)
+
+    def _render(self, scene: Scene, camera: Camera, passes: tuple[str, ...]) -> Frame:
         gpu = self._upload(scene)
         warp = self._warp(camera) if camera.distorted else None
         cam = warp.render_camera if warp else camera

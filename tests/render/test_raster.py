@@ -405,3 +405,31 @@ def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
     inner[:, :2] = inner[:, -2:] = False
     diff = chk["rgb"][inner].astype(float) - grey["rgb"][inner]
     assert np.abs(diff.mean(axis=0)).max() <= 4 and diff.std(axis=0).max() <= 3
+
+
+def test_msaa_smooths_rgb_and_leaves_labels_exact(scene, small_building, renderer):
+    from rastergen.render.raster import RasterRenderer
+
+    cam = corner_camera(small_building)
+    plain = renderer.render(scene, cam)
+    with RasterRenderer(msaa=4) as r4:
+        ms = r4.render(scene, cam)
+    for name in ("instance", "component_class", "depth", "damage"):
+        assert np.array_equal(ms[name], plain[name]), name
+    diff = np.abs(ms["rgb"].astype(int) - plain["rgb"]).max(-1)
+    edges = _boundary(plain["instance"])
+    assert diff[~edges].mean() < 1.0  # interiors as before
+    assert diff[edges].mean() > diff[~edges].mean() + 2  # edges anti-aliased
+
+
+def test_two_renderers_in_one_process_do_not_disturb_each_other(scene, small_building, renderer):
+    from rastergen.render.raster import RasterRenderer
+
+    cam = corner_camera(small_building)
+    before = renderer.render(scene, cam, ["rgb", "instance"])
+    other = RasterRenderer()
+    other.render(scene, corner_camera(small_building, 32, 24), ["instance"])
+    other.close()  # leaves no context current
+    after = renderer.render(scene, cam, ["rgb", "instance"])
+    assert np.array_equal(before["instance"], after["instance"])
+    assert np.array_equal(before["rgb"], after["rgb"])

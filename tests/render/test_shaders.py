@@ -62,3 +62,11 @@ def test_include_cycles_and_missing_files(ctx, tmp_path):
     (tmp_path / "c.glsl").write_text('#version 330 core\n#include "nope.glsl"\n')
     with pytest.raises(ShaderError, match=r"nope\.glsl \(included from c\.glsl\)"):
         load_program(ctx, "c.glsl", root=tmp_path)
+
+
+@pytest.mark.parametrize(
+    "defines",
+    [(), ("BASE_MAP", "NORMAL_MAP", "MR_MAP", "GLOSSY", "SHADOW"), ("GLOSSY",), ("SHADOW",)],
+)
+def test_every_pbr_variant_compiles(ctx, defines):
+    load_program(ctx, "pbr.glsl", defines=defines).release()
