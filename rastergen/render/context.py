@@ -13,27 +13,31 @@ from rastergen.errors import EnvironmentProblem
 DEBIAN_PACKAGES = ("libegl1", "libgl1-mesa-dri", "libgbm1")
 
 
-_M_MMAP_THRESHOLD = -3  # glibc mallopt parameter
-_MMAP_THRESHOLD = 128 * 1024
+class HeapTrimmer:
+    """Return freed heap memory to the system every ``every`` calls (glibc only).
 
-
-def pin_large_allocations_to_mmap() -> bool:
-    """Keep glibc from moving large buffers (frame read-backs) onto the heap.
-
-    glibc raises its mmap threshold each time a large mmapped block is freed, so after
-    a few hundred frames the read-back buffers come from the heap instead, where
-    fragmentation holds on to freed memory: resident memory of a long render loop then
-    steps up by several percent (measured with ``tools/soak_render.py``: +7 % over 2,000
-    frames) although nothing leaks. Pinning the threshold returns every large buffer
-    to the system when it is freed. A no-op where the C library is not glibc.
+    Frame read-backs are large, short-lived buffers. glibc raises its mmap threshold
+    each time a large mmapped block is freed, so after a few hundred frames they come
+    from the heap, where fragmentation holds on to freed memory: the resident memory of
+    a long render loop then steps up by several percent (``tools/soak_render.py``: +7 %
+    over 2,000 frames) although nothing leaks. ``malloc_trim`` every few dozen frames
+    gives it back while keeping the heap's speed (pinning the mmap threshold instead
+    cost about 25 ms per 1080p frame in page faults). A no-op without glibc.
     """
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        return bool(libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD))
-    except (OSError, AttributeError):
-        return False
+
+    def __init__(self, every: int = 32) -> None:
+        self.every, self.count, self._trim = every, 0, None
+        if sys.platform.startswith("linux"):
+            try:
+                libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+                self._trim = libc.malloc_trim
+            except (OSError, AttributeError):
+                self._trim = None
+
+    def tick(self) -> None:
+        self.count += 1
+        if self._trim is not None and self.count % self.every == 0:
+            self._trim(0)
 
 
 def create_context() -> moderngl.Context:

@@ -25,7 +25,7 @@ import numpy as np
 from rastergen.cameras import Camera, look_at
 from rastergen.labels import COMPONENT_CLASS, paper_component_id
 from rastergen.labels import ComponentClass as C
-from rastergen.render.context import create_context, pin_large_allocations_to_mmap
+from rastergen.render.context import HeapTrimmer, create_context
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
 from rastergen.render.shaders import load_program
@@ -246,8 +246,8 @@ class RasterRenderer:
     def __init__(self, msaa: int = 1, shadow_map_size: int = 2048, anisotropy: float = 8.0):
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
-        pin_large_allocations_to_mmap()  # flat memory over long render loops
         self.ctx = create_context()
+        self._trimmer = HeapTrimmer()  # flat resident memory over long render loops
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
         self.shadow_map_size = shadow_map_size
@@ -292,6 +292,7 @@ class RasterRenderer:
         if self.ctx is None:
             raise RenderError("this renderer has been closed")
         passes = check_passes(passes, self.supported_passes)
+        self._trimmer.tick()
         with self.ctx:  # current for this call, whatever other contexts the process has
             return self._render(scene, camera, passes)
 
