@@ -8,28 +8,32 @@ from __future__ import annotations
 
 import numpy as np
 
-from rastergen.cameras import Camera, look_at
+from rastergen.cameras import Camera
+from rastergen.cameras.from_spec import camera_from_options
 from rastergen.geometry import Building
 from rastergen.labels import COMPONENT_CLASS
 from rastergen.render.context import create_context
 from rastergen.render.shaders import load_program
+from rastergen.spec.render import RenderOptions
 
 _GROUND_RGB = (0.55, 0.56, 0.52)
 _SKY_RGB = (0.78, 0.86, 0.95)
 
 
 def preview_camera(building: Building, width: int, height: int) -> Camera:
-    """A camera south-east of the building, 25 degrees up, framing its bounding sphere."""
-    lo, hi = building.bounds()
-    centre = (lo + hi) / 2
-    radius = float(np.linalg.norm(hi - lo) / 2)
-    hfov = 50.0
-    vfov = 2 * np.degrees(np.arctan(np.tan(np.radians(hfov) / 2) * height / width))
-    dist = radius / np.sin(np.radians(min(hfov, vfov)) / 2) * 1.02
-    az, el = np.radians(-55.0), np.radians(25.0)
-    direction = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-    R, t = look_at(centre + dist * direction, centre)
-    return Camera.from_fov(width, height, hfov, R, t, near=dist * 0.05, far=dist * 4)
+    """A pinhole camera south-east of the building, 25 degrees up, framing it."""
+    opts = RenderOptions.model_validate(
+        {
+            "width": width,
+            "height": height,
+            "camera": {
+                "sensor": None,
+                "hfov_deg": 50.0,
+                "orbit": {"azimuth_deg": -55.0, "elevation_deg": 25.0},
+            },
+        }
+    )
+    return camera_from_options(opts, building.bounds())
 
 
 def _vertex_data(building: Building) -> np.ndarray:

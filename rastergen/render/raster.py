@@ -86,7 +86,7 @@ class _GpuScene:
         self.textures: list[moderngl.Texture] = []
         self._mat_tex: dict[int, dict[str, moderngl.Texture]] = {}
         self.groups: list[_Group] = []
-        verts, idx, base = [], [], 0
+        verts, idx, base, first = [], [], 0, 0
         mat_index: dict[int, int] = {}
         order = sorted(
             range(len(scene.meshes)),
@@ -109,10 +109,9 @@ class _GpuScene:
             block[:, 12:15] = ids.view(np.float32)
             verts.append(block)
             damage = self._damage_texture(m.damage_map) if m.damage_map is not None else None
-            first = sum(len(x) for x in idx)
             idx.append((m.faces.astype(np.uint32) + base).ravel())
             self._add_group(first, m.faces.size, mat_index[key], damage, m.casts_shadow)
-            base += n
+            base, first = base + n, first + m.faces.size
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
         self.sh = sh_irradiance(scene.sky, scene.sun).astype(np.float32)
