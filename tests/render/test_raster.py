@@ -14,7 +14,7 @@ from rastergen.cameras import Camera, CameraError, camera_from_sensor, look_at
 from rastergen.geometry.mesh import MeshBuilder
 from rastergen.labels import COMPONENT, ComponentClass
 from rastergen.render.frame import PASSES, RenderError
-from rastergen.scene import Material, Scene, SceneMesh, scene_from_building
+from rastergen.scene import Material, Scene, SceneMesh, Sun, scene_from_building
 
 pytestmark = pytest.mark.gl
 GOLDEN = Path(__file__).parent / "golden"
@@ -433,3 +433,45 @@ def test_two_renderers_in_one_process_do_not_disturb_each_other(scene, small_bui
     after = renderer.render(scene, cam, ["rgb", "instance"])
     assert np.array_equal(before["instance"], after["instance"])
     assert np.array_equal(before["rgb"], after["rgb"])
+
+
+def test_normal_maps_follow_the_tangent_frame(renderer):
+    R, t = look_at((0.0, -6.0, 1.5), (0.0, 0.0, 1.5))
+    cam = Camera.from_fov(W, H, 30.0, R, t, near=0.5, far=100.0)
+    sun_east = Sun((0.8, -0.3, 0.5))
+
+    def render(normal_map):
+        mat = Material("n", (0.5, 0.5, 0.5, 1.0), 0.9, normal_map=normal_map)
+        scene = Scene((_textured_wall(mat),), sun=sun_east)
+        return renderer.render(scene, cam, ["rgb", "instance"])
+
+    flat = np.full((32, 32, 3), (128, 128, 255), np.uint8)  # (0, 0, 1) in tangent space
+    tilt = np.full((32, 32, 3), (218, 128, 218), np.uint8)  # leaning towards +u (east here)
+    plain = renderer.render(
+        Scene((_textured_wall(Material("p", (0.5, 0.5, 0.5, 1.0), 0.9)),), sun=sun_east),
+        cam,
+        ["rgb", "instance"],
+    )
+    on = plain["instance"] == 1
+    a, b = render(flat), render(tilt)
+    assert np.abs(a["rgb"][on].astype(int) - plain["rgb"][on]).max() <= 2
+    # the wall's front face has u = +x: tilting its normals east turns it towards the sun
+    assert b["rgb"][on].astype(float).mean() > a["rgb"][on].astype(float).mean() + 15
+
+
+def test_the_building_casts_its_shadow_where_ray_casting_puts_it(renderer, scene, small_building):
+    cam = corner_camera(small_building, 128, 96, offset=(26.0, 22.0, 16.0))  # the shadow side
+    frame = renderer.render(scene, cam, ["rgb", "depth", "instance", "component_class"])
+    origin, dirs = cam.rays()
+    ground = (frame["instance"] == 0) & (frame["depth"] > 0)
+    d_cam = dirs @ cam.R.T
+    points = origin + dirs * (frame["depth"] / d_cam[..., 2])[..., None]
+    mesh, _ = scene_trimesh(Scene(tuple(m for m in scene.meshes if m.casts_shadow)))
+    sun = scene.sun.unit()
+    pts = points[ground] + sun * 1e-3
+    hit = mesh.ray.intersects_any(pts, np.repeat(sun[None], len(pts), 0))
+    lum = frame["rgb"][ground].astype(float).mean(-1)
+    assert hit.sum() > 30 and (~hit).sum() > 30
+    # away from shadow edges (the map is filtered) shadowed ground is much darker
+    assert np.median(lum[hit]) < 0.6 * np.median(lum[~hit])
+    assert (lum[hit] < np.median(lum[~hit])).mean() > 0.9
