@@ -29,6 +29,7 @@ from rastergen.seeding import Seeds
 from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
 from rastergen.spec.family import BuildingFamily, field_shape
 from rastergen.spec.render import RenderOptions
+from rastergen.spec.structure import GroundMotionSpec
 
 
 class GeometryOptions(SpecModel):
@@ -37,12 +38,17 @@ class GeometryOptions(SpecModel):
     )
 
 
+class StructureOptions(SpecModel):
+    ground_motion: GroundMotionSpec = GroundMotionSpec()
+
+
 class RunConfig(SpecModel):
     seed: int = Field(0, ge=0, le=2**63 - 1, description="root seed of the run")
     building: BuildingSpec | None = None
     family: BuildingFamily | None = None
     geometry: GeometryOptions = GeometryOptions()
     render: RenderOptions = RenderOptions()
+    structure: StructureOptions = StructureOptions()
 
     @model_validator(mode="after")
     def _one_source(self) -> RunConfig:
