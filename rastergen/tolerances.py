@@ -7,8 +7,6 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Tolerances:
-    #: geometric equality in metres (coordinates are built from sums of metre values)
-    length: float = 1e-9
     #: two components may share faces but must not overlap by more than this volume (m^3);
     #: 1 cm^3 is far below anything a renderer or an FE model could notice
     overlap_volume: float = 1e-6

@@ -112,18 +112,6 @@ class Camera:
         d = d_cam @ self.R  # R^T applied to row vectors
         return self.center, d / np.linalg.norm(d, axis=-1, keepdims=True)
 
-    def with_size(self, width: int, height: int) -> Camera:
-        """The same camera at another resolution (intrinsics scaled, same field of view)."""
-        sx, sy = width / self.width, height / self.height
-        K = self.K.copy()
-        K[0, 0] *= sx
-        K[1, 1] *= sy
-        K[0, 2] = (K[0, 2] + 0.5) * sx - 0.5
-        K[1, 2] = (K[1, 2] + 0.5) * sy - 0.5
-        return Camera(
-            K, width, height, self.R, self.t, self.near, self.far, self.distortion, self.name
-        )
-
     def to_json(self) -> dict:
         return {
             "name": self.name,

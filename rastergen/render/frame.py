@@ -26,18 +26,7 @@ import numpy as np
 from rastergen.cameras import Camera
 from rastergen.errors import RastergenError
 from rastergen.scene import Scene
-
-PASSES: tuple[str, ...] = (
-    "rgb",
-    "depth",
-    "normals",
-    "component_class",
-    "component",
-    "instance",
-    "damage_state",
-    "damage",
-)
-LABEL_PASSES = frozenset(PASSES) - {"rgb", "depth", "normals"}
+from rastergen.spec.render import PASSES
 
 
 class RenderError(RastergenError):

@@ -9,7 +9,8 @@ from pydantic import Field, model_validator
 from rastergen.spec.building import FieldProblem, SpecModel
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-PassName = Literal[
+#: every pass a backend can be asked for (documented in ``rastergen.render.frame``)
+PASSES: tuple[str, ...] = (
     "rgb",
     "depth",
     "normals",
@@ -18,7 +19,8 @@ PassName = Literal[
     "instance",
     "damage_state",
     "damage",
-]
+)
+PassName = Literal[PASSES]
 
 
 class LookAt(SpecModel):
@@ -73,19 +75,7 @@ class RenderOptions(SpecModel):
     width: int = Field(640, ge=1, le=16384)
     height: int = Field(360, ge=1, le=16384)
     camera: CameraSpec = CameraSpec()
-    passes: list[PassName] = Field(
-        [
-            "rgb",
-            "depth",
-            "normals",
-            "component_class",
-            "component",
-            "instance",
-            "damage_state",
-            "damage",
-        ],
-        min_length=1,
-    )
+    passes: list[PassName] = Field(list(PASSES), min_length=1)
     msaa: Literal[1, 2, 4, 8] = 1
     sun: SunSpec = SunSpec()
     overcast: bool = False

@@ -26,9 +26,6 @@ if TYPE_CHECKING:
     from rastergen.seeding import Seeds
     from rastergen.spec.structure import GroundMotionSpec
 
-G = 9.80665  # m/s^2
-DEFAULT_RECORD = ("farfield", 15)  # Manjil 1990, Abbar: the stand-in for Tabas 1978
-
 
 @dataclass(frozen=True)
 class GroundMotion:
