@@ -310,7 +310,7 @@ class RasterRenderer:
                 f"; near {camera.near}, far {camera.far})"
             )
         if "rgb" in passes:
-            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets, reuse_depth=True)
+            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets)
         if warp is not None:
             arrays = {k: warp.apply(v, nearest=(k != "rgb")) for k, v in arrays.items()}
         return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
@@ -415,9 +415,7 @@ class RasterRenderer:
         self._shadow = (key, tex, fbo, light)
         return tex, light
 
-    def _rgb_pass(
-        self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets, reuse_depth: bool
-    ) -> np.ndarray:
+    def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
         ctx = self.ctx
         shadow_tex, light = self._shadow_map(gpu, scene)
         fbo = tg.rgb_fbo
@@ -425,8 +423,7 @@ class RasterRenderer:
         fbo.viewport = (0, 0, *tg.size)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.front_face = "cw"  # window space mirrors the image (Camera.gl_projection)
-        shared = reuse_depth and self.msaa == 1
-        if shared:  # depth from the label pass: shade each pixel once
+        if self.msaa == 1:  # depth from the label pass (always run first): shade each pixel once
             fbo.depth_mask = False  # clear() then leaves the depth buffer as it is
             fbo.clear(0.0, 0.0, 0.0, 1.0)
             ctx.depth_func = "<="
