@@ -11,7 +11,8 @@ VENV="${RASTERGEN_VENV:-$ROOT/.venv}"
 EXTRAS="${RASTERGEN_EXTRAS:-}"
 
 # Debian packages: Python with venv, and Mesa's EGL for headless OpenGL (llvmpipe).
-SYSTEM_PACKAGES=(python3 python3-venv libegl1 libgl1-mesa-dri libgbm1)
+# and BLAS/LAPACK for OpenSeesPy (without them rastergen loads the wheel's own BLAS).
+SYSTEM_PACKAGES=(python3 python3-venv libegl1 libgl1-mesa-dri libgbm1 libblas3 liblapack3)
 
 log() { printf '[rastergen setup] %s\n' "$*" >&2; }
 
