@@ -18,6 +18,8 @@ infill struts, gravity and time-history analysis build on the same geometry.
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Literal
 
@@ -103,7 +105,18 @@ class ElasticResult:
 
 
 def analyse_elastic(model: FrameModel, n_modes: int = 3) -> ElasticResult:
-    """Modal periods and shapes, and story stiffness under a uniform lateral push."""
+    """Modal periods and shapes, and story stiffness under a uniform lateral push.
+
+    OpenSees keeps global state (and some materials keep static storage across
+    ``wipe``), so every analysis runs in a fresh worker process; the caller's process
+    never loads OpenSees.
+    """
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        return pool.submit(_analyse_elastic, model, n_modes).result()
+
+
+def _analyse_elastic(model: FrameModel, n_modes: int) -> ElasticResult:
     ops = load_opensees()
     stories = len(model.levels) - 1
     n_modes = min(n_modes, stories)
