@@ -125,7 +125,7 @@ def _analyse_elastic(model: FrameModel, n_modes: int) -> ElasticResult:
     periods = 2 * np.pi / np.sqrt(np.asarray(eig, float))
     shapes = np.array(
         [
-            [ops.nodeEigenvector(_tag(0, s), m + 1, 1) for s in range(1, stories + 1)]
+            [ops.nodeEigenvector(node_tag(0, s), m + 1, 1) for s in range(1, stories + 1)]
             for m in range(n_modes)
         ]
     )
@@ -135,7 +135,7 @@ def _analyse_elastic(model: FrameModel, n_modes: int) -> ElasticResult:
     return ElasticResult(periods, shapes, stiffness)
 
 
-def _tag(i: int, s: int) -> int:
+def node_tag(i: int, s: int) -> int:
     return 1000 * (s + 1) + i + 1
 
 
@@ -145,9 +145,9 @@ def _build(ops, m: FrameModel) -> None:
     n_lines, stories = len(m.lines), len(m.levels) - 1
     for s, z in enumerate(m.levels):
         for i, x in enumerate(m.lines):
-            ops.node(_tag(i, s), float(x), float(z))
+            ops.node(node_tag(i, s), float(x), float(z))
             if s == 0:
-                ops.fix(_tag(i, s), 1, 1, 1)
+                ops.fix(node_tag(i, s), 1, 1, 1)
     ops.geomTransf("Linear", 1)
     e = 1
     k = m.n_frames
@@ -156,8 +156,8 @@ def _build(ops, m: FrameModel) -> None:
             ops.element(
                 "elasticBeamColumn",
                 e,
-                _tag(i, s - 1),
-                _tag(i, s),
+                node_tag(i, s - 1),
+                node_tag(i, s),
                 m.column_A * k,
                 m.E,
                 m.column_I * k,
@@ -168,8 +168,8 @@ def _build(ops, m: FrameModel) -> None:
             ops.element(
                 "elasticBeamColumn",
                 e,
-                _tag(i, s),
-                _tag(i + 1, s),
+                node_tag(i, s),
+                node_tag(i + 1, s),
                 m.beam_A * k,
                 m.E,
                 m.beam_I * k,
@@ -178,9 +178,9 @@ def _build(ops, m: FrameModel) -> None:
             e += 1
         share = m.floor_mass[s - 1] / n_lines
         for i in range(n_lines):
-            ops.mass(_tag(i, s), share, 1e-9 * share, 1e-9 * share)
+            ops.mass(node_tag(i, s), share, 1e-9 * share, 1e-9 * share)
             if i > 0:  # rigid diaphragm: one horizontal displacement per floor
-                ops.equalDOF(_tag(0, s), _tag(i, s), 1)
+                ops.equalDOF(node_tag(0, s), node_tag(i, s), 1)
 
 
 def _push(ops, m: FrameModel, stories: int) -> np.ndarray:
@@ -188,7 +188,7 @@ def _push(ops, m: FrameModel, stories: int) -> np.ndarray:
     ops.timeSeries("Linear", 1)
     ops.pattern("Plain", 1, 1)
     for s in range(1, stories + 1):
-        ops.load(_tag(0, s), 1.0, 0.0, 0.0)
+        ops.load(node_tag(0, s), 1.0, 0.0, 0.0)
     ops.constraints("Transformation")
     ops.numberer("RCM")
     ops.system("BandGeneral")
@@ -196,6 +196,6 @@ def _push(ops, m: FrameModel, stories: int) -> np.ndarray:
     ops.integrator("LoadControl", 1.0)
     ops.analysis("Static")
     ops.analyze(1)
-    u = np.array([0.0] + [ops.nodeDisp(_tag(0, s), 1) for s in range(1, stories + 1)])
+    u = np.array([0.0] + [ops.nodeDisp(node_tag(0, s), 1) for s in range(1, stories + 1)])
     shear = np.arange(stories, 0, -1, dtype=float)  # unit loads above each story
     return shear / np.diff(u)
