@@ -160,6 +160,40 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """Nonlinear global analysis under the configured ground motion: periods, drifts, plots."""
+    from rastergen.spec import load_config
+    from rastergen.structure.ground_motion import motion_from_spec
+    from rastergen.structure.response import global_response, write_response
+
+    config = load_config(args.config)
+    spec = config.building_spec()
+    motion = motion_from_spec(
+        config.structure.ground_motion,
+        config.building_seeds().child("ground_motion"),
+        base_dir=Path(args.config).parent,
+    )
+    t0 = time.perf_counter()
+    response = global_response(spec, motion)
+    with Staging(Path(args.out)) as stage:
+        write_response(response, stage.dir)
+        written = stage.commit()
+    drifts = {
+        d: ", ".join(f"{100 * v:.3f}" for v in vals) for d, vals in response.peak_drift().items()
+    }
+    _say(
+        f"{spec.name} under {motion.name} at PGA {motion.pga:.3f} g "
+        f"({time.perf_counter() - t0:.1f} s): T1 x {response.x.periods[0]:.3f} s, "
+        f"y {response.y.periods[0]:.3f} s; peak drift % x [{drifts['x']}], y [{drifts['y']}]"
+    )
+    for d in (response.x, response.y):
+        if not d.history.converged:
+            _say(f"  warning: direction {d.direction}: {d.history.message}")
+    for path in written:
+        _say(f"  wrote {path}")
+    return 0
+
+
 def cmd_presets(args: argparse.Namespace) -> int:
     """List the bundled building presets and families."""
     for kind in ("families", "buildings"):
@@ -221,6 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--passes", help="comma-separated passes (default: all)")
     p.add_argument("--msaa", type=int, help="RGB multisampling: 1, 2, 4 or 8")
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("analyze", help=cmd_analyze.__doc__, description=cmd_analyze.__doc__)
+    p.add_argument("config", help="run config YAML; its 'structure' section sets the motion")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)
     p.set_defaults(func=cmd_presets)

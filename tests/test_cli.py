@@ -190,3 +190,43 @@ def test_render_camera_flags_and_bad_requests(tmp_path):
         assert bad.returncode == 2, (flags, bad.stderr)
         assert needle in bad.stderr and "Traceback" not in bad.stderr
         assert not (tmp_path / "b").exists()
+
+
+TINY_ANALYSIS = """
+seed: 4
+building: {stories: 2, story_heights: 3.0, bays_x: 1, bay_widths_x: 4.0, bays_y: 1,
+           bay_widths_y: 4.0}
+structure:
+  ground_motion: {source: stochastic, pga_g: 0.1, stochastic: {duration_s: 5.0}}
+"""
+
+
+def test_analyze_writes_the_response_and_plots(tmp_path):
+    cfg = tmp_path / "a.yaml"
+    cfg.write_text(TINY_ANALYSIS)
+    out = run("analyze", str(cfg), "--out", str(tmp_path / "r"))
+    assert out.returncode == 0, out.stderr
+    resp = json.loads((tmp_path / "r" / "response.json").read_text())
+    for d in ("x", "y"):
+        r = resp["directions"][d]
+        assert len(r["peak_interstory_drift_ratio"]) == 2 and r["converged"]
+        assert 0 < r["periods_s"][0] < r["bare_frame_periods_s"][0]  # infill stiffens
+    assert resp["ground_motion"]["pga_g"] == pytest.approx(0.1)
+    for name in ("ground_motion.png", "drift_and_modes.png", "response.npz"):
+        assert (tmp_path / "r" / name).stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("motion", "needle"),
+    [
+        ("{pga_g: 0}", "structure.ground_motion.pga_g"),
+        ("{source: file, file: missing.AT2}", "missing.AT2"),
+        ("{source: record, record: 999}", "record: 999"),
+    ],
+)
+def test_analyze_bad_motion_exits_2(tmp_path, motion, needle):
+    cfg = tmp_path / "a.yaml"
+    cfg.write_text(f"building: {{stories: 2}}\nstructure: {{ground_motion: {motion}}}\n")
+    out = run("analyze", str(cfg), "--out", str(tmp_path / "r"))
+    assert out.returncode == 2 and needle in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "r").exists()
