@@ -1,0 +1,95 @@
+"""Local panel analysis (coarse meshes; the production mesh size is a parameter)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rastergen.spec import BuildingSpec
+from rastergen.structure.panel import analyse_panel, panel_spec
+
+SOLID = BuildingSpec.model_validate(
+    {
+        "stories": 1,
+        "story_heights": 3.0,
+        "bays_x": 1,
+        "bay_widths_x": 4.0,
+        "bays_y": 1,
+        "bay_widths_y": 4.0,
+        "openings": {f: {"typical": {"kind": "none"}} for f in ("south", "east", "north", "west")},
+    }
+)
+WINDOW = SOLID.model_copy(update={"openings": BuildingSpec().openings})
+GRID = (80, 60)
+
+
+def _coarse(spec):
+    return replace(panel_spec(spec, "south", 1, 0, mesh_m=0.25), step_m=1.5e-3)
+
+
+@pytest.fixture(scope="module")
+def solid():
+    return analyse_panel(_coarse(SOLID), GRID)
+
+
+@pytest.fixture(scope="module")
+def window():
+    return analyse_panel(_coarse(WINDOW), GRID)
+
+
+def test_fields_are_bounded_and_grow_with_drift(solid, window):
+    for r in (solid, window):
+        assert r.converged, r.message
+        assert r.drifts == (0.00125, 0.0025, 0.0082, 0.015)
+        for f in (r.tension_damage, r.compression_damage):
+            assert f.shape == (4, GRID[1], GRID[0]) and f.dtype == np.float32
+            assert f.min() >= 0 and f.max() <= 1
+            assert (np.diff(f, axis=0) >= -1e-3).all()  # damage never heals in a push
+        assert (np.diff(r.plastic_strain, axis=0) >= -1e-6).all()
+        assert r.compression_damage[-1].max() > r.compression_damage[0].max()
+
+
+def _corners(shape, frac=0.25):
+    ny, nx = shape
+    m = np.zeros(shape, bool)
+    h, w = int(ny * frac), int(nx * frac)
+    m[:h, :w] = True  # top-left (row 0 is the top): the loaded corner of a push to +a
+    m[-h:, -w:] = True  # bottom-right: the toe of the compression diagonal
+    return m
+
+
+def test_crushing_concentrates_at_the_loaded_diagonal_corners(solid):
+    d = solid.compression_damage[2]  # at 0.82 % drift
+    corners = _corners(d.shape)
+    assert d[corners].mean() > 1.5 * d[~corners].mean()
+
+
+def test_damage_concentrates_at_the_opening_corners(window):
+    p = _coarse(WINDOW)
+    a0, b0, a1, b1 = p.opening
+    ny, nx = GRID[1], GRID[0]
+    a = (np.arange(nx) + 0.5) / nx * p.width
+    b = p.height - (np.arange(ny) + 0.5) / ny * p.height
+    near = np.zeros((ny, nx), bool)
+    for ca in (a0, a1):
+        for cb in (b0, b1):
+            near |= (np.abs(b[:, None] - cb) < 0.25) & (np.abs(a[None, :] - ca) < 0.25)
+    hole = (b[:, None] > b0) & (b[:, None] < b1) & (a[None, :] > a0) & (a[None, :] < a1)
+    # at the first damage-state drift (0.125 %): tension damage saturates in every cracked
+    # element, so where the cracks open widest is the tensile plastic strain (the field the
+    # crack masks follow); crushing starts at the corners too
+    e, d = window.plastic_strain[0], window.compression_damage[0]
+    rest = ~near & ~hole
+    assert e[near & ~hole].mean() > 1.2 * e[rest].mean()
+    assert d[near & ~hole].mean() > 2.0 * d[rest].mean()
+    assert (window.tension_damage[:, hole] == 0).all()  # no material in the opening
+
+
+def test_a_failing_analysis_is_reported_not_raised():
+    hung = analyse_panel(_coarse(SOLID), GRID, timeout_s=0.05)
+    assert not hung.converged and "time limit" in hung.message and hung.drifts == ()
+    # the whole push in one step of 45 mm: the solver gives up, the result says where
+    one_step = analyse_panel(replace(_coarse(SOLID), step_m=0.045), GRID)
+    if not one_step.converged:
+        assert "no convergence" in one_step.message
+        assert len(one_step.drifts) < 4 and one_step.tension_damage.shape[0] == len(one_step.drifts)
