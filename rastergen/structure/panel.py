@@ -88,7 +88,27 @@ class PanelFields:
     message: str = "converged"
     elements: int = 0
     seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
+    # the confining members' end-region fields, same layout (levels, 3 fields, ny, nx) in
+    # the panel frame: "column_left" a in [-c, 0], "column_right" [W, W + c], both over
+    # b in [0, H + d]; "beam" a in [-c, W + c], b in [H, H + d]; fields d+, d-, eps_p
+    members: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def at_drift(self, drift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(d+, d-, eps_p) over the infill at any drift: linear between the analysed
+        levels, from zero below the first, held beyond the last."""
+        levels = np.asarray(self.drifts)
+        if len(levels) == 0:
+            z = np.zeros(self.tension_damage.shape[1:], np.float32)
+            return z, z, z
+        stack = (self.tension_damage, self.compression_damage, self.plastic_strain)
+        if drift <= levels[0]:
+            w = max(drift, 0.0) / levels[0]
+            return tuple((f[0] * w).astype(np.float32) for f in stack)
+        k = int(np.searchsorted(levels, drift)) - 1
+        if k >= len(levels) - 1:
+            return tuple(f[-1] for f in stack)
+        t = (drift - levels[k]) / (levels[k + 1] - levels[k])
+        return tuple(((1 - t) * f[k] + t * f[k + 1]).astype(np.float32) for f in stack)
 
 
 def panel_spec(
@@ -324,8 +344,22 @@ def _run_panel(p: PanelSpec, grid: tuple[int, int]) -> PanelFields:
             fields.append(_element_fields(ops, n_quads))
             reached.append(targets[k])
             k += 1
-    maps = [_resample(f, cells, xa, xb, W, H, grid) for f in fields]
+    maps = [_resample(f, cells, xa, xb, (0.0, W, 0.0, H), grid) for f in fields]
     ny, nx = grid[1], grid[0]
+    pitch = W / nx  # members sampled at the infill grid's spacing
+    regions = {
+        "column_left": (-c, 0.0, 0.0, H + d),
+        "column_right": (W, W + c, 0.0, H + d),
+        "beam": (-c, W + c, H, H + d),
+    }
+    members = {}
+    for name, (a0, a1, b0, b1) in regions.items():
+        g = (max(2, round((a1 - a0) / pitch)), max(2, round((b1 - b0) / pitch)))
+        members[name] = (
+            np.stack([np.stack(_resample(f, cells, xa, xb, (a0, a1, b0, b1), g)) for f in fields])
+            if fields
+            else np.zeros((0, 3, g[1], g[0]), np.float32)
+        )
 
     def stack(q):
         return np.stack([m[q] for m in maps]) if maps else np.zeros((0, ny, nx), np.float32)
@@ -340,6 +374,7 @@ def _run_panel(p: PanelSpec, grid: tuple[int, int]) -> PanelFields:
         message,
         n_quads,
         time.perf_counter() - t0,
+        members=members,
     )
 
 
@@ -371,11 +406,13 @@ def _element_fields(ops, n: int) -> np.ndarray:
     return out
 
 
-def _resample(f: np.ndarray, cells, xa, xb, W, H, grid) -> tuple[np.ndarray, ...]:
-    """Element values onto a (ny, nx) grid of the clear infill, row 0 at the top (b = H)."""
+def _resample(f: np.ndarray, cells, xa, xb, rect, grid) -> tuple[np.ndarray, ...]:
+    """Element values onto a (ny, nx) grid of ``rect`` = (a0, a1, b0, b1) in the panel
+    frame, row 0 at the top (b = b1), sampled at cell centres; openings give 0."""
     nx, ny = grid
-    a = (np.arange(nx) + 0.5) / nx * W
-    b = H - (np.arange(ny) + 0.5) / ny * H
+    a0, a1, b0, b1 = rect
+    a = a0 + (np.arange(nx) + 0.5) / nx * (a1 - a0)
+    b = b1 - (np.arange(ny) + 0.5) / ny * (b1 - b0)
     i = np.clip(np.searchsorted(xa, a) - 1, 0, len(xa) - 2)
     j = np.clip(np.searchsorted(xb, b) - 1, 0, len(xb) - 2)
     tags = cells[j[:, None], i[None, :]]

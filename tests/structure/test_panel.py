@@ -93,3 +93,44 @@ def test_a_failing_analysis_is_reported_not_raised():
     if not one_step.converged:
         assert "no convergence" in one_step.message
         assert len(one_step.drifts) < 4 and one_step.tension_damage.shape[0] == len(one_step.drifts)
+
+
+def test_fields_between_drift_levels_are_interpolated(solid):
+    d = solid.drifts
+    mid = solid.at_drift((d[1] + d[2]) / 2)[1]
+    np.testing.assert_allclose(
+        mid, (solid.compression_damage[1] + solid.compression_damage[2]) / 2, atol=1e-6
+    )
+    assert np.array_equal(solid.at_drift(0.05)[0], solid.tension_damage[-1])
+    np.testing.assert_allclose(solid.at_drift(d[0] / 2)[2], solid.plastic_strain[0] / 2)
+    assert not solid.at_drift(0.0)[0].any()
+
+
+def test_member_end_regions_are_sampled_too(solid):
+    left = solid.members["column_left"]
+    assert left.shape[:2] == (4, 3) and left.shape[2] > left.shape[3]  # tall and narrow
+    assert solid.members["beam"].shape[3] > solid.members["beam"].shape[2]
+    assert left[-1, 1].max() > 0  # the column crushes at its ends by 1.5 % drift
+
+
+def test_the_cache_returns_the_same_fields_and_misses_on_any_change(tmp_path, solid):
+    from rastergen.structure.cache import cached_panel
+
+    p = _coarse(SOLID)
+    first, hit1 = cached_panel(p, GRID, tmp_path)
+    again, hit2 = cached_panel(p, GRID, tmp_path)
+    assert (hit1, hit2) == (False, True)
+    for name in ("tension_damage", "compression_damage", "plastic_strain"):
+        assert np.array_equal(getattr(first, name), getattr(again, name))
+        assert np.array_equal(getattr(first, name), getattr(solid, name))  # = a fresh run
+    assert np.array_equal(first.members["beam"], again.members["beam"])
+    for change in (
+        {"fc": p.fc * 1.1},
+        {"mesh_m": 0.3},
+        {"drifts": (0.0025, 0.015)},
+        {"opening": (1.0, 1.0, 2.0, 2.0)},
+    ):
+        _, hit = cached_panel(replace(p, **change), GRID, tmp_path)
+        assert not hit, change
+    _, hit = cached_panel(p, (40, 30), tmp_path)  # another output grid
+    assert not hit
