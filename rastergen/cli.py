@@ -161,8 +161,10 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    """Nonlinear global analysis under the configured ground motion: periods, drifts, plots."""
+    """Structural analysis: global time history (periods, drifts) and the local wall
+    panels' damage fields at the damage-state drifts, with plots."""
     from rastergen.spec import load_config
+    from rastergen.structure.components import analyse_walls, write_wall_types
     from rastergen.structure.ground_motion import motion_from_spec
     from rastergen.structure.response import global_response, write_response
 
@@ -175,8 +177,12 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     )
     t0 = time.perf_counter()
     response = global_response(spec, motion)
+    local = config.structure.local
+    walls = analyse_walls(spec, local) if local.enabled and not args.no_local else []
     with Staging(Path(args.out)) as stage:
         write_response(response, stage.dir)
+        if walls:
+            write_wall_types(walls, stage.dir)
         written = stage.commit()
     drifts = {
         d: ", ".join(f"{100 * v:.3f}" for v in vals) for d, vals in response.peak_drift().items()
@@ -189,6 +195,15 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     for d in (response.x, response.y):
         if not d.history.converged:
             _say(f"  warning: direction {d.direction}: {d.history.message}")
+    if walls:
+        hits = sum(w.cached for w in walls)
+        _say(
+            f"  {sum(len(w.walls) for w in walls)} walls in {len(walls)} types "
+            f"({hits} from the cache)"
+        )
+    for w in walls:
+        if not w.fields.converged:
+            _say(f"  warning: wall type {w.key[:8]} ({w.walls[0]}): {w.fields.message}")
     for path in written:
         _say(f"  wrote {path}")
     return 0
@@ -259,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("analyze", help=cmd_analyze.__doc__, description=cmd_analyze.__doc__)
     p.add_argument("config", help="run config YAML; its 'structure' section sets the motion")
     p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.add_argument("--no-local", action="store_true", help="global analysis only")
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)

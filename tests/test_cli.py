@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 import trimesh
 
@@ -198,14 +199,24 @@ building: {stories: 2, story_heights: 3.0, bays_x: 1, bay_widths_x: 4.0, bays_y:
            bay_widths_y: 4.0}
 structure:
   ground_motion: {source: stochastic, pga_g: 0.1, stochastic: {duration_s: 5.0}}
+  local: {mesh_m: 0.3, step_mm: 2.0, grid: 32, cache_dir: CACHE}
 """
 
 
 def test_analyze_writes_the_response_and_plots(tmp_path):
     cfg = tmp_path / "a.yaml"
-    cfg.write_text(TINY_ANALYSIS)
+    cfg.write_text(TINY_ANALYSIS.replace("CACHE", str(tmp_path / "cache")))
     out = run("analyze", str(cfg), "--out", str(tmp_path / "r"))
     assert out.returncode == 0, out.stderr
+    comps = json.loads((tmp_path / "r" / "components.json").read_text())
+    assert len(comps["walls"]) == 2 * 4  # 2 stories x 4 facades x 1 bay
+    for key, t in comps["types"].items():
+        assert t["converged"] and t["drifts"] == [0.00125, 0.0025, 0.0082, 0.015]
+        assert (tmp_path / "r" / "fields" / f"{key}.png").is_file()
+        fields = np.load(tmp_path / "r" / "fields" / f"{key}.npz")
+        assert fields["compression_damage"].shape[0] == 4
+    again = run("analyze", str(cfg), "--out", str(tmp_path / "r2"))
+    assert again.returncode == 0 and f"({len(comps['types'])} from the cache)" in again.stderr
     resp = json.loads((tmp_path / "r" / "response.json").read_text())
     for d in ("x", "y"):
         r = resp["directions"][d]

@@ -29,7 +29,7 @@ from rastergen.seeding import Seeds
 from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
 from rastergen.spec.family import BuildingFamily, field_shape
 from rastergen.spec.render import RenderOptions
-from rastergen.spec.structure import GroundMotionSpec
+from rastergen.spec.structure import GroundMotionSpec, LocalOptions
 
 
 class GeometryOptions(SpecModel):
@@ -40,6 +40,7 @@ class GeometryOptions(SpecModel):
 
 class StructureOptions(SpecModel):
     ground_motion: GroundMotionSpec = GroundMotionSpec()
+    local: LocalOptions = LocalOptions()
 
 
 class RunConfig(SpecModel):

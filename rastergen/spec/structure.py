@@ -36,3 +36,14 @@ class GroundMotionSpec(SpecModel):
     file: str | None = Field(None, description="PEER NGA .AT2 file, for source: file")
     stochastic: StochasticMotion = StochasticMotion()
     pga_g: float = Field(0.2, gt=0, le=3.0, description="target peak ground acceleration (g)")
+
+
+class LocalOptions(SpecModel):
+    """The local panel analyses (one per distinct wall type, cached on disk)."""
+
+    enabled: bool = True
+    mesh_m: float = Field(0.15, ge=0.025, le=0.5, description="target element size (m)")
+    step_mm: float = Field(0.5, gt=0.01, le=10, description="imposed top displacement per step")
+    grid: int = Field(128, ge=16, le=1024, description="field samples along the panel width")
+    timeout_s: float = Field(600.0, gt=0, le=7200, description="time limit per panel")
+    cache_dir: str | None = Field(None, description="null: ~/.cache/rastergen/panels")
