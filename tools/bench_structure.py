@@ -12,21 +12,27 @@ alone. Not a test.
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 from pathlib import Path
 
 from rastergen.spec import load_config
+from rastergen.spec.structure import LocalOptions
+from rastergen.structure.components import analyse_walls, wall_types
 from rastergen.structure.frame2d import analyse_elastic, frame_model
 from rastergen.structure.ground_motion import fema_p695_record
 from rastergen.structure.response import global_response
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_GLOBAL_S = 15 * 60
+PAPER_LOCAL_STORY_S = 360 * 60  # Table 10: component-level FE, single story
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", nargs="*", default=["corner-1", "narrow-2", "commercial-2"])
+    parser.add_argument("--local", default="corner-1", help="preset for the wall analyses")
+    parser.add_argument("--mesh", type=float, default=LocalOptions().mesh_m)
     args = parser.parse_args()
     motion = fema_p695_record().scaled_to_pga(0.2)
     head = (
@@ -52,6 +58,41 @@ def main() -> None:
     print(
         "\nglobal = nonlinear time history in x and y (in parallel), Manjil-Abbar at 0.2 g; "
         "paper = Table 10, global FE analysis per building"
+    )
+    local_table(args.local, args.mesh)
+
+
+def local_table(name: str, mesh: float) -> None:
+    spec = load_config(ROOT / "configs" / "buildings" / f"{name}.yaml").building_spec()
+    with tempfile.TemporaryDirectory() as cache:
+        opts = LocalOptions(mesh_m=mesh, cache_dir=cache)
+        n_types = len(wall_types(spec, opts))
+        t = time.perf_counter()
+        cold = analyse_walls(spec, opts)
+        t_cold = time.perf_counter() - t
+        t = time.perf_counter()
+        warm = analyse_walls(spec, opts)
+        t_warm = time.perf_counter() - t
+    per_type = sorted(w.fields.seconds for w in cold)
+    elements = sorted(w.fields.elements for w in cold)
+    walls = sum(len(w.walls) for w in cold)
+    print(
+        f"\nwall panels of {name}, mesh {mesh} m ({elements[0]}-{elements[-1]} quads), four "
+        "drift levels each, two at a time:"
+    )
+    print(
+        f"  {walls} walls in {n_types} types; per type median {per_type[len(per_type) // 2]:.1f}"
+        f" s, max {per_type[-1]:.1f} s (target <= 120 s)"
+    )
+    print(
+        f"  whole building cold {t_cold:.0f} s (target <= 900 s), cached {t_warm:.1f} s "
+        f"(target <= 30 s, {sum(w.cached for w in warm)}/{n_types} hits); paper: "
+        f"{PAPER_LOCAL_STORY_S} s per story"
+    )
+    failed = [w for w in cold if not w.fields.converged]
+    print(
+        f"  not converged: {len(failed)}"
+        + "".join(f"\n    {w.walls[0]}: {w.fields.message}" for w in failed)
     )
 
 

@@ -1,6 +1,7 @@
 """The elastic global frame against closed forms (slope-deflection, SDOF period)."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -57,3 +58,16 @@ def test_modes_of_a_four_story_frame():
 
 def test_concrete_modulus_after_aci():
     assert concrete_modulus_pa(41.36) == pytest.approx(30.23e9, rel=1e-3)
+
+
+@pytest.mark.parametrize("direction", ["x", "y"])
+def test_one_2d_frame_per_direction_drifts_like_the_3d_frame(direction):
+    from rastergen.spec import load_config
+    from rastergen.structure.frame3d import story_drifts
+
+    spec = load_config(
+        Path(__file__).parents[2] / "configs/buildings/corner-1.yaml"
+    ).building_spec()
+    d3, d2 = story_drifts(spec, direction)
+    assert (d3 > 0).all()
+    np.testing.assert_allclose(d2, d3, rtol=0.10)  # the issue's condition for 2D frames
