@@ -73,6 +73,24 @@ class PanelSpec:
     step_m: float = 2e-4  # imposed top displacement per step
     masonry: tuple[float, float, float, float] = (5e9, 6e6, 0.3e6, 20.0)  # E, fm, ft, Gf
 
+    def __post_init__(self) -> None:
+        for name in (
+            "width",
+            "height",
+            "column_width",
+            "column_thickness",
+            "beam_depth",
+            "beam_width",
+            "wall_thickness",
+            "cover",
+            "mesh_m",
+            "step_m",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"panel {name}: {getattr(self, name)}; allowed: > 0")
+        if not self.drifts or min(self.drifts) <= 0:
+            raise ValueError(f"panel drifts: {self.drifts}; allowed: positive drift ratios")
+
     @property
     def story_height(self) -> float:
         return self.height + self.beam_depth

@@ -88,11 +88,11 @@ def test_damage_concentrates_at_the_opening_corners(window):
 def test_a_failing_analysis_is_reported_not_raised():
     hung = analyse_panel(_coarse(SOLID), GRID, timeout_s=0.05)
     assert not hung.converged and "time limit" in hung.message and hung.drifts == ()
-    # the whole push in one step of 45 mm: the solver gives up, the result says where
-    one_step = analyse_panel(replace(_coarse(SOLID), step_m=0.045), GRID)
-    if not one_step.converged:
-        assert "no convergence" in one_step.message
-        assert len(one_step.drifts) < 4 and one_step.tension_damage.shape[0] == len(one_step.drifts)
+    # an infill without stiffness: the worker fails building the model; the result is
+    # flagged with the reason and no drift level reached, and nothing is raised here
+    limp = analyse_panel(replace(_coarse(SOLID), masonry=(0.0, 6e6, 0.3e6, 20.0)), GRID)
+    assert not limp.converged and "ZeroDivisionError" in limp.message
+    assert limp.drifts == () and limp.tension_damage.shape == (0, GRID[1], GRID[0])
 
 
 def test_fields_between_drift_levels_are_interpolated(solid):
