@@ -176,7 +176,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         base_dir=Path(args.config).parent,
     )
     t0 = time.perf_counter()
-    response = global_response(spec, motion)
+    response = global_response(spec, motion, config.structure.global_timeout_s)
     local = config.structure.local
     walls = analyse_walls(spec, local) if local.enabled and not args.no_local else []
     with Staging(Path(args.out)) as stage:

@@ -41,6 +41,9 @@ class GeometryOptions(SpecModel):
 class StructureOptions(SpecModel):
     ground_motion: GroundMotionSpec = GroundMotionSpec()
     local: LocalOptions = LocalOptions()
+    global_timeout_s: float = Field(
+        1800.0, gt=0, le=86400, description="time limit of each direction's time history"
+    )
 
 
 class RunConfig(SpecModel):

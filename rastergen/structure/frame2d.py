@@ -18,8 +18,6 @@ infill struts, gravity and time-history analysis build on the same geometry.
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Literal
 
@@ -27,6 +25,7 @@ import numpy as np
 
 from rastergen.spec.building import BuildingSpec
 from rastergen.structure.opensees_env import load_opensees
+from rastergen.structure.worker import in_worker
 
 G = 9.80665  # m/s^2
 MASONRY_UNIT_WEIGHT_KN_M3 = 18.0
@@ -107,13 +106,9 @@ class ElasticResult:
 def analyse_elastic(model: FrameModel, n_modes: int = 3) -> ElasticResult:
     """Modal periods and shapes, and story stiffness under a uniform lateral push.
 
-    OpenSees keeps global state (and some materials keep static storage across
-    ``wipe``), so every analysis runs in a fresh worker process; the caller's process
-    never loads OpenSees.
+    Runs in a fresh worker process (``rastergen.structure.worker``).
     """
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
-        return pool.submit(_analyse_elastic, model, n_modes).result()
+    return in_worker(_analyse_elastic, model, n_modes)
 
 
 def _analyse_elastic(model: FrameModel, n_modes: int) -> ElasticResult:

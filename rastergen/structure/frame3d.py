@@ -11,8 +11,6 @@ the test suite requires them to agree within 10 % (the issue's condition for usi
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from typing import Literal
 
 import numpy as np
@@ -20,6 +18,7 @@ import numpy as np
 from rastergen.spec.building import BuildingSpec
 from rastergen.structure.frame2d import concrete_modulus_pa, floor_masses, frame_model
 from rastergen.structure.opensees_env import load_opensees
+from rastergen.structure.worker import in_worker
 
 
 def _torsion(b: float, h: float) -> float:
@@ -30,9 +29,7 @@ def _torsion(b: float, h: float) -> float:
 def story_drifts(spec: BuildingSpec, direction: Literal["x", "y"]) -> tuple[np.ndarray, ...]:
     """Interstory drift ratios (3D, 2D) under floor forces proportional to floor mass
     times height (an inverted-triangle equivalent static load)."""
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
-        return pool.submit(_both, spec, direction).result()
+    return in_worker(_both, spec, direction)
 
 
 def _forces(spec: BuildingSpec) -> np.ndarray:

@@ -28,8 +28,6 @@ results up to the last converged step.
 
 from __future__ import annotations
 
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Literal
 
@@ -40,6 +38,7 @@ from rastergen.structure.frame2d import FrameModel, G, frame_model, node_tag
 from rastergen.structure.ground_motion import GroundMotion
 from rastergen.structure.opensees_env import load_opensees
 from rastergen.structure.sections import reinforce
+from rastergen.structure.worker import AnalysisTimeout, in_worker
 
 MASONRY_FM_MPA = 6.0
 MASONRY_E_MPA = 5000.0
@@ -129,12 +128,25 @@ def nonlinear_model(
 
 
 def run_time_history(
-    model: NonlinearModel, motion: GroundMotion, max_steps: int | None = None
+    model: NonlinearModel,
+    motion: GroundMotion,
+    max_steps: int | None = None,
+    timeout_s: float | None = 1800.0,
 ) -> TimeHistory:
-    """The time history in a fresh worker process (OpenSees keeps global state)."""
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
-        return pool.submit(_time_history, model, motion, max_steps).result()
+    """The time history in a fresh worker process with a time limit; a run that hits
+    the limit comes back flagged, with no results, instead of raising."""
+    try:
+        return in_worker(_time_history, model, motion, max_steps, timeout_s=timeout_s)
+    except AnalysisTimeout as err:
+        stories = len(model.frame.levels) - 1
+        return TimeHistory(
+            np.zeros(min(3, stories)),
+            np.zeros(0),
+            np.zeros((0, stories)),
+            np.zeros(stories),
+            False,
+            str(err),
+        )
 
 
 # -- in the worker --------------------------------------------------------------------

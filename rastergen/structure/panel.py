@@ -33,9 +33,6 @@ infill (the wall's panel frame).
 from __future__ import annotations
 
 import itertools
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,6 +40,7 @@ import numpy as np
 from rastergen.spec.building import BuildingSpec, Facade
 from rastergen.structure.opensees_env import load_opensees
 from rastergen.structure.sections import reinforce
+from rastergen.structure.worker import AnalysisTimeout, in_worker
 
 DRIFTS = (0.00125, 0.0025, 0.0082, 0.015)
 
@@ -172,21 +170,12 @@ def analyse_panel(
 ) -> PanelFields:
     """Run the panel in a fresh worker process with a time limit; never raises for a
     failed analysis: the result is flagged and holds the drift levels it reached."""
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
-    future = pool.submit(_run_panel, p, grid)
     try:
-        result = future.result(timeout=timeout_s)
-    except FutureTimeout:
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.kill()  # a hung analysis must not hang the job
-        pool.shutdown(wait=False, cancel_futures=True)
-        return _empty(p, grid, f"time limit of {timeout_s:g} s reached")
+        return in_worker(_run_panel, p, grid, timeout_s=timeout_s)
+    except AnalysisTimeout as err:
+        return _empty(p, grid, str(err))
     except Exception as err:  # a crashed worker: report, never propagate
-        pool.shutdown(wait=False, cancel_futures=True)
         return _empty(p, grid, f"{type(err).__name__}: {err}")
-    pool.shutdown(wait=True)
-    return result
 
 
 def _empty(p: PanelSpec, grid, message: str) -> PanelFields:

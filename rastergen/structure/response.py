@@ -1,16 +1,15 @@
 """The global structural response of a building: both directions, as plain data.
 
 ``global_response`` runs the nonlinear time history along x and along y (in two
-worker processes at once, one per core) under the configured ground motion and
-returns periods, mode shapes and interstory drift ratios per story, with their
-histories; ``write_response`` writes them as JSON, NPZ and plots.
+worker processes at once, one per core, each with a time limit) under the configured
+ground motion and returns periods, mode shapes and interstory drift ratios per story,
+with their histories; ``write_response`` writes them as JSON, NPZ and plots.
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 from rastergen.spec.building import BuildingSpec
 from rastergen.structure.frame2d import analyse_elastic
 from rastergen.structure.ground_motion import GroundMotion, response_spectrum
-from rastergen.structure.nonlinear import TimeHistory, _time_history, nonlinear_model
+from rastergen.structure.nonlinear import TimeHistory, nonlinear_model, run_time_history
 
 
 @dataclass(frozen=True)
@@ -65,11 +64,14 @@ class GlobalResponse:
         return out
 
 
-def global_response(spec: BuildingSpec, motion: GroundMotion) -> GlobalResponse:
-    ctx = multiprocessing.get_context("spawn")
+def global_response(
+    spec: BuildingSpec, motion: GroundMotion, timeout_s: float | None = 1800.0
+) -> GlobalResponse:
     models = {d: nonlinear_model(spec, d) for d in ("x", "y")}
-    with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
-        futures = {d: pool.submit(_time_history, m, motion, None) for d, m in models.items()}
+    with ThreadPoolExecutor(max_workers=2) as pool:  # each direction in its own process
+        futures = {
+            d: pool.submit(run_time_history, m, motion, None, timeout_s) for d, m in models.items()
+        }
         histories = {d: f.result() for d, f in futures.items()}
     out = {}
     for d, m in models.items():

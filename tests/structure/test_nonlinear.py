@@ -1,5 +1,7 @@
 """Nonlinear time history of the fibre frame with infill struts (short runs)."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -51,3 +53,17 @@ def test_infill_stiffens_and_drift_scales_with_intensity(quake):
     ratio = bare.peak_drift / half.peak_drift
     assert (ratio > 1.9).all() and (ratio < 3.0).all()
     assert bare.drift.shape == (len(quake.accel_g), 2) and bare.time[-1] == pytest.approx(8.0)
+
+
+def test_a_global_run_past_its_time_limit_is_flagged_not_raised(quake):
+    r = run_time_history(nonlinear_model(SPEC, "x"), quake, timeout_s=0.05)
+    assert not r.converged and "time limit" in r.message and r.drift.shape == (0, 2)
+
+
+def test_workers_propagate_errors_and_time_out():
+    from rastergen.structure.worker import AnalysisTimeout, in_worker
+
+    with pytest.raises(ZeroDivisionError):
+        in_worker(divmod, 1, 0)
+    with pytest.raises(AnalysisTimeout, match="time limit"):
+        in_worker(time.sleep, 5, timeout_s=0.5)
