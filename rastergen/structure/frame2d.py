@@ -115,7 +115,7 @@ def _analyse_elastic(model: FrameModel, n_modes: int) -> ElasticResult:
     ops = load_opensees()
     stories = len(model.levels) - 1
     n_modes = min(n_modes, stories)
-    _build(ops, model)
+    build_elastic_frame(ops, model)
     eig = ops.eigen("-fullGenLapack", n_modes) if stories < 2 else ops.eigen(n_modes)
     periods = 2 * np.pi / np.sqrt(np.asarray(eig, float))
     shapes = np.array(
@@ -134,15 +134,20 @@ def node_tag(i: int, s: int) -> int:
     return 1000 * (s + 1) + i + 1
 
 
-def _build(ops, m: FrameModel) -> None:
+def new_frame_domain(ops, m: FrameModel) -> None:
+    """A fresh 2D domain with the frame's nodes, bases fixed (shared by every model)."""
     ops.wipe()
     ops.model("basic", "-ndm", 2, "-ndf", 3)
-    n_lines, stories = len(m.lines), len(m.levels) - 1
     for s, z in enumerate(m.levels):
         for i, x in enumerate(m.lines):
             ops.node(node_tag(i, s), float(x), float(z))
             if s == 0:
                 ops.fix(node_tag(i, s), 1, 1, 1)
+
+
+def build_elastic_frame(ops, m: FrameModel) -> None:
+    new_frame_domain(ops, m)
+    n_lines, stories = len(m.lines), len(m.levels) - 1
     ops.geomTransf("Linear", 1)
     e = 1
     k = m.n_frames

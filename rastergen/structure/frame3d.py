@@ -154,10 +154,10 @@ def _run_3d(ops, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.n
 
 
 def _run_2d(ops, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.ndarray:
-    from rastergen.structure.frame2d import _build, node_tag
+    from rastergen.structure.frame2d import build_elastic_frame, node_tag
 
     model = frame_model(spec, direction)  # type: ignore[arg-type]
-    _build(ops, model)
+    build_elastic_frame(ops, model)
     ops.timeSeries("Linear", 1)
     ops.pattern("Plain", 1, 1)
     for s, f in enumerate(forces, start=1):

@@ -34,7 +34,7 @@ from typing import Literal
 import numpy as np
 
 from rastergen.spec.building import BuildingSpec
-from rastergen.structure.frame2d import FrameModel, G, frame_model, node_tag
+from rastergen.structure.frame2d import FrameModel, G, frame_model, new_frame_domain, node_tag
 from rastergen.structure.ground_motion import GroundMotion
 from rastergen.structure.opensees_env import load_opensees
 from rastergen.structure.sections import reinforce
@@ -186,14 +186,8 @@ def _fiber_section(
 
 def _build(ops, m: NonlinearModel) -> None:
     f = m.frame
-    ops.wipe()
-    ops.model("basic", "-ndm", 2, "-ndf", 3)
+    new_frame_domain(ops, f)
     n_lines, stories = len(f.lines), len(f.levels) - 1
-    for s, z in enumerate(f.levels):
-        for i, x in enumerate(f.lines):
-            ops.node(node_tag(i, s), float(x), float(z))
-            if s == 0:
-                ops.fix(node_tag(i, s), 1, 1, 1)
     _materials(ops, m)
     _fiber_section(ops, 1, *m.column, m, f.n_frames)
     _fiber_section(ops, 2, *m.beam, m, f.n_frames)
