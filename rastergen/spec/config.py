@@ -27,6 +27,7 @@ from rastergen.errors import ConfigError
 from rastergen.resources import config_path
 from rastergen.seeding import Seeds
 from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
+from rastergen.spec.damage import DamageOptions
 from rastergen.spec.family import BuildingFamily, field_shape
 from rastergen.spec.render import RenderOptions
 from rastergen.spec.structure import GroundMotionSpec, LocalOptions
@@ -53,6 +54,7 @@ class RunConfig(SpecModel):
     geometry: GeometryOptions = GeometryOptions()
     render: RenderOptions = RenderOptions()
     structure: StructureOptions = StructureOptions()
+    damage: DamageOptions = DamageOptions()
 
     @model_validator(mode="after")
     def _one_source(self) -> RunConfig:
