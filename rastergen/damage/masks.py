@@ -1,0 +1,174 @@
+"""Crack and spall masks from a component's FE fields (the paper's Figures 7-9).
+
+All maps are images over the component's panel frame at its texel density
+(``texel_mm`` millimetres per texel), row 0 at the top; the FE fields are resampled
+to that size first.
+
+Stochastic blob (Figure 7; the text gives no equations, this is rastergen's
+reconstruction): a centre drawn with probability proportional to a response field
+(the normalised plastic strain, Eq. 3's f); a radius along the circumference
+``r(t) = R (1 + s c(t) / max|c|)`` where ``c`` is the cumulative integral of a
+periodic function ``a1 sin(w t + p1) + a2 sin(2 w t + p2)`` with random amplitudes
+and phases and ``w`` waves; the integral of a whole number of periods is zero, so
+``r`` closes on itself, and ``s < 1`` keeps it positive: the blob is a closed,
+star-shaped region about its centre.
+
+Cracks (Figure 8): Gaussian blur of the plastic-strain field, Canny edges, dilation
+to the crack width converted from mm to texels, intersection with a blob whose radius
+follows the crack length ratio L; repeated ``Nc`` times. Widths below one texel still
+mark the texel the edge runs through (the label is never lost), and the width map
+keeps the true width in mm.
+
+Spalls (Figure 9): a blob ``S_b`` of radius ``Rs`` (times the panel's smaller side);
+``S_E`` = texels inside it whose compression damage exceeds the blob's mean; the
+spall is ``S_b & S_E``; blobs are added until the spalled share reaches the area
+ratio ``As`` (or a cap on tries).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from rastergen.damage.fragility import DamageParameters
+
+
+@dataclass(frozen=True)
+class Masks:
+    crack: np.ndarray  # (H, W) bool
+    crack_width_mm: np.ndarray  # (H, W) float32, 0 where no crack
+    spall: np.ndarray  # (H, W) bool
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.crack.shape
+
+
+def resample(field: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """An FE field (rows top to bottom) resized to the texture (H, W), bilinear."""
+    return cv2.resize(
+        field.astype(np.float32), (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR
+    )
+
+
+def blob_radius(
+    radius: float,
+    rng: np.random.Generator,
+    waves: int = 5,
+    roughness: float = 0.35,
+    samples: int = 256,
+) -> np.ndarray:
+    """(samples,) radius at angles ``2 pi k / samples`` (see the module docstring)."""
+    t = np.linspace(0, 2 * np.pi, samples, endpoint=False)
+    a1, a2 = rng.uniform(0.5, 1.0), rng.uniform(0.0, 0.5)
+    p1, p2 = rng.uniform(0, 2 * np.pi, 2)
+    f = a1 * np.sin(waves * t + p1) + a2 * np.sin(2 * waves * t + p2)
+    c = np.cumsum(f) * (2 * np.pi / samples)
+    c -= c.mean()
+    return radius * (1 + roughness * c / max(np.abs(c).max(), 1e-12))
+
+
+def blob(
+    shape: tuple[int, int],
+    centre: tuple[float, float],
+    radius: float,
+    rng: np.random.Generator,
+    waves: int = 5,
+    roughness: float = 0.35,
+    samples: int = 256,
+) -> np.ndarray:
+    """(H, W) bool closed star-shaped region about ``centre`` (row, col) in texels."""
+    r = blob_radius(radius, rng, waves, roughness, samples)
+    t = np.linspace(0, 2 * np.pi, samples, endpoint=False)
+    pts = np.stack([centre[1] + r * np.cos(t), centre[0] + r * np.sin(t)], -1)
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillPoly(mask, [np.round(pts * 16).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
+    return mask.astype(bool)
+
+
+def sample_centre(weight: np.ndarray, rng: np.random.Generator) -> tuple[int, int]:
+    """A texel drawn with probability proportional to ``weight`` (Eq. 3's f)."""
+    w = np.clip(weight.astype(np.float64), 0, None).ravel()
+    total = w.sum()
+    p = w / total if total > 0 else None
+    k = int(rng.choice(w.size, p=p))
+    return divmod(k, weight.shape[1])
+
+
+def width_texels(width_mm: float, texel_mm: float) -> int:
+    """Dilation kernel size for a crack ``width_mm`` wide at ``texel_mm`` per texel."""
+    return max(1, round(width_mm / texel_mm))
+
+
+def crack_mask(
+    plastic: np.ndarray,
+    params: DamageParameters,
+    texel_mm: float,
+    rng: np.random.Generator,
+    blur_sigma: float = 2.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(crack bool, width mm float32) over the texture of ``plastic`` (H, W)."""
+    h, w = plastic.shape
+    crack = np.zeros((h, w), bool)
+    width_map = np.zeros((h, w), np.float32)
+    if params.crack_count <= 0 or plastic.max() <= 0:
+        return crack, width_map
+    norm = plastic / plastic.max()
+    blurred = cv2.GaussianBlur(norm.astype(np.float32), (0, 0), blur_sigma)
+    edges = cv2.Canny((blurred * 255).astype(np.uint8), 20, 60) > 0
+    k = width_texels(params.crack_width_mm, texel_mm)
+    wide = cv2.dilate(edges.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
+    radius = max(2.0, 0.5 * params.crack_length_ratio * np.hypot(h, w) / 2)
+    for _ in range(params.crack_count):
+        region = blob((h, w), sample_centre(norm, rng), radius, rng)
+        crack |= wide & region
+    width_map[crack] = params.crack_width_mm
+    return crack, width_map
+
+
+def spall_mask(
+    compression: np.ndarray,
+    plastic: np.ndarray,
+    params: DamageParameters,
+    rng: np.random.Generator,
+    max_tries: int = 24,
+    blobs: list | None = None,
+) -> np.ndarray:
+    """(H, W) bool spalled texels; ``blobs``, if given, collects each ``(S_b, threshold)``
+    so that a caller can check the construction."""
+    h, w = compression.shape
+    spall = np.zeros((h, w), bool)
+    if params.state == 0 or compression.max() <= 0:
+        return spall
+    radius = max(2.0, params.spall_radius_ratio * min(h, w))
+    weight = compression + 1e-3 * (plastic / max(plastic.max(), 1e-12))
+    for _ in range(max_tries):
+        if spall.mean() >= params.spall_area_ratio:
+            break
+        s_b = blob((h, w), sample_centre(weight, rng), radius, rng)
+        if not s_b.any():
+            continue
+        threshold = compression[s_b].mean()
+        spall |= s_b & (compression > threshold)
+        if blobs is not None:
+            blobs.append((s_b, threshold))
+    return spall
+
+
+def component_masks(
+    tension: np.ndarray,
+    compression: np.ndarray,
+    plastic: np.ndarray,
+    params: DamageParameters,
+    texel_mm: float,
+    shape: tuple[int, int],
+    rng: np.random.Generator,
+) -> Masks:
+    """All masks of one component from its FE fields at its story drift."""
+    comp = resample(compression, shape)
+    plas = resample(plastic, shape)
+    crack, width = crack_mask(plas, params, texel_mm, rng)
+    spall = spall_mask(comp, plas, params, rng)
+    return Masks(crack & ~spall, np.where(spall, 0, width).astype(np.float32), spall)

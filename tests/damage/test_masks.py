@@ -1,0 +1,103 @@
+"""Crack, spall and blob masks on synthetic FE-like fields with known structure."""
+
+import cv2
+import numpy as np
+import pytest
+
+from rastergen.damage.fragility import DamageParameters
+from rastergen.damage.masks import (
+    blob,
+    blob_radius,
+    component_masks,
+    crack_mask,
+    spall_mask,
+    width_texels,
+)
+from rastergen.seeding import Seeds
+
+H, W = 240, 320
+
+
+def _diagonal_field():
+    """A plastic-strain band along the panel diagonal, compression at two corners."""
+    yy, xx = np.mgrid[0:H, 0:W]
+    dist = np.abs(yy / H - xx / W)
+    plastic = np.exp(-((dist / 0.05) ** 2)).astype(np.float32)
+    corners = np.exp(-(((yy / H) ** 2 + (xx / W) ** 2) / 0.02))
+    corners += np.exp(-(((1 - yy / H) ** 2 + (1 - xx / W) ** 2) / 0.02))
+    return plastic, np.clip(corners, 0, 1).astype(np.float32)
+
+
+def _params(state=2, width=3.0, count=6, length=0.85, radius=0.05, area=0.1):
+    return DamageParameters(state, width, length, count, radius, area, False)
+
+
+def test_blob_is_closed_and_star_shaped():
+    rng = Seeds(1).child("blob").rng()
+    for _ in range(20):
+        r = blob_radius(50.0, rng)
+        # a radius function of the angle, positive everywhere: star-shaped about the centre;
+        # it closes: the jump from the last sample to the first is no bigger than any step
+        assert (r > 0).all()
+        steps = np.abs(np.diff(np.r_[r, r[0]]))
+        assert steps[-1] <= steps[:-1].max() * 1.5 + 1e-9
+        assert r.min() >= 0.6 * 50 and r.max() <= 1.4 * 50  # roughness bounds the shape
+    for k in range(10):
+        centre = (120.0 + k, 160.0 - k)
+        m = blob((H, W), centre, 50.0, rng)
+        n_regions, _ = cv2.connectedComponents(m.astype(np.uint8))
+        assert n_regions == 2 and m[int(centre[0]), int(centre[1])]  # one piece, centred
+        assert 0.5 * np.pi * 50**2 < m.sum() < 1.8 * np.pi * 50**2
+
+
+def test_crack_width_converts_to_texels_at_any_density():
+    assert width_texels(2.0, 2.0) == 1 and width_texels(2.0, 0.5) == 4
+    assert width_texels(5.0, 1.0) == 5 and width_texels(0.01, 2.0) == 1  # never lost
+    plastic, _ = _diagonal_field()
+    widths = []
+    for texel_mm in (0.5, 1.0):
+        crack, wmap = crack_mask(plastic, _params(width=3.0), texel_mm, Seeds(2).rng())
+        assert crack.any() and np.allclose(wmap[crack], 3.0) and not wmap[~crack].any()
+        # measured width across the crack, in texels: distance transform to the edge
+        inside = cv2.distanceTransform(crack.astype(np.uint8), cv2.DIST_L2, 3)
+        widths.append(2 * np.median(inside[inside > 0]) * texel_mm)
+    assert widths[0] == pytest.approx(widths[1], rel=0.5)  # same mm width at both densities
+
+
+def test_cracks_lie_where_the_plastic_strain_is_high():
+    plastic, _ = _diagonal_field()
+    crack, _ = crack_mask(plastic, _params(), 1.0, Seeds(3).rng())
+    assert crack.sum() > 100
+    assert plastic[crack].mean() > np.quantile(plastic, 0.75)
+
+
+def test_spalls_are_inside_their_blobs_and_the_crushed_zone():
+    plastic, comp = _diagonal_field()
+    blobs = []
+    spall = spall_mask(comp, plastic, _params(area=0.05), Seeds(4).rng(), blobs=blobs)
+    assert spall.any() and blobs
+    # S = union of (S_b & S_E): every spalled texel lies in a blob, above its blob's mean
+    explained = np.zeros_like(spall)
+    for s_b, threshold in blobs:
+        explained |= s_b & (comp > threshold)
+    assert np.array_equal(spall, explained)
+    assert comp[spall].mean() > 3 * comp.mean()  # blobs start where crushing is
+    assert spall.mean() <= 0.05 + 0.05  # sized by the area ratio (one blob of overshoot)
+
+
+def test_ds0_has_no_spalls_and_only_hairline_cracks():
+    plastic, comp = _diagonal_field()
+    p = DamageParameters(0, 0.01, 0.01, 1, 0.001, 0.01, False)
+    m = component_masks(plastic, comp, plastic, p, 2.0, (H, W), Seeds(5).rng())
+    assert not m.spall.any()
+    assert (m.crack_width_mm[m.crack] <= 0.01).all()
+
+
+def test_masks_are_deterministic_per_stream():
+    plastic, comp = _diagonal_field()
+    a = component_masks(plastic, comp, plastic, _params(state=3), 1.0, (H, W), Seeds(6).rng())
+    b = component_masks(plastic, comp, plastic, _params(state=3), 1.0, (H, W), Seeds(6).rng())
+    c = component_masks(plastic, comp, plastic, _params(state=3), 1.0, (H, W), Seeds(7).rng())
+    assert np.array_equal(a.crack, b.crack) and np.array_equal(a.spall, b.spall)
+    assert not np.array_equal(a.crack, c.crack)
+    assert not (a.crack & a.spall).any()  # a spalled texel shows the spall, not the crack
