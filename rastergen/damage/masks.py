@@ -23,6 +23,11 @@ Spalls (Figure 9): a blob ``S_b`` of radius ``Rs`` (times the panel's smaller si
 ``S_E`` = texels inside it whose compression damage exceeds the blob's mean; the
 spall is ``S_b & S_E``; blobs are added until the spalled share reaches the area
 ratio ``As`` (or a cap on tries).
+
+Depths: a crack's depth grows with the plastic strain under it,
+``depth = max_depth sqrt(eps / eps_max)`` (a heuristic, as in the paper); a spall's
+depth is fractal (fBm, Musgrave-like) noise, tapered to zero at the spall's edge over
+``edge_mm`` and bounded by the cover (concrete members) or the brick depth (walls).
 """
 
 from __future__ import annotations
@@ -39,7 +44,9 @@ from rastergen.damage.fragility import DamageParameters
 class Masks:
     crack: np.ndarray  # (H, W) bool
     crack_width_mm: np.ndarray  # (H, W) float32, 0 where no crack
+    crack_depth_mm: np.ndarray  # (H, W) float32, 0 where no crack
     spall: np.ndarray  # (H, W) bool
+    spall_depth_mm: np.ndarray  # (H, W) float32, 0 where no spall
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -157,6 +164,55 @@ def spall_mask(
     return spall
 
 
+def fbm_noise(
+    shape: tuple[int, int],
+    rng: np.random.Generator,
+    octaves: int = 5,
+    base_cells: int = 4,
+    gain: float = 0.5,
+) -> np.ndarray:
+    """(H, W) float32 fractal noise in [0, 1]: octaves of smooth value noise."""
+    h, w = shape
+    total = np.zeros(shape, np.float32)
+    amp, norm = 1.0, 0.0
+    for o in range(octaves):
+        cells = base_cells * 2**o
+        coarse = rng.random(
+            (max(2, round(cells * h / max(h, w))) + 1, max(2, round(cells * w / max(h, w))) + 1)
+        ).astype(np.float32)
+        total += amp * cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC)
+        norm += amp
+        amp *= gain
+    total /= norm
+    lo, hi = float(total.min()), float(total.max())
+    return (total - lo) / max(hi - lo, 1e-12)
+
+
+def crack_depth(crack: np.ndarray, plastic: np.ndarray, max_depth_mm: float) -> np.ndarray:
+    """(H, W) float32 mm: ``max_depth sqrt(eps / eps_max)`` on cracks, 0 elsewhere."""
+    peak = float(plastic[crack].max()) if crack.any() else 0.0
+    if peak <= 0:
+        return np.zeros(crack.shape, np.float32)
+    depth = max_depth_mm * np.sqrt(np.clip(plastic, 0, None) / peak)
+    return np.where(crack, depth, 0).astype(np.float32)
+
+
+def spall_depth(
+    spall: np.ndarray,
+    max_depth_mm: float,
+    texel_mm: float,
+    rng: np.random.Generator,
+    edge_mm: float = 15.0,
+) -> np.ndarray:
+    """(H, W) float32 mm: fractal depth inside the spall, tapered at its edge."""
+    if not spall.any():
+        return np.zeros(spall.shape, np.float32)
+    inside = cv2.distanceTransform(spall.astype(np.uint8), cv2.DIST_L2, 3) * texel_mm
+    taper = np.clip(inside / edge_mm, 0, 1)
+    noise = 0.35 + 0.65 * fbm_noise(spall.shape, rng)
+    return np.where(spall, max_depth_mm * taper * noise, 0).astype(np.float32)
+
+
 def component_masks(
     tension: np.ndarray,
     compression: np.ndarray,
@@ -165,10 +221,19 @@ def component_masks(
     texel_mm: float,
     shape: tuple[int, int],
     rng: np.random.Generator,
+    max_depth_mm: float = 40.0,
 ) -> Masks:
-    """All masks of one component from its FE fields at its story drift."""
+    """All masks of one component from its FE fields at its story drift;
+    ``max_depth_mm`` bounds crack and spall depths (the cover, or the brick depth)."""
     comp = resample(compression, shape)
     plas = resample(plastic, shape)
     crack, width = crack_mask(plas, params, texel_mm, rng)
     spall = spall_mask(comp, plas, params, rng)
-    return Masks(crack & ~spall, np.where(spall, 0, width).astype(np.float32), spall)
+    crack &= ~spall  # a spalled texel shows the spall
+    return Masks(
+        crack,
+        np.where(crack, width, 0).astype(np.float32),
+        crack_depth(crack, plas, max_depth_mm),
+        spall,
+        spall_depth(spall, max_depth_mm, texel_mm, rng),
+    )

@@ -101,3 +101,33 @@ def test_masks_are_deterministic_per_stream():
     assert np.array_equal(a.crack, b.crack) and np.array_equal(a.spall, b.spall)
     assert not np.array_equal(a.crack, c.crack)
     assert not (a.crack & a.spall).any()  # a spalled texel shows the spall, not the crack
+
+
+def test_depth_maps_are_bounded_and_where_their_masks_are():
+    plastic, comp = _diagonal_field()
+    m = component_masks(
+        plastic,
+        comp,
+        plastic,
+        _params(state=3, area=0.1),
+        1.0,
+        (H, W),
+        Seeds(8).rng(),
+        max_depth_mm=40.0,
+    )
+    assert m.spall.any() and m.crack.any()
+    assert (m.spall_depth_mm[~m.spall] == 0).all() and (m.spall_depth_mm <= 40).all()
+    assert (m.spall_depth_mm[m.spall] >= 0).all() and m.spall_depth_mm.max() > 20
+    assert (m.crack_depth_mm[~m.crack] == 0).all() and (m.crack_depth_mm <= 40).all()
+    # deeper cracks where the plastic strain is higher
+    c = m.crack
+    assert np.corrcoef(m.crack_depth_mm[c], plastic[c])[0, 1] > 0.8
+
+
+def test_fractal_noise_is_seeded_and_normalised():
+    from rastergen.damage.masks import fbm_noise
+
+    a = fbm_noise((64, 96), Seeds(1).rng())
+    assert a.min() == 0 and a.max() == 1 and a.dtype == np.float32
+    assert np.array_equal(a, fbm_noise((64, 96), Seeds(1).rng()))
+    assert not np.array_equal(a, fbm_noise((64, 96), Seeds(2).rng()))
