@@ -209,6 +209,44 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_damage(args: argparse.Namespace) -> int:
+    """Damage of every wall: states, Table 4 parameters, masks; table and figures."""
+    from rastergen.damage.building import damage_walls, state_counts
+    from rastergen.damage.report import write_report
+    from rastergen.geometry import build_building
+    from rastergen.spec import load_config
+    from rastergen.structure.components import analyse_walls
+    from rastergen.structure.ground_motion import motion_from_spec
+    from rastergen.structure.response import global_response
+
+    config = load_config(args.config)
+    spec = config.building_spec()
+    seeds = config.building_seeds()
+    motion = motion_from_spec(
+        config.structure.ground_motion,
+        seeds.child("ground_motion"),
+        base_dir=Path(args.config).parent,
+    )
+    response = global_response(spec, motion, config.structure.global_timeout_s)
+    walls = analyse_walls(spec, config.structure.local)
+    building = build_building(spec, texel_mm=config.damage.texel_mm)
+    peak = response.peak_drift()
+    damage = damage_walls(building, peak, walls, config.damage, seeds)
+    type_of = {w: t for t in walls for w in t.walls}
+    fields = {}
+    for d in damage:
+        _, comp, plastic = type_of[d.name].fields.at_drift(d.drift)
+        fields[d.name] = (plastic, comp)
+    with Staging(Path(args.out)) as stage:
+        write_report(damage, config.damage, stage.dir, fields)
+        written = stage.commit()
+    counts = state_counts(damage)
+    _say(f"{spec.name}: {len(damage)} walls, DS0-DS3 = {counts.tolist()}")
+    for path in written:
+        _say(f"  wrote {path}")
+    return 0
+
+
 def cmd_presets(args: argparse.Namespace) -> int:
     """List the bundled building presets and families."""
     for kind in ("families", "buildings"):
@@ -276,6 +314,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (created if missing)")
     p.add_argument("--no-local", action="store_true", help="global analysis only")
     p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("damage", help=cmd_damage.__doc__, description=cmd_damage.__doc__)
+    p.add_argument("config", help="run config YAML ('structure' and 'damage' sections)")
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.set_defaults(func=cmd_damage)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)
     p.set_defaults(func=cmd_presets)

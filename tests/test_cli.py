@@ -241,3 +241,18 @@ def test_analyze_bad_motion_exits_2(tmp_path, motion, needle):
     out = run("analyze", str(cfg), "--out", str(tmp_path / "r"))
     assert out.returncode == 2 and needle in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_damage_writes_the_table_and_figures(tmp_path):
+    cfg = tmp_path / "d.yaml"
+    cfg.write_text(
+        TINY_ANALYSIS.replace("CACHE", str(tmp_path / "cache")) + "damage: {texel_mm: 20}\n"
+    )
+    out = run("damage", str(cfg), "--out", str(tmp_path / "d"))
+    assert out.returncode == 0, out.stderr
+    table = json.loads((tmp_path / "d" / "damage_table.json").read_text())
+    assert len(table["components"]) == 8 and sum(table["state_counts"]) == 8
+    for row in table["components"]:
+        assert row["damage_state"] in (0, 1, 2, 3) and row["component"].startswith("wall/")
+    for name in ("fragility.png", "parameters.png", "gallery.png", "damage_table.csv"):
+        assert (tmp_path / "d" / name).stat().st_size > 500

@@ -87,6 +87,7 @@ def damage_walls(
             shape,
             rng,
             max_depth_mm=min(brick_mm, building.spec.infill.thickness * 500),
+            blur_mm=0.2 * wall_type.panel.mesh_m * 1000,  # smooths the FE element blocks
         )
         out.append(ComponentDamage(comp.name, comp.cls.key, comp.story, drift, params, masks))
     return out

@@ -124,7 +124,18 @@ def crack_mask(
         return crack, width_map
     norm = plastic / plastic.max()
     blurred = cv2.GaussianBlur(norm.astype(np.float32), (0, 0), blur_sigma)
-    edges = cv2.Canny((blurred * 255).astype(np.uint8), 20, 60) > 0
+    blurred /= max(float(blurred.max()), 1e-12)  # re-stretched: edges of a smooth field
+    # Canny on the blurred strain: thresholds relative to its strongest gradient
+    grad = np.hypot(cv2.Sobel(blurred, cv2.CV_32F, 1, 0), cv2.Sobel(blurred, cv2.CV_32F, 0, 1))
+    scale = 255.0  # Canny sees the 8-bit image: its gradients are 255 times larger
+    edges = (
+        cv2.Canny(
+            np.clip(blurred * 255, 0, 255).astype(np.uint8),
+            0.05 * grad.max() * scale,
+            0.15 * grad.max() * scale,
+        )
+        > 0
+    )
     k = width_texels(params.crack_width_mm, texel_mm)
     wide = cv2.dilate(edges.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
     radius = max(2.0, 0.5 * params.crack_length_ratio * np.hypot(h, w) / 2)
@@ -222,12 +233,17 @@ def component_masks(
     shape: tuple[int, int],
     rng: np.random.Generator,
     max_depth_mm: float = 40.0,
+    blur_mm: float | None = None,
 ) -> Masks:
     """All masks of one component from its FE fields at its story drift;
-    ``max_depth_mm`` bounds crack and spall depths (the cover, or the brick depth)."""
+    ``max_depth_mm`` bounds crack and spall depths (the cover, or the brick depth);
+    ``blur_mm`` is the Gaussian kernel of the crack pipeline (Figure 8's g), a fifth of the
+    FE element size, enough that edges follow the strain field, not the element grid
+    (None: two texels)."""
     comp = resample(compression, shape)
     plas = resample(plastic, shape)
-    crack, width = crack_mask(plas, params, texel_mm, rng)
+    sigma = 2.0 if blur_mm is None else max(1.0, blur_mm / texel_mm)
+    crack, width = crack_mask(plas, params, texel_mm, rng, blur_sigma=sigma)
     spall = spall_mask(comp, plas, params, rng)
     crack &= ~spall  # a spalled texel shows the spall
     return Masks(

@@ -71,6 +71,7 @@ class DamageParameters(SpecModel):
 
 
 class DamageOptions(SpecModel):
+    texel_mm: float = Field(5.0, ge=0.5, le=50, description="mask resolution of `damage` (mm)")
     fragility: Fragility = Fragility()
     parameters: DamageParameters = DamageParameters()
     rebar_probability: Four = Field([0.0, 0.0, 0.15, 0.5], description="per DS0-DS3")
