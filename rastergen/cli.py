@@ -160,23 +160,31 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _structural_response(config, config_path: str):
+    """The configured ground motion and the building's global response to it."""
+    from rastergen.structure.ground_motion import motion_from_spec
+    from rastergen.structure.response import global_response
+
+    motion = motion_from_spec(
+        config.structure.ground_motion,
+        config.building_seeds().child("ground_motion"),
+        base_dir=Path(config_path).parent,
+    )
+    response = global_response(config.building_spec(), motion, config.structure.global_timeout_s)
+    return motion, response
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     """Structural analysis: global time history (periods, drifts) and the local wall
     panels' damage fields at the damage-state drifts, with plots."""
     from rastergen.spec import load_config
     from rastergen.structure.components import analyse_walls, write_wall_types
-    from rastergen.structure.ground_motion import motion_from_spec
-    from rastergen.structure.response import global_response, write_response
+    from rastergen.structure.response import write_response
 
     config = load_config(args.config)
     spec = config.building_spec()
-    motion = motion_from_spec(
-        config.structure.ground_motion,
-        config.building_seeds().child("ground_motion"),
-        base_dir=Path(args.config).parent,
-    )
     t0 = time.perf_counter()
-    response = global_response(spec, motion, config.structure.global_timeout_s)
+    motion, response = _structural_response(config, args.config)
     local = config.structure.local
     walls = analyse_walls(spec, local) if local.enabled and not args.no_local else []
     with Staging(Path(args.out)) as stage:
@@ -216,18 +224,11 @@ def cmd_damage(args: argparse.Namespace) -> int:
     from rastergen.geometry import build_building
     from rastergen.spec import load_config
     from rastergen.structure.components import analyse_walls
-    from rastergen.structure.ground_motion import motion_from_spec
-    from rastergen.structure.response import global_response
 
     config = load_config(args.config)
     spec = config.building_spec()
     seeds = config.building_seeds()
-    motion = motion_from_spec(
-        config.structure.ground_motion,
-        seeds.child("ground_motion"),
-        base_dir=Path(args.config).parent,
-    )
-    response = global_response(spec, motion, config.structure.global_timeout_s)
+    _, response = _structural_response(config, args.config)
     walls = analyse_walls(spec, config.structure.local)
     building = build_building(spec, texel_mm=config.damage.texel_mm)
     peak = response.peak_drift()
