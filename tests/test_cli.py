@@ -25,7 +25,9 @@ def run(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.mark.parametrize("command", [[], ["building"], ["presets"]])
+@pytest.mark.parametrize(
+    "command", [[], ["building"], ["render"], ["analyze"], ["damage"], ["presets"]]
+)
 def test_help_on_every_command(command):
     out = run(*command, "--help")
     assert out.returncode == 0 and "usage: rastergen" in out.stdout

@@ -60,6 +60,10 @@ def resample(field: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     )
 
 
+def _angles(samples: int) -> np.ndarray:
+    return np.linspace(0, 2 * np.pi, samples, endpoint=False)
+
+
 def blob_radius(
     radius: float,
     rng: np.random.Generator,
@@ -68,7 +72,7 @@ def blob_radius(
     samples: int = 256,
 ) -> np.ndarray:
     """(samples,) radius at angles ``2 pi k / samples`` (see the module docstring)."""
-    t = np.linspace(0, 2 * np.pi, samples, endpoint=False)
+    t = _angles(samples)
     a1, a2 = rng.uniform(0.5, 1.0), rng.uniform(0.0, 0.5)
     p1, p2 = rng.uniform(0, 2 * np.pi, 2)
     f = a1 * np.sin(waves * t + p1) + a2 * np.sin(2 * waves * t + p2)
@@ -88,7 +92,7 @@ def blob(
 ) -> np.ndarray:
     """(H, W) bool closed star-shaped region about ``centre`` (row, col) in texels."""
     r = blob_radius(radius, rng, waves, roughness, samples)
-    t = np.linspace(0, 2 * np.pi, samples, endpoint=False)
+    t = _angles(samples)
     pts = np.stack([centre[1] + r * np.cos(t), centre[0] + r * np.sin(t)], -1)
     mask = np.zeros(shape, np.uint8)
     cv2.fillPoly(mask, [np.round(pts * 16).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)

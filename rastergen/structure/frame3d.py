@@ -102,38 +102,14 @@ def _run_3d(ops, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.n
                     1,
                 )
                 e += 1
-        for j in range(len(y)):
-            for i in range(len(x) - 1):
-                ops.element(
-                    "elasticBeamColumn",
-                    e,
-                    tag(i, j, s),
-                    tag(i + 1, j, s),
-                    bw * bd,
-                    E,
-                    G,
-                    _torsion(bw, bd),
-                    bw * bd**3 / 12,
-                    bd * bw**3 / 12,
-                    2,
-                )
-                e += 1
-        for i in range(len(x)):
-            for j in range(len(y) - 1):
-                ops.element(
-                    "elasticBeamColumn",
-                    e,
-                    tag(i, j, s),
-                    tag(i, j + 1, s),
-                    bw * bd,
-                    E,
-                    G,
-                    _torsion(bw, bd),
-                    bw * bd**3 / 12,
-                    bd * bw**3 / 12,
-                    2,
-                )
-                e += 1
+        beam = (bw * bd, E, G, _torsion(bw, bd), bw * bd**3 / 12, bd * bw**3 / 12, 2)
+        pairs = [(tag(i, j, s), tag(i + 1, j, s)) for j in range(len(y)) for i in range(len(x) - 1)]
+        pairs += [
+            (tag(i, j, s), tag(i, j + 1, s)) for i in range(len(x)) for j in range(len(y) - 1)
+        ]
+        for a, b in pairs:  # beams along x, then along y
+            ops.element("elasticBeamColumn", e, a, b, *beam)
+            e += 1
         master = 100000 + s
         ops.node(master, float(x[-1] / 2), float(y[-1] / 2), float(z[s]))
         ops.fix(master, 0, 0, 1, 1, 1, 0)

@@ -219,7 +219,7 @@ def _build(ops, m: NonlinearModel) -> None:
         e += 2
 
 
-def _analysis(ops, kind: str, dt: float | None = None) -> None:
+def _analysis(ops, kind: str) -> None:
     ops.wipeAnalysis()
     ops.constraints("Transformation")
     ops.numberer("RCM")

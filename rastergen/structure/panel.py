@@ -173,12 +173,12 @@ def analyse_panel(
     try:
         return in_worker(_run_panel, p, grid, timeout_s=timeout_s)
     except AnalysisTimeout as err:
-        return _empty(p, grid, str(err))
+        return _empty(grid, str(err))
     except Exception as err:  # a crashed worker: report, never propagate
-        return _empty(p, grid, f"{type(err).__name__}: {err}")
+        return _empty(grid, f"{type(err).__name__}: {err}")
 
 
-def _empty(p: PanelSpec, grid, message: str) -> PanelFields:
+def _empty(grid, message: str) -> PanelFields:
     z = np.zeros((0, grid[1], grid[0]), np.float32)
     return PanelFields((), z, z, z, converged=False, message=message)
 

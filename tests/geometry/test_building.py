@@ -195,7 +195,13 @@ def test_texel_density_follows_the_config(small_spec):
     coarse = build_building(small_spec, texel_mm=8.0)
     fine = build_building(small_spec, texel_mm=2.0)
     for a, b in zip(coarse.components, fine.components, strict=True):
-        assert abs(b.atlas_size[0] / a.atlas_size[0] - 4) < 0.5 or a.atlas_size[0] < 64
+        assert (a.texel_mm, b.texel_mm) == (8.0, 2.0)
+        big = max(a.charts, key=lambda c: c.size[0] * c.size[1])
+        if big.size[0] * 1000 / 8.0 > 50:  # large faces: the atlas grows about 4x per side
+            assert 3.0 < b.atlas_size[0] / a.atlas_size[0] < 5.0
+            assert (
+                9.0 < (b.atlas_size[0] * b.atlas_size[1]) / (a.atlas_size[0] * a.atlas_size[1]) < 25
+            )
 
 
 def test_charts_do_not_overlap_in_the_atlas(small_building):

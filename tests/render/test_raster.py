@@ -26,6 +26,21 @@ def scene(small_building):
     return scene_from_building(small_building)
 
 
+def _mesh(name, m, material, cls, instance, **kw) -> SceneMesh:
+    """A scene mesh from a ``MeshBuilder`` result."""
+    return SceneMesh(
+        name,
+        m.vertices.astype(np.float32),
+        m.normals,
+        m.uvs,
+        m.faces.astype(np.uint32),
+        material,
+        cls,
+        instance,
+        **kw,
+    )
+
+
 def corner_camera(building, width=W, height=H, offset=(-14.0, -20.0, 9.0), **kw) -> Camera:
     lo, hi = building.bounds()
     centre = (lo + hi) / 2
@@ -119,16 +134,7 @@ def test_box_and_ground_give_the_analytic_depth(renderer):
     b = MeshBuilder(0.01)
     b.box("", (-1.0, 5.0, 0.0), (1.0, 7.0, 2.0))
     m, _, _ = b.build()
-    box = SceneMesh(
-        "box",
-        m.vertices.astype(np.float32),
-        m.normals,
-        m.uvs,
-        m.faces.astype(np.uint32),
-        Material("m"),
-        1,
-        7,
-    )
+    box = _mesh("box", m, Material("m"), 1, 7)
     g = np.array([[-50, -50, 0], [50, -50, 0], [50, 50, 0], [-50, 50, 0]], np.float32)
     ground = SceneMesh(
         "ground",
@@ -224,17 +230,8 @@ def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer):
     yy, xx = np.mgrid[0 : atlas[1], 0 : atlas[0]]
     dmg[(xx // 7 + yy // 5) % 3 == 1] = 1
     dmg[(xx // 7 + yy // 5) % 3 == 2] = 2
-    mesh = SceneMesh(
-        "panel",
-        m.vertices.astype(np.float32),
-        m.normals,
-        m.uvs,
-        m.faces.astype(np.uint32),
-        Material("m"),
-        4,
-        9,
-        damage_state=3,
-        damage_map=dmg[::-1].copy(),
+    mesh = _mesh(
+        "panel", m, Material("m"), 4, 9, damage_state=3, damage_map=dmg[::-1].copy()
     )  # images are stored top row first
     R, t = look_at((0.3, 0.0, 1.1), (0.0, 5.0, 1.0))
     cam = Camera.from_fov(W, H, 30.0, R, t, near=0.5, far=50.0)
@@ -356,16 +353,7 @@ def _textured_wall(material: Material, texel_m: float = 0.01) -> SceneMesh:
     b = MeshBuilder(texel_m)
     b.box("", (-2.0, 0.0, 0.0), (2.0, 0.2, 3.0))
     m, _, _ = b.build()
-    return SceneMesh(
-        "wall",
-        m.vertices.astype(np.float32),
-        m.normals,
-        m.uvs,
-        m.faces.astype(np.uint32),
-        material,
-        4,
-        1,
-    )
+    return _mesh("wall", m, material, 4, 1)
 
 
 def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
