@@ -218,9 +218,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_damage(args: argparse.Namespace) -> int:
-    """Damage of every wall: states, Table 4 parameters, masks; table and figures."""
-    from rastergen.damage.building import damage_walls, state_counts
-    from rastergen.damage.report import write_report
+    """Damage of every wall, column and beam: states, Table 4 parameters, crack, spall
+    and rebar masks; the damage table and figures (and the masks, with --masks)."""
+    from rastergen.damage.building import damage_building, state_counts
+    from rastergen.damage.report import write_masks, write_report
     from rastergen.geometry import build_building
     from rastergen.spec import load_config
     from rastergen.structure.components import analyse_walls
@@ -231,18 +232,18 @@ def cmd_damage(args: argparse.Namespace) -> int:
     _, response = _structural_response(config, args.config)
     walls = analyse_walls(spec, config.structure.local)
     building = build_building(spec, texel_mm=config.damage.texel_mm)
-    peak = response.peak_drift()
-    damage = damage_walls(building, peak, walls, config.damage, seeds)
-    type_of = {w: t for t in walls for w in t.walls}
-    fields = {}
-    for d in damage:
-        _, comp, plastic = type_of[d.name].fields.at_drift(d.drift)
-        fields[d.name] = (plastic, comp)
+    damage = damage_building(building, response.peak_drift(), walls, config.damage, seeds)
     with Staging(Path(args.out)) as stage:
-        write_report(damage, config.damage, stage.dir, fields)
+        write_report(damage, config.damage, stage.dir, building, walls)
+        if args.masks:
+            write_masks(damage, building, stage.dir / "masks")
         written = stage.commit()
-    counts = state_counts(damage)
-    _say(f"{spec.name}: {len(damage)} walls, DS0-DS3 = {counts.tolist()}")
+    by_class: dict[str, list[int]] = {}
+    for d in damage:
+        by_class.setdefault(d.cls, []).append(d.params.state)
+    _say(f"{spec.name}: DS0-DS3 = {state_counts(damage).tolist()}")
+    for cls, states in by_class.items():
+        _say(f"  {cls}: {len(states)}, DS0-DS3 = {[states.count(k) for k in range(4)]}")
     for path in written:
         _say(f"  wrote {path}")
     return 0
@@ -319,6 +320,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("damage", help=cmd_damage.__doc__, description=cmd_damage.__doc__)
     p.add_argument("config", help="run config YAML ('structure' and 'damage' sections)")
     p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.add_argument(
+        "--masks",
+        action="store_true",
+        help="also write every component's masks and depth maps (masks/<component>.npz)",
+    )
     p.set_defaults(func=cmd_damage)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)

@@ -250,11 +250,20 @@ def test_damage_writes_the_table_and_figures(tmp_path):
     cfg.write_text(
         TINY_ANALYSIS.replace("CACHE", str(tmp_path / "cache")) + "damage: {texel_mm: 20}\n"
     )
-    out = run("damage", str(cfg), "--out", str(tmp_path / "d"))
+    out = run("damage", str(cfg), "--out", str(tmp_path / "d"), "--masks")
     assert out.returncode == 0, out.stderr
     table = json.loads((tmp_path / "d" / "damage_table.json").read_text())
-    assert len(table["components"]) == 8 and sum(table["state_counts"]) == 8
-    for row in table["components"]:
-        assert row["damage_state"] in (0, 1, 2, 3) and row["component"].startswith("wall/")
+    rows = table["components"]
+    classes = [r["component"].split("/")[0] for r in rows]
+    # 1 x 1 bays, 2 stories: 8 walls, 4 columns and 4 beams per story
+    assert classes.count("wall") == 8 and classes.count("column") == 8
+    assert classes.count("beam") == 8 and sum(table["state_counts"]) == 24
+    for row in rows:
+        assert row["damage_state"] in (0, 1, 2, 3)
     for name in ("fragility.png", "parameters.png", "gallery.png", "damage_table.csv"):
         assert (tmp_path / "d" / name).stat().st_size > 500
+    masks = sorted((tmp_path / "d" / "masks").glob("*.npz"))
+    assert len(masks) == 24
+    with np.load(masks[0]) as z:
+        assert z["crack"].dtype == bool and z["spall_depth_mm"].dtype == np.float32
+        assert not (z["rebar"] & ~z["spall"]).any()

@@ -13,16 +13,30 @@ and phases and ``w`` waves; the integral of a whole number of periods is zero, s
 ``r`` closes on itself, and ``s < 1`` keeps it positive: the blob is a closed,
 star-shaped region about its centre.
 
-Cracks (Figure 8): Gaussian blur of the plastic-strain field, Canny edges, dilation
-to the crack width converted from mm to texels, intersection with a blob whose radius
-follows the crack length ratio L; repeated ``Nc`` times. Widths below one texel still
-mark the texel the edge runs through (the label is never lost), and the width map
-keeps the true width in mm.
+Cracks (Figure 8): blur of the plastic-strain field (a Gaussian of a fraction of the
+FE element size, so that edges follow the field, not the element grid; three box
+filters of the same variance when wide), Canny edges of it (on its own 16-bit
+gradients, thresholds relative to the component's strongest gradient), dilation to the
+crack width converted from mm to texels, intersection with a blob whose radius follows
+the crack length ratio L; repeated ``Nc`` times. A blob is centred on the dilated
+edges, weighted by the strain there (the paper centres it by the strain alone, which
+leaves blobs that cut no crack where edges are sparse). Widths below one texel still
+mark the texel the edge runs through (the label is never lost), and the width map keeps
+the true width in mm. Openings are left out of the blur (normalised convolution): the
+edge of a hole is not a crack.
 
-Spalls (Figure 9): a blob ``S_b`` of radius ``Rs`` (times the panel's smaller side);
-``S_E`` = texels inside it whose compression damage exceeds the blob's mean; the
-spall is ``S_b & S_E``; blobs are added until the spalled share reaches the area
-ratio ``As`` (or a cap on tries).
+Spalls (Figure 9): a blob ``S_b`` of radius ``Rs`` times the panel's longer side,
+centred by the compression damage; ``S_E`` = texels inside it whose compression damage
+(blurred like the strain, so that spalls do not follow the element grid) exceeds the
+blob's mean; the spall is ``S_b & S_E``; blobs are added until the spalled share
+reaches the area ratio ``As`` (or a cap on tries).
+
+Components with several faces (columns, beams) have one sheet per face: blobs are
+centred over all sheets together, thresholds and normalisations are shared.
+
+Exposed rebar: where a member's spall is deeper than the steel behind it (``Steel``,
+from the bar layout), with the per-state probability deciding whether the spall
+reaches the steel at all.
 
 Depths: a crack's depth grows with the plastic strain under it,
 ``depth = max_depth sqrt(eps / eps_max)`` (a heuristic, as in the paper); a spall's
@@ -42,15 +56,24 @@ from rastergen.damage.fragility import DamageParameters
 
 @dataclass(frozen=True)
 class Masks:
+    """One sheet's masks and maps. A component's cracks share one width (Table 4's W),
+    so the width map is made on request from the crack mask and ``width_mm``."""
+
     crack: np.ndarray  # (H, W) bool
-    crack_width_mm: np.ndarray  # (H, W) float32, 0 where no crack
+    width_mm: float  # the crack width
     crack_depth_mm: np.ndarray  # (H, W) float32, 0 where no crack
     spall: np.ndarray  # (H, W) bool
     spall_depth_mm: np.ndarray  # (H, W) float32, 0 where no spall
+    rebar: np.ndarray  # (H, W) bool, exposed steel: a subset of spall
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.crack.shape
+
+    @property
+    def crack_width_mm(self) -> np.ndarray:
+        """(H, W) float32 crack width in mm, 0 where no crack."""
+        return np.where(self.crack, np.float32(self.width_mm), np.float32(0))
 
 
 def resample(field: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -81,6 +104,33 @@ def blob_radius(
     return radius * (1 + roughness * c / max(np.abs(c).max(), 1e-12))
 
 
+def blob_patch(
+    shape: tuple[int, int],
+    centre: tuple[float, float],
+    radius: float,
+    rng: np.random.Generator,
+    waves: int = 5,
+    roughness: float = 0.35,
+    samples: int = 256,
+) -> tuple[np.ndarray, tuple[int, int]]:
+    """The blob of ``blob`` cropped to its bounding box inside the image: (mask, (row, col)
+    of the crop's corner). Blobs are small beside a texture; every operation on one works
+    on its crop. The fixed-point polygon is shifted by whole texels, so the crop holds
+    exactly the texels of the full-image blob."""
+    r = blob_radius(radius, rng, waves, roughness, samples)
+    t = _angles(samples)
+    pts = np.stack([centre[1] + r * np.cos(t), centre[0] + r * np.sin(t)], -1)
+    fixed = np.round(pts * 16).astype(np.int64)
+    reach = int(np.ceil(r.max())) + 2
+    r0, c0 = max(0, int(centre[0]) - reach), max(0, int(centre[1]) - reach)
+    r1, c1 = min(shape[0], int(centre[0]) + reach + 1), min(shape[1], int(centre[1]) + reach + 1)
+    mask = np.zeros((max(0, r1 - r0), max(0, c1 - c0)), np.uint8)
+    if mask.size:
+        local = (fixed - np.array([c0 * 16, r0 * 16])).astype(np.int32)
+        cv2.fillPoly(mask, [local], 1, lineType=cv2.LINE_8, shift=4)
+    return mask.astype(bool), (r0, c0)
+
+
 def blob(
     shape: tuple[int, int],
     centre: tuple[float, float],
@@ -91,26 +141,71 @@ def blob(
     samples: int = 256,
 ) -> np.ndarray:
     """(H, W) bool closed star-shaped region about ``centre`` (row, col) in texels."""
-    r = blob_radius(radius, rng, waves, roughness, samples)
-    t = _angles(samples)
-    pts = np.stack([centre[1] + r * np.cos(t), centre[0] + r * np.sin(t)], -1)
-    mask = np.zeros(shape, np.uint8)
-    cv2.fillPoly(mask, [np.round(pts * 16).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
-    return mask.astype(bool)
+    patch, (r0, c0) = blob_patch(shape, centre, radius, rng, waves, roughness, samples)
+    out = np.zeros(shape, bool)
+    out[r0 : r0 + patch.shape[0], c0 : c0 + patch.shape[1]] = patch
+    return out
+
+
+class CentreSampler:
+    """Draws texels with probability proportional to a weight over the sheets of one
+    component (Eq. 3's f), by inverting the cumulative weight with one uniform number,
+    in two steps: the row from the cumulative row sums, then the texel from that row's
+    cumulative weights with the same number's remainder (exactly the inversion over
+    all texels, without a cumulative sum as large as the texture)."""
+
+    def __init__(self, weights: list[np.ndarray]) -> None:
+        self.weights = [np.clip(x.astype(np.float32), 0, None) for x in weights]
+        sums = np.concatenate([x.sum(axis=1, dtype=np.float64) for x in self.weights])
+        self.cdf = np.cumsum(sums)
+        self.total = float(self.cdf[-1])
+        self.row_start = np.cumsum([0] + [x.shape[0] for x in weights])
+
+    def draw(self, rng: np.random.Generator) -> tuple[int, tuple[int, int]]:
+        """(sheet index, (row, col)); uniform over all texels where every weight is 0."""
+        x = rng.random()
+        if self.total <= 0:
+            n = sum(w.size for w in self.weights)
+            k = min(int(x * n), n - 1)
+            for i, w in enumerate(self.weights):
+                if k < w.size:
+                    return i, divmod(k, w.shape[1])
+                k -= w.size
+        target = x * self.total
+        row = min(int(np.searchsorted(self.cdf, target, side="right")), len(self.cdf) - 1)
+        while self.cdf[row] - (self.cdf[row - 1] if row else 0.0) <= 0:
+            row -= 1  # a float tie at the end landed on an empty row
+        i = int(np.searchsorted(self.row_start, row, side="right")) - 1
+        r = row - int(self.row_start[i])
+        line = np.cumsum(self.weights[i][r], dtype=np.float64)
+        rest = target - (self.cdf[row - 1] if row else 0.0)
+        col = min(int(np.searchsorted(line, rest, side="right")), len(line) - 1)
+        while line[col] - (line[col - 1] if col else 0.0) <= 0 and col > 0:
+            col -= 1
+        return i, (r, col)
 
 
 def sample_centre(weight: np.ndarray, rng: np.random.Generator) -> tuple[int, int]:
     """A texel drawn with probability proportional to ``weight`` (Eq. 3's f)."""
-    w = np.clip(weight.astype(np.float64), 0, None).ravel()
-    total = w.sum()
-    p = w / total if total > 0 else None
-    k = int(rng.choice(w.size, p=p))
-    return divmod(k, weight.shape[1])
+    return CentreSampler([weight]).draw(rng)[1]
 
 
 def width_texels(width_mm: float, texel_mm: float) -> int:
     """Dilation kernel size for a crack ``width_mm`` wide at ``texel_mm`` per texel."""
     return max(1, round(width_mm / texel_mm))
+
+
+def crack_radius(params: DamageParameters, panel_shape: tuple[int, int]) -> float:
+    """Radius (texels) of the blob that bounds one crack: half the crack length ratio L
+    times the panel's half diagonal."""
+    return max(2.0, 0.5 * params.crack_length_ratio * np.hypot(*panel_shape) / 2)
+
+
+def spall_radius(params: DamageParameters, panel_shape: tuple[int, int]) -> float:
+    """Radius (texels) of a spall blob: the spall radius ratio Rs times the panel's longer
+    side (the paper does not say which length Rs is a ratio of; the longer side gives
+    spalls of comparable size on a wall and on a column)."""
+    return max(2.0, params.spall_radius_ratio * max(panel_shape))
 
 
 def crack_mask(
@@ -121,33 +216,115 @@ def crack_mask(
     blur_sigma: float = 2.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(crack bool, width mm float32) over the texture of ``plastic`` (H, W)."""
-    h, w = plastic.shape
-    crack = np.zeros((h, w), bool)
-    width_map = np.zeros((h, w), np.float32)
-    if params.crack_count <= 0 or plastic.max() <= 0:
-        return crack, width_map
-    norm = plastic / plastic.max()
-    blurred = cv2.GaussianBlur(norm.astype(np.float32), (0, 0), blur_sigma)
-    blurred /= max(float(blurred.max()), 1e-12)  # re-stretched: edges of a smooth field
-    # Canny on the blurred strain: thresholds relative to its strongest gradient
-    grad = np.hypot(cv2.Sobel(blurred, cv2.CV_32F, 1, 0), cv2.Sobel(blurred, cv2.CV_32F, 0, 1))
-    scale = 255.0  # Canny sees the 8-bit image: its gradients are 255 times larger
-    edges = (
+    radius = crack_radius(params, plastic.shape)
+    crack = crack_sheets([plastic], params, texel_mm, rng, blur_sigma, radius)[0]
+    return crack, np.where(crack, np.float32(params.crack_width_mm), np.float32(0))
+
+
+def smooth(field: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur of ``sigma`` texels; a wide one as three box filters of the same
+    variance (``n`` texels wide with ``3 (n^2 - 1) / 12 = sigma^2``), whose cost does not
+    grow with the width and whose result is smooth (a piecewise-quadratic kernel, with
+    continuous slope) and within a few per cent of the Gaussian."""
+    f = field.astype(np.float32)
+    if sigma <= 3.0:
+        return cv2.GaussianBlur(f, (0, 0), sigma)
+    n = max(3, round(float(np.sqrt(4 * sigma**2 + 1))) | 1)  # odd: centred
+    for _ in range(3):
+        f = cv2.blur(f, (n, n), borderType=cv2.BORDER_REFLECT)
+    return f
+
+
+CANNY_LOW, CANNY_HIGH = 0.05, 0.15  # hysteresis thresholds, fractions of the largest gradient
+_GRAD_UNITS = 16000.0  # the strongest gradient of a component in Canny's 16-bit input
+
+
+def _crack_edges(
+    plastics: list[np.ndarray], blur_sigma: float, valid: list[np.ndarray] | None = None
+) -> list[np.ndarray]:
+    """Canny edges of each sheet's blurred plastic strain. Canny runs on the blurred
+    field's own gradients (16-bit, not an 8-bit image, whose quantisation steps would
+    show as terraces of parallel edges), with hysteresis thresholds relative to the
+    strongest gradient of the whole component. Texels outside ``valid`` (an opening)
+    are left out of the blur (normalised convolution), so the edge of a hole is not
+    taken for a strain gradient, and carry no edges."""
+    peak = max(float(p.max()) for p in plastics)
+    blurred = []
+    for k, p in enumerate(plastics):
+        if valid is None or valid[k].all():
+            blurred.append(smooth(p / peak, blur_sigma))
+            continue
+        inside = valid[k].astype(np.float32)
+        weight = smooth(inside, blur_sigma)
+        blurred.append(
+            np.where(
+                weight > 1e-3, smooth(p / peak * inside, blur_sigma) / np.maximum(weight, 1e-3), 0
+            )
+        )
+    grads = [
+        (cv2.Sobel(b, cv2.CV_32F, 1, 0, ksize=3), cv2.Sobel(b, cv2.CV_32F, 0, 1, ksize=3))
+        for b in blurred
+    ]
+    if valid is not None:  # no gradient in a hole (the ratio is unstable there)
+        grads = [
+            (np.where(v, gx, 0), np.where(v, gy, 0))
+            for (gx, gy), v in zip(grads, valid, strict=True)
+        ]
+    top = max(max(float(np.abs(gx).max()), float(np.abs(gy).max())) for gx, gy in grads)
+    if top <= 0:
+        return [np.zeros(p.shape, bool) for p in plastics]
+    k = _GRAD_UNITS / top
+    edges = [
         cv2.Canny(
-            np.clip(blurred * 255, 0, 255).astype(np.uint8),
-            0.05 * grad.max() * scale,
-            0.15 * grad.max() * scale,
+            np.round(gx * k).astype(np.int16),
+            np.round(gy * k).astype(np.int16),
+            CANNY_LOW * _GRAD_UNITS,
+            CANNY_HIGH * _GRAD_UNITS,
+            L2gradient=True,
         )
         > 0
-    )
+        for gx, gy in grads
+    ]
+    if valid is not None:
+        edges = [e & v for e, v in zip(edges, valid, strict=True)]
+    return edges
+
+
+def crack_sheets(
+    plastics: list[np.ndarray],
+    params: DamageParameters,
+    texel_mm: float,
+    rng: np.random.Generator,
+    blur_sigma: float,
+    radius: float,
+    valid: list[np.ndarray] | None = None,
+) -> list[np.ndarray]:
+    """Cracks over the sheets (faces) of one component: ``Nc`` blobs of ``radius``
+    texels, centred on the dilated edges of all sheets, cut the edges of the sheet they
+    fall on. Returns a crack mask (bool) per sheet."""
+    out = [np.zeros(p.shape, bool) for p in plastics]
+    peak = max(float(p.max()) for p in plastics)
+    if params.crack_count <= 0 or peak <= 0:
+        return out
+    edges = _crack_edges(plastics, blur_sigma, valid)
     k = width_texels(params.crack_width_mm, texel_mm)
-    wide = cv2.dilate(edges.astype(np.uint8), np.ones((k, k), np.uint8)) > 0
-    radius = max(2.0, 0.5 * params.crack_length_ratio * np.hypot(h, w) / 2)
+    kernel = np.ones((k, k), np.uint8)
+    wide = [cv2.dilate(e.astype(np.uint8), kernel) > 0 for e in edges]
+    if valid is not None:
+        wide = [w & v for w, v in zip(wide, valid, strict=True)]
+    # blob centres on the candidate lines, weighted by the strain there (Eq. 3's f on
+    # the edge set): every blob then cuts a crack; the paper centres them by the strain
+    # alone, which leaves blobs without a crack where the edges are sparse (narrow piers)
+    on_edges = [np.where(w, p / peak, 0) for w, p in zip(wide, plastics, strict=True)]
+    if not any(float(x.max()) > 0 for x in on_edges):
+        return out
+    sampler = CentreSampler(on_edges)
     for _ in range(params.crack_count):
-        region = blob((h, w), sample_centre(norm, rng), radius, rng)
-        crack |= wide & region
-    width_map[crack] = params.crack_width_mm
-    return crack, width_map
+        i, centre = sampler.draw(rng)
+        patch, (r0, c0) = blob_patch(plastics[i].shape, centre, radius, rng)
+        window = (slice(r0, r0 + patch.shape[0]), slice(c0, c0 + patch.shape[1]))
+        out[i][window] |= wide[i][window] & patch
+    return out
 
 
 def spall_mask(
@@ -159,23 +336,61 @@ def spall_mask(
     blobs: list | None = None,
 ) -> np.ndarray:
     """(H, W) bool spalled texels; ``blobs``, if given, collects each ``(S_b, threshold)``
-    so that a caller can check the construction."""
-    h, w = compression.shape
-    spall = np.zeros((h, w), bool)
-    if params.state == 0 or compression.max() <= 0:
+    (S_b as a full-image mask) so that a caller can check the construction."""
+    radius = spall_radius(params, compression.shape)
+    found: list | None = [] if blobs is not None else None
+    spall = spall_sheets([compression], [plastic], params, rng, radius, max_tries, found)[0]
+    if blobs is not None:
+        for _, patch, (r0, c0), threshold in found:
+            full = np.zeros(compression.shape, bool)
+            full[r0 : r0 + patch.shape[0], c0 : c0 + patch.shape[1]] = patch
+            blobs.append((full, threshold))
+    return spall
+
+
+def spall_sheets(
+    compressions: list[np.ndarray],
+    plastics: list[np.ndarray],
+    params: DamageParameters,
+    rng: np.random.Generator,
+    radius: float,
+    max_tries: int = 24,
+    blobs: list | None = None,
+    valid: list[np.ndarray] | None = None,
+) -> list[np.ndarray]:
+    """Spalls over the sheets of one component (Figure 9): blobs ``S_b`` centred by the
+    compression damage of all sheets; on the sheet a blob falls on, ``S_E`` = texels of
+    the blob whose compression damage exceeds the blob's mean; the spall is the union of
+    ``S_b & S_E``, grown until the spalled share of all sheets reaches ``As`` (or
+    ``max_tries`` blobs). A blob covers material only (``valid``: not an opening).
+    ``blobs`` collects (sheet, S_b crop, corner, threshold)."""
+    spall = [np.zeros(c.shape, bool) for c in compressions]
+    if params.state == 0 or max(float(c.max()) for c in compressions) <= 0:
         return spall
-    radius = max(2.0, params.spall_radius_ratio * min(h, w))
-    weight = compression + 1e-3 * (plastic / max(plastic.max(), 1e-12))
+    peak = max(max(float(p.max()) for p in plastics), 1e-12)
+    weights = [c + 1e-3 * (p / peak) for c, p in zip(compressions, plastics, strict=True)]
+    if valid is not None:
+        weights = [np.where(v, w, 0) for w, v in zip(weights, valid, strict=True)]
+    sampler = CentreSampler(weights)
+    total = sum(c.size for c in compressions)
+    spalled = 0
     for _ in range(max_tries):
-        if spall.mean() >= params.spall_area_ratio:
+        if spalled >= params.spall_area_ratio * total:
             break
-        s_b = blob((h, w), sample_centre(weight, rng), radius, rng)
+        i, centre = sampler.draw(rng)
+        s_b, (r0, c0) = blob_patch(compressions[i].shape, centre, radius, rng)
+        window = (slice(r0, r0 + s_b.shape[0]), slice(c0, c0 + s_b.shape[1]))
+        if valid is not None:
+            s_b &= valid[i][window]
         if not s_b.any():
             continue
-        threshold = compression[s_b].mean()
-        spall |= s_b & (compression > threshold)
+        comp = compressions[i][window]
+        threshold = comp[s_b].mean()
+        before = int(spall[i][window].sum())
+        spall[i][window] |= s_b & (comp > threshold)
+        spalled += int(spall[i][window].sum()) - before
         if blobs is not None:
-            blobs.append((s_b, threshold))
+            blobs.append((i, s_b, (r0, c0), threshold))
     return spall
 
 
@@ -185,31 +400,43 @@ def fbm_noise(
     octaves: int = 5,
     base_cells: int = 4,
     gain: float = 0.5,
+    work: int = 512,
 ) -> np.ndarray:
-    """(H, W) float32 fractal noise in [0, 1]: octaves of smooth value noise."""
+    """(H, W) float32 fractal noise in [0, 1]: octaves of smooth value noise. The finest
+    octave has ``base_cells 2^(octaves - 1)`` cells across, so the sum is built at no more
+    than ``work`` texels across and brought to ``shape`` by one bicubic resize."""
     h, w = shape
-    total = np.zeros(shape, np.float32)
+    scale = min(1.0, work / max(h, w))
+    wh = (max(2, round(w * scale)), max(2, round(h * scale)))
+    total = np.zeros((wh[1], wh[0]), np.float32)
     amp, norm = 1.0, 0.0
     for o in range(octaves):
         cells = base_cells * 2**o
         coarse = rng.random(
             (max(2, round(cells * h / max(h, w))) + 1, max(2, round(cells * w / max(h, w))) + 1)
         ).astype(np.float32)
-        total += amp * cv2.resize(coarse, (w, h), interpolation=cv2.INTER_CUBIC)
+        total += amp * cv2.resize(coarse, wh, interpolation=cv2.INTER_CUBIC)
         norm += amp
         amp *= gain
+    if wh != (w, h):
+        total = cv2.resize(total, (w, h), interpolation=cv2.INTER_CUBIC)
     total /= norm
     lo, hi = float(total.min()), float(total.max())
     return (total - lo) / max(hi - lo, 1e-12)
 
 
-def crack_depth(crack: np.ndarray, plastic: np.ndarray, max_depth_mm: float) -> np.ndarray:
-    """(H, W) float32 mm: ``max_depth sqrt(eps / eps_max)`` on cracks, 0 elsewhere."""
-    peak = float(plastic[crack].max()) if crack.any() else 0.0
+def crack_depth(
+    crack: np.ndarray, plastic: np.ndarray, max_depth_mm: float, peak: float | None = None
+) -> np.ndarray:
+    """(H, W) float32 mm: ``max_depth sqrt(eps / eps_max)`` on cracks, 0 elsewhere;
+    ``eps_max`` the largest strain under the component's cracks (``peak``, default this
+    sheet's)."""
+    if peak is None:
+        peak = float(plastic[crack].max()) if crack.any() else 0.0
     if peak <= 0:
         return np.zeros(crack.shape, np.float32)
     depth = max_depth_mm * np.sqrt(np.clip(plastic, 0, None) / peak)
-    return np.where(crack, depth, 0).astype(np.float32)
+    return np.where(crack, np.minimum(depth, max_depth_mm), 0).astype(np.float32)
 
 
 def spall_depth(
@@ -222,10 +449,90 @@ def spall_depth(
     """(H, W) float32 mm: fractal depth inside the spall, tapered at its edge."""
     if not spall.any():
         return np.zeros(spall.shape, np.float32)
-    inside = cv2.distanceTransform(spall.astype(np.uint8), cv2.DIST_L2, 3) * texel_mm
+    inside = cv2.distanceTransform(spall.astype(np.uint8), cv2.DIST_L2, 3)
+    inside = np.minimum(inside, 1e6) * texel_mm  # a sheet spalled all over has no edge
     taper = np.clip(inside / edge_mm, 0, 1)
     noise = 0.35 + 0.65 * fbm_noise(spall.shape, rng)
     return np.where(spall, max_depth_mm * taper * noise, 0).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Steel:
+    """The reinforcement behind one sheet: where steel lies (bool) and how deep its
+    surface is below the face (mm, where it lies)."""
+
+    mask: np.ndarray  # (H, W) bool
+    depth_mm: np.ndarray  # (H, W) float32
+
+    @property
+    def shallowest_mm(self) -> float:
+        return float(self.depth_mm[self.mask].min()) if self.mask.any() else np.inf
+
+
+def sheet_masks(
+    fields: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    params: DamageParameters,
+    texel_mm: float,
+    rng: np.random.Generator,
+    panel_shape: tuple[int, int],
+    max_depth_mm: float,
+    blur_sigma: float = 2.0,
+    steel: list[Steel] | None = None,
+    cover_mm: float | None = None,
+    valid: list[np.ndarray] | None = None,
+) -> list[Masks]:
+    """All masks of one component over its sheets (faces), from each sheet's FE fields
+    (d+, d-, eps_p) at texture resolution; ``panel_shape`` (texels) of its principal face
+    sizes the blobs. Without ``steel`` (masonry) spalls reach ``max_depth_mm`` (the brick
+    depth). With it: a component drawn with exposed rebar spalls down to the bar centres
+    (``cover_mm``) and its rebar mask is the steel whose surface lies above the spall's
+    bottom; any other spalls stop 1 mm short of the shallowest steel, so that no bar
+    shows. ``valid`` (per sheet, bool) marks the texels that are material (not an
+    opening): masks never cover the others."""
+    plastics = [f[2] for f in fields]
+    cracks = crack_sheets(
+        plastics, params, texel_mm, rng, blur_sigma, crack_radius(params, panel_shape), valid
+    )
+    # S_E on the compression damage blurred over about one FE element: its level sets
+    # then follow the field, not the element blocks
+    compressions = [smooth(f[1], 2 * blur_sigma) for f in fields]
+    spalls = spall_sheets(
+        compressions,
+        plastics,
+        params,
+        rng,
+        spall_radius(params, panel_shape),
+        valid=valid,
+    )
+    peak = max(
+        (float(p[c].max()) for p, c in zip(plastics, cracks, strict=True) if c.any()),
+        default=0.0,
+    )
+    depth_bound = max_depth_mm
+    if steel is not None:
+        if params.exposed_rebar and cover_mm is not None:
+            depth_bound = cover_mm
+        else:
+            depth_bound = max(0.0, min(s.shallowest_mm for s in steel) - 1.0)
+            depth_bound = min(depth_bound, max_depth_mm)
+    out = []
+    for k, (crack, spall) in enumerate(zip(cracks, spalls, strict=True)):
+        crack &= ~spall  # a spalled texel shows the spall
+        sd = spall_depth(spall, depth_bound, texel_mm, rng)
+        rebar = np.zeros(spall.shape, bool)
+        if steel is not None and params.exposed_rebar:
+            rebar = spall & steel[k].mask & (sd > steel[k].depth_mm)
+        out.append(
+            Masks(
+                crack,
+                float(params.crack_width_mm),
+                crack_depth(crack, plastics[k], max_depth_mm, peak),
+                spall,
+                sd,
+                rebar,
+            )
+        )
+    return out
 
 
 def component_masks(
@@ -239,21 +546,16 @@ def component_masks(
     max_depth_mm: float = 40.0,
     blur_mm: float | None = None,
 ) -> Masks:
-    """All masks of one component from its FE fields at its story drift;
-    ``max_depth_mm`` bounds crack and spall depths (the cover, or the brick depth);
-    ``blur_mm`` is the Gaussian kernel of the crack pipeline (Figure 8's g), a fifth of the
-    FE element size, enough that edges follow the strain field, not the element grid
-    (None: two texels)."""
-    comp = resample(compression, shape)
-    plas = resample(plastic, shape)
-    sigma = 2.0 if blur_mm is None else max(1.0, blur_mm / texel_mm)
-    crack, width = crack_mask(plas, params, texel_mm, rng, blur_sigma=sigma)
-    spall = spall_mask(comp, plas, params, rng)
-    crack &= ~spall  # a spalled texel shows the spall
-    return Masks(
-        crack,
-        np.where(crack, width, 0).astype(np.float32),
-        crack_depth(crack, plas, max_depth_mm),
-        spall,
-        spall_depth(spall, max_depth_mm, texel_mm, rng),
-    )
+    """All masks of a one-face component (a wall) from its FE fields at its story drift,
+    resampled to ``shape``; ``max_depth_mm`` bounds crack and spall depths (the brick
+    depth); ``blur_mm`` is the Gaussian kernel of the crack pipeline (Figure 8's g), a
+    fifth of the FE element size, enough that edges follow the strain field, not the
+    element grid (None: two texels)."""
+    fields = (resample(tension, shape), resample(compression, shape), resample(plastic, shape))
+    return sheet_masks(
+        [fields], params, texel_mm, rng, shape, max_depth_mm, blur_sigma(blur_mm, texel_mm)
+    )[0]
+
+
+def blur_sigma(blur_mm: float | None, texel_mm: float) -> float:
+    return 2.0 if blur_mm is None else max(1.0, blur_mm / texel_mm)

@@ -1,9 +1,11 @@
 """The ``rastergen damage`` outputs: the damage table and its figures.
 
-``fragility.png`` (the curves, like the paper's Figure 17), ``parameters.png`` (the
-Table 4 distributions per damage state, like Figure 18) and ``gallery.png`` (one wall
-per damage state present: its FE plastic strain and compression damage at its drift,
-its crack and spall masks).
+``damage_table.json`` / ``.csv`` (one row per wall, column and beam), ``fragility.png``
+(the curves, like the paper's Figure 17), ``parameters.png`` (the Table 4 distributions
+per damage state, like Figure 18) and ``gallery.png`` (per class, one component per
+damage state present: the FE plastic strain and compression damage on its principal
+face at its drift, its crack, spall and rebar masks). ``write_masks`` writes every
+component's masks laid out in its texture atlas.
 """
 
 from __future__ import annotations
@@ -14,9 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
-from rastergen.damage.building import ComponentDamage, damage_table, state_counts
+from rastergen.damage.building import (
+    ComponentDamage,
+    atlas_layer,
+    damage_table,
+    principal_fields,
+    state_counts,
+)
 from rastergen.damage.fragility import exceedance
+from rastergen.geometry import Building
 from rastergen.spec.damage import DamageOptions
+from rastergen.structure.components import WallType
 
 
 def _plt():
@@ -32,9 +42,11 @@ def write_report(
     damage: list[ComponentDamage],
     opts: DamageOptions,
     folder: Path,
-    fields: dict[str, tuple[np.ndarray, np.ndarray]],
+    building: Building,
+    wall_types: list[WallType],
 ) -> list[Path]:
-    """``fields`` maps a wall name to its (plastic strain, compression damage) at its drift."""
+    """The table and the figures; ``building`` and ``wall_types`` give the FE fields the
+    gallery shows under the masks."""
     folder.mkdir(parents=True, exist_ok=True)
     rows = damage_table(damage)
     paths = [folder / "damage_table.json", folder / "damage_table.csv"]
@@ -46,7 +58,30 @@ def write_report(
         writer.writerows(rows)
     paths.append(_fragility(opts, folder / "fragility.png"))
     paths.append(_parameters(opts, folder / "parameters.png"))
-    paths.append(_gallery(damage, fields, folder / "gallery.png"))
+    paths.append(_gallery(damage, building, wall_types, folder / "gallery.png"))
+    return paths
+
+
+MASK_LAYERS = ("crack", "crack_width_mm", "crack_depth_mm", "spall", "spall_depth_mm", "rebar")
+
+
+def write_masks(damage: list[ComponentDamage], building: Building, folder: Path) -> list[Path]:
+    """``<folder>/<component name with / as __>.npz``: every mask layer over the
+    component's texture atlas (row = v texel, as the glTF UVs), bool layers as bool and
+    depth/width maps as float32 millimetres, plus the damage state."""
+    folder.mkdir(parents=True, exist_ok=True)
+    comps = {c.name: c for c in building.components}
+    paths = []
+    for d in damage:
+        comp = comps[d.name]
+        path = folder / (d.name.replace("/", "__") + ".npz")
+        np.savez_compressed(
+            path,
+            damage_state=np.int8(d.params.state),
+            texel_mm=np.float32(comp.texel_mm),
+            **{k: atlas_layer(comp, d, k) for k in MASK_LAYERS},
+        )
+        paths.append(path)
     return paths
 
 
@@ -94,29 +129,37 @@ def _parameters(opts: DamageOptions, path: Path) -> Path:
     return path
 
 
-def _gallery(damage: list[ComponentDamage], fields, path: Path) -> Path:
+def _gallery(
+    damage: list[ComponentDamage], building: Building, wall_types: list[WallType], path: Path
+) -> Path:
     plt = _plt()
-    by_state = {}
-    for d in damage:
-        by_state.setdefault(d.params.state, d)
-    states = sorted(by_state)
-    fig, axes = plt.subplots(
-        max(1, len(states)), 4, figsize=(12, 2.6 * max(1, len(states))), squeeze=False
-    )
-    for r, ds in enumerate(states):
-        d = by_state[ds]
-        plastic, comp = fields[d.name]
+    picks: dict[tuple[str, int], ComponentDamage] = {}
+    for d in damage:  # per class and state: the first, or one that shows rebar
+        key = (d.cls, d.params.state)
+        if key not in picks or (d.masks.rebar.any() and not picks[key].masks.rebar.any()):
+            picks[key] = d
+    keys = sorted(picks, key=lambda k: (("wall", "column", "beam").index(k[0]), k[1]))
+    n = max(1, len(keys))
+    fig, axes = plt.subplots(n, 5, figsize=(14, 2.4 * n), squeeze=False)
+    for r, key in enumerate(keys):
+        d = picks[key]
+        plastic, comp = principal_fields(building, wall_types, d)
+        m = d.masks
+        portrait = m.shape[0] > 2 * m.shape[1]  # columns: shown lying down
         panels = (
             (plastic, "plastic strain (FE)", "inferno"),
             (comp, "compression damage (FE)", "inferno"),
-            (d.masks.crack, f"cracks ({d.params.crack_width_mm:.2f} mm)", "gray"),
-            (d.masks.spall, "spalls", "gray"),
+            (m.crack, f"cracks ({d.params.crack_width_mm:.2f} mm)", "gray"),
+            (m.spall, "spalls", "gray"),
+            (m.rebar, "exposed rebar", "gray"),
         )
         for c, (img, title, cmap) in enumerate(panels):
-            axes[r, c].imshow(img, cmap=cmap)
-            axes[r, c].set_title(f"DS{ds} {d.name}\n{title}" if c == 0 else title, fontsize=7)
-            axes[r, c].set_xticks([])
-            axes[r, c].set_yticks([])
+            ax = axes[r, c]
+            ax.imshow(np.rot90(img) if portrait else img, cmap=cmap, interpolation="antialiased")
+            head = f"DS{d.params.state} {d.name}\n" if c == 0 else ""
+            ax.set_title(head + title, fontsize=7)
+            ax.set_xticks([])
+            ax.set_yticks([])
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -153,7 +153,9 @@ class MeshBuilder:
     def build(self) -> tuple[MeshData, tuple[Chart, ...], tuple[int, int]]:
         """Pack charts and emit the mesh; returns (mesh, charts, atlas size in texels)."""
         local = [_normalise(f) for f in self.faces]
-        sizes = [(_texels(w, self.texel_m), _texels(h, self.texel_m)) for _, _, (w, h) in local]
+        sizes = [
+            (texel_count(w, self.texel_m), texel_count(h, self.texel_m)) for _, _, (w, h) in local
+        ]
         offsets, atlas = pack_charts(sizes)
         charts, per_rect = [], []  # per rect: chart index, body, a0, b0, a1, b1
         for ci, (face, (origin, rects, size), off) in enumerate(
@@ -186,7 +188,8 @@ class MeshBuilder:
         return mesh, tuple(charts), atlas
 
 
-def _texels(length_m: float, texel_m: float) -> int:
+def texel_count(length_m: float, texel_m: float) -> int:
+    """Texels along a chart side of ``length_m`` (the atlas rounds every chart up)."""
     return max(1, math.ceil(length_m / texel_m - 1e-6))
 
 

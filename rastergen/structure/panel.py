@@ -110,21 +110,25 @@ class PanelFields:
     members: dict[str, np.ndarray] = field(default_factory=dict)
 
     def at_drift(self, drift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(d+, d-, eps_p) over the infill at any drift: linear between the analysed
-        levels, from zero below the first, held beyond the last."""
-        levels = np.asarray(self.drifts)
-        if len(levels) == 0:
-            z = np.zeros(self.tension_damage.shape[1:], np.float32)
-            return z, z, z
+        """(d+, d-, eps_p) over the infill at any drift (``fields_at_drift``)."""
         stack = (self.tension_damage, self.compression_damage, self.plastic_strain)
-        if drift <= levels[0]:
-            w = max(drift, 0.0) / levels[0]
-            return tuple((f[0] * w).astype(np.float32) for f in stack)
-        k = int(np.searchsorted(levels, drift)) - 1
-        if k >= len(levels) - 1:
-            return tuple(f[-1] for f in stack)
-        t = (drift - levels[k]) / (levels[k + 1] - levels[k])
-        return tuple(((1 - t) * f[k] + t * f[k + 1]).astype(np.float32) for f in stack)
+        return fields_at_drift(self.drifts, stack, drift)
+
+
+def fields_at_drift(levels, stack, drift: float) -> tuple[np.ndarray, ...]:
+    """Fields recorded at drift ``levels`` (each of ``stack``: (levels, ...)) at any drift:
+    linear between the analysed levels, from zero below the first, held beyond the last."""
+    levels = np.asarray(levels)
+    if len(levels) == 0:
+        return tuple(np.zeros(f.shape[1:], np.float32) for f in stack)
+    if drift <= levels[0]:
+        w = max(drift, 0.0) / levels[0]
+        return tuple((f[0] * w).astype(np.float32) for f in stack)
+    k = int(np.searchsorted(levels, drift)) - 1
+    if k >= len(levels) - 1:
+        return tuple(f[-1] for f in stack)
+    t = (drift - levels[k]) / (levels[k + 1] - levels[k])
+    return tuple(((1 - t) * f[k] + t * f[k + 1]).astype(np.float32) for f in stack)
 
 
 def panel_spec(

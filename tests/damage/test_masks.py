@@ -131,3 +131,79 @@ def test_fractal_noise_is_seeded_and_normalised():
     assert a.min() == 0 and a.max() == 1 and a.dtype == np.float32
     assert np.array_equal(a, fbm_noise((64, 96), Seeds(1).rng()))
     assert not np.array_equal(a, fbm_noise((64, 96), Seeds(2).rng()))
+
+
+def test_centre_sampler_inverts_the_cumulative_weight_exactly():
+    from rastergen.damage.masks import CentreSampler
+
+    rng = np.random.default_rng(0)
+    sheets = [rng.random((7, 11)).astype(np.float32), np.zeros((3, 5), np.float32)]
+    sheets[0][2] = 0  # an empty row
+    sheets.append(rng.random((4, 9)).astype(np.float32))
+    sampler = CentreSampler(sheets)
+    flat = np.concatenate([s.ravel().astype(np.float64) for s in sheets])
+    cdf = np.cumsum(flat)
+    starts = np.cumsum([0] + [s.size for s in sheets])
+    for seed in range(300):
+        x = np.random.default_rng(seed).random()
+        k = int(np.searchsorted(cdf, x * cdf[-1], side="right"))
+        i = int(np.searchsorted(starts, k, side="right")) - 1
+        want = (i, divmod(k - int(starts[i]), sheets[i].shape[1]))
+        assert sampler.draw(np.random.default_rng(seed)) == want
+    counts = np.zeros(flat.size)
+    draw_rng = np.random.default_rng(1)
+    for _ in range(20000):
+        i, (r, c) = sampler.draw(draw_rng)
+        counts[starts[i] + r * sheets[i].shape[1] + c] += 1
+    assert not counts[flat == 0].any()
+
+
+def test_a_cropped_blob_holds_exactly_the_texels_of_the_full_one():
+    from rastergen.damage.masks import _angles, blob_patch, blob_radius
+
+    for k, centre in enumerate([(5.0, 7.0), (120.3, 160.8), (230.0, 315.0), (-3.0, 50.0)]):
+        patch, (r0, c0) = blob_patch((H, W), centre, 40.0, Seeds(k).rng())
+        full = np.zeros((H, W), bool)
+        full[r0 : r0 + patch.shape[0], c0 : c0 + patch.shape[1]] = patch
+        # reference: the same polygon filled on the whole image
+        r = blob_radius(40.0, Seeds(k).rng())
+        t = _angles(len(r))
+        pts = np.stack([centre[1] + r * np.cos(t), centre[0] + r * np.sin(t)], -1)
+        ref = np.zeros((H, W), np.uint8)
+        cv2.fillPoly(ref, [np.round(pts * 16).astype(np.int32)], 1, cv2.LINE_8, shift=4)
+        assert np.array_equal(full, ref.astype(bool))
+
+
+def test_box_smoothing_matches_the_gaussian():
+    from rastergen.damage.masks import smooth
+
+    plastic, _ = _diagonal_field()
+    for sigma in (2.0, 6.0, 15.0):
+        got = smooth(plastic, sigma)
+        ref = cv2.GaussianBlur(plastic, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+        assert np.abs(got - ref).max() < 0.04 * plastic.max()  # "within a few per cent"
+
+
+def test_openings_carry_no_cracks_or_spalls():
+    from rastergen.damage.masks import sheet_masks
+
+    plastic, comp = _diagonal_field()
+    valid = np.ones((H, W), bool)
+    valid[60:180, 100:220] = False
+    plastic = np.where(valid, plastic, 0)
+    comp = np.where(valid, comp + 0.3 * plastic, 0)
+    m = sheet_masks(
+        [(plastic, comp, plastic)],
+        _params(state=3, count=12, area=0.3),
+        1.0,
+        Seeds(9).rng(),
+        (H, W),
+        40.0,
+        3.0,
+        valid=[valid],
+    )[0]
+    assert m.crack.any() and m.spall.any()
+    assert not (m.crack & ~valid).any() and not (m.spall & ~valid).any()
+    # the hole's rim is not taken for a crack: few crack texels hug it
+    rim = cv2.dilate((~valid).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & valid
+    assert (m.crack & rim).sum() < 0.2 * rim.sum()
