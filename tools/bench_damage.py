@@ -7,7 +7,7 @@ peak drifts, at the damage stage's default 5 mm and at the geometry's 2 mm. Meas
 in the same run: the same job on one thread, and the reference pipeline with OpenCV's
 exact Gaussian blur in place of rastergen's three-box approximation, and how closely the
 two agree: the share of Canny edge texels (the candidate crack lines of every wall) that
-have an edge of the other within two texels. The FE fields come from the panel cache
+have an edge of the other within 10 mm. The FE fields come from the panel cache
 (analysed first, and not timed, when the cache is cold); the drifts from the global
 analysis. The paper's figure is its Table 10 "damage texture generation, per
 building". Not a test.
@@ -37,6 +37,7 @@ from rastergen.structure.response import global_response
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_S = 25 * 60
+AGREE_MM = 10.0
 
 
 def _gaussian(field: np.ndarray, sigma: float) -> np.ndarray:
@@ -63,10 +64,11 @@ def _wall_edges(building, walls, damage) -> list[np.ndarray]:
     return out
 
 
-def _agreement(a: list[np.ndarray], b: list[np.ndarray]) -> float:
-    """Share of edge texels of either set with an edge of the other within 2 texels."""
+def _agreement(a: list[np.ndarray], b: list[np.ndarray], texel_mm: float) -> float:
+    """Share of edge texels of either set with an edge of the other within 10 mm."""
     near = hits = 0
-    kernel = np.ones((5, 5), np.uint8)
+    reach = max(1, round(AGREE_MM / texel_mm))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * reach + 1, 2 * reach + 1))
     for x, y in zip(a, b, strict=True):
         for p, q in ((x, y), (y, x)):
             grown = cv2.dilate(q.astype(np.uint8), kernel) > 0
@@ -132,7 +134,7 @@ def main() -> None:
         finally:
             masks_module.smooth = box
         texels = sum(s.masks.crack.size for d in dmg for s in d.sheets)
-        agree = _agreement(edges_box, edges_ref)
+        agree = _agreement(edges_box, edges_ref, texel)
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
         print(
             f"{texel:>9g}{len(dmg):>7}{texels / 1e6:>9.1f}{t_fast:>9.1f}{t_serial:>12.1f}"
@@ -143,7 +145,7 @@ def main() -> None:
     print(
         "\nmasks = rastergen (2 threads, median of --repeat); 1 thread = the same, serial; "
         "gauss ref = exact Gaussian blurs instead of box filters (edges agree = share of the "
-        "walls' Canny edge texels within 2 texels of the other's); paper = Table 10, "
+        "walls' Canny edge texels within 10 mm of the other's); paper = Table 10, "
         "damage texture generation per building; RSS = peak resident memory so far"
     )
 

@@ -11,6 +11,7 @@ from rastergen.damage.building import (
     damage_building,
     damage_members,
     damage_table,
+    damage_walls,
 )
 from rastergen.damage.members import (
     chart_shape,
@@ -307,6 +308,9 @@ def test_building_table_lists_walls_columns_and_beams(setup):
         assert 0 <= r["rebar_share"] <= r["spall_share"] <= 1
     again = damage_building(building, DRIFTS, types, DamageOptions(), Seeds(6).child("building", 0))
     assert damage_table(again) == rows
+    # each component draws from its own stream: the walls alone are the same walls
+    walls = damage_walls(building, DRIFTS, types, DamageOptions(), Seeds(6).child("building", 0))
+    assert damage_table(walls) == rows[: len(walls)]
     serial = damage_building(
         building, DRIFTS, types, DamageOptions(), Seeds(6).child("building", 0), workers=1
     )
