@@ -1,0 +1,273 @@
+"""Layered, damaged materials per component, and label textures from the same masks.
+
+Per building (its own stream ``<root>:building/<i>/materials``) the finish colours of
+the spec are perturbed once (``Look``): paint, plaster, concrete, brick, mortar; brick
+size and joint are the spec's. Per component (``.../materials/<component>``) the
+colours are perturbed again (a few per cent) and every layer draws its own noise.
+
+Layers, outermost first (``rastergen.materials.textures``):
+
+* walls: paint (with dirt) over plaster over brick masonry;
+* columns and beams: paint over concrete when the spec gives ``finish.frame_paint``,
+  else bare concrete, with dirt;
+* slabs, balconies and parapets: concrete (parapets: painted like the walls).
+
+Damage decides the visible layer texel by texel, from the component's atlas masks
+(``rastergen.damage``): a crack cuts through the finish (the finish darkened to a
+third, fully rough, sunk by the crack-depth map); a spall removes finish and plaster
+and shows the core's fracture surface (brick or concrete, darker and rougher), sunk by
+the spall-depth map; exposed rebar shows rust-coloured steel at the steel's depth.
+The damage label texture is built from the same masks (rebar over spall over crack),
+so a texel the label calls crack is exactly a texel drawn as crack, and a texel it
+calls nothing keeps the undamaged colour, height and normal. Normals come from the
+height map (central differences in millimetres); inside cracks and spalls the fracture
+surface tilts them further by a random amount (a broken surface is rough at every
+scale, and a crack one texel wide has no height gradient at its centre).
+
+All maps are at the component's atlas resolution (the building's ``texel_mm``),
+uploaded with mipmaps.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from rastergen.damage.building import ComponentDamage, atlas_layer
+from rastergen.geometry import Building, Component
+from rastergen.labels import DAMAGE, ComponentClass
+from rastergen.materials import textures as tx
+from rastergen.seeding import Seeds
+
+C = ComponentClass
+COARSEN = {C.SLAB: 4, C.BALCONY: 2, C.PARAPET: 2}  # texture texel = atlas texel x this
+CRACK, SPALL, REBAR = (DAMAGE.by_name(n).id for n in ("crack", "spall", "rebar"))
+
+
+@dataclass(frozen=True)
+class Look:
+    """A building's material choices (linear RGB)."""
+
+    paint: np.ndarray
+    plaster: np.ndarray
+    concrete: np.ndarray
+    frame_paint: np.ndarray | None
+    brick: np.ndarray
+    mortar: np.ndarray
+    brick_mm: tuple[float, float]
+    joint_mm: float
+
+
+def _vary(colour: np.ndarray, rng: np.random.Generator, amount: float) -> np.ndarray:
+    return np.clip(colour * (1 + amount * rng.standard_normal(3)), 0, 1).astype(np.float32)
+
+
+def building_look(building: Building, seeds: Seeds) -> Look:
+    f, brick = building.spec.finish, building.spec.infill.brick
+    rng = seeds.child("materials").rng()
+    frame = tx.hex_linear(f.frame_paint) if f.frame_paint else None
+    return Look(
+        paint=_vary(tx.hex_linear(f.paint), rng, 0.04),
+        plaster=_vary(tx.hex_linear(f.plaster), rng, 0.04),
+        concrete=_vary(tx.hex_linear(f.concrete), rng, 0.04),
+        frame_paint=None if frame is None else _vary(frame, rng, 0.04),
+        brick=_vary(tx.hex_linear(f.brick), rng, 0.08),
+        mortar=_vary(np.array([0.42, 0.40, 0.36], np.float32), rng, 0.05),
+        brick_mm=(brick.length * 1000, brick.height * 1000),
+        joint_mm=brick.mortar * 1000,
+    )
+
+
+@dataclass(frozen=True)
+class ComponentTextures:
+    """Final maps of one component in atlas orientation (row = v texel)."""
+
+    layer: tx.Layer
+    normal: np.ndarray  # (H, W, 3) float32 unit, tangent space (x along u, y along v)
+    damage: np.ndarray  # (H, W) uint8 DAMAGE ids
+
+    def scene_maps(self) -> dict[str, np.ndarray]:
+        """uint8 images for ``rastergen.scene.Material`` (row 0 at the top, v = 1)."""
+        base = linear_to_srgb8(self.layer.base)
+        normal = np.round((self.normal * 0.5 + 0.5) * 255).astype(np.uint8)
+        mr = np.zeros((*self.layer.roughness.shape, 3), np.uint8)
+        mr[..., 0] = 255
+        mr[..., 1] = np.round(self.layer.roughness * 255).astype(np.uint8)
+        mr[..., 2] = np.round(self.layer.metallic * 255).astype(np.uint8)
+        return {
+            "base_color_map": base[::-1].copy(),
+            "normal_map": normal[::-1].copy(),
+            "metallic_roughness_map": mr[::-1].copy(),
+            "damage_map": self.damage[::-1].copy(),
+        }
+
+
+def linear_to_srgb8(rgb: np.ndarray) -> np.ndarray:
+    c = np.clip(rgb, 0, 1)
+    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    return np.round(s * 255).astype(np.uint8)
+
+
+def normals_from_height(
+    height_mm: np.ndarray, texel_mm: float, tilt: np.ndarray | None = None
+) -> np.ndarray:
+    """(H, W, 3) unit tangent-space normals of a height field (mm) at ``texel_mm``;
+    ``tilt`` (H, W, 2) adds to the slope (fracture roughness)."""
+    gy, gx = np.gradient(height_mm.astype(np.float32), texel_mm)  # rows = v, cols = u
+    sx, sy = -gx, -gy
+    if tilt is not None:
+        sx, sy = sx + tilt[..., 0], sy + tilt[..., 1]
+    n = np.stack([sx, sy, np.ones_like(sx)], -1)
+    return (n / np.linalg.norm(n, axis=-1, keepdims=True)).astype(np.float32)
+
+
+def _angle(n1: np.ndarray, n2: np.ndarray) -> np.ndarray:
+    """Angle in degrees between unit normals."""
+    return np.degrees(np.arccos(np.clip((n1 * n2).sum(-1), -1, 1)))
+
+
+def _streaks(building: Building, comp: Component) -> list[tuple[int, float, float, float]]:
+    """(chart, a0, a1, sill) in mm for the opening of a wall, on its exterior chart."""
+    if comp.cls != C.WALL:
+        return []
+    _, op = building.spec.opening_at(comp.facade, comp.story, comp.bay)
+    if op.kind != "window":
+        return []
+    width = building.spec.clear_span(comp.facade, comp.bay)
+    centre = width / 2 + op.offset
+    k = next(i for i, c in enumerate(comp.charts) if c.name == comp.panel.chart)
+    a0, a1 = (centre - op.width / 2) * 1000, (centre + op.width / 2) * 1000
+    return [(k, a0, a1, op.sill * 1000)]
+
+
+def component_textures(
+    building: Building,
+    comp: Component,
+    look: Look,
+    seeds: Seeds,
+    damage: ComponentDamage | None = None,
+) -> ComponentTextures:
+    """Layered maps of ``comp`` with its damage applied (see the module docstring)."""
+    rng = seeds.child("materials", comp.name).rng()
+    # damage needs the masks' own resolution; the rest is seen from afar (slabs) or
+    # small in frame (balconies, parapets)
+    s = tx.surface(comp, 1 if damage is not None else COARSEN.get(comp.cls, 1))
+    if comp.cls == C.WALL:
+        core = tx.masonry(
+            s, _vary(look.brick, rng, 0.04), look.mortar, look.brick_mm, look.joint_mm, rng
+        )
+        render = tx.plaster(s, _vary(look.plaster, rng, 0.02), rng)
+        finish = tx.paint(s, render, _vary(look.paint, rng, 0.02), rng)
+    else:
+        core = tx.concrete(s, _vary(look.concrete, rng, 0.03), rng)
+        colour = look.paint if comp.cls == C.PARAPET else look.frame_paint
+        if comp.cls in (C.COLUMN, C.BEAM, C.PARAPET) and colour is not None:
+            finish = tx.paint(s, core, _vary(colour, rng, 0.02), rng)
+        else:
+            finish = core
+    finish = tx.dirt(s, finish, rng, streaks=_streaks(building, comp))
+    labels = np.zeros(s.shape, np.uint8)
+    layer = finish
+    broken = np.zeros(s.shape, bool)
+    if damage is not None:
+        crack = atlas_layer(comp, damage, "crack")
+        spall = atlas_layer(comp, damage, "spall")
+        rebar = atlas_layer(comp, damage, "rebar")
+        crack_depth = atlas_layer(comp, damage, "crack_depth_mm")
+        spall_depth = atlas_layer(comp, damage, "spall_depth_mm")
+        cracked = tx.Layer(
+            finish.base * 0.3,
+            np.ones(s.shape, np.float32),
+            finish.metallic,
+            finish.height_mm - np.maximum(crack_depth, 0.5),
+        )
+        layer = layer.where(crack, cracked)
+        hole = tx.fracture(s, core, rng)
+        hole = tx.Layer(hole.base, hole.roughness, hole.metallic, hole.height_mm - spall_depth)
+        layer = layer.where(spall, hole)
+        if rebar.any():
+            steel = tx.rust(s, rng)
+            # the steel surface sits just above the spall bottom
+            steel = tx.Layer(steel.base, steel.roughness, steel.metallic, -spall_depth * 0.9)
+            layer = layer.where(rebar, steel)
+        labels[crack] = CRACK
+        labels[spall] = SPALL
+        labels[rebar] = REBAR
+        broken = crack | spall
+    normal = normals_from_height(finish.height_mm, s.texel_mm)
+    if broken.any():
+        # inside the damage: the damaged relief, tilted by the fracture's roughness;
+        # outside it the undamaged normals, so that an unlabelled texel looks undamaged
+        tilt = np.zeros((*s.shape, 2), np.float32)
+        k = int(broken.sum())
+        angle = rng.uniform(0, 2 * np.pi, k)
+        size = 0.2 + np.abs(rng.normal(0, 0.35, k))  # slope 0.2 and more: >= 11 degrees
+        tilt[broken] = np.stack([np.cos(angle), np.sin(angle)], -1) * size[:, None]
+        damaged = normals_from_height(layer.height_mm, s.texel_mm, tilt)
+        # where the tilt happens to cancel the damaged relief's slope, tilt the other way
+        flat = _angle(damaged, normal) < 2.0
+        if flat.any():
+            other = normals_from_height(layer.height_mm, s.texel_mm, -tilt)
+            damaged = np.where(flat[..., None], other, damaged)
+        normal = np.where(broken[..., None], damaged, normal)
+    return ComponentTextures(layer, normal, labels)
+
+
+TEXTURED = (C.WALL, C.COLUMN, C.BEAM, C.SLAB, C.BALCONY, C.PARAPET)
+
+
+def textured_scene(
+    building: Building,
+    seeds: Seeds,
+    damage: list[ComponentDamage] | None = None,
+    ground: bool = True,
+    sun=None,
+    sky=None,
+    workers: int = 2,
+):
+    """A ``Scene`` of ``building`` with procedural layered materials on its walls, frame
+    members, slabs, balconies and parapets (plain per-class materials on openings and
+    railings), its damage drawn from ``damage`` and the damage labels from the same
+    masks; every damaged component carries its state (DS + 1) as its damage-state label
+    (components without a damage model: 0)."""
+    from rastergen.scene.building import class_materials, ground_mesh
+    from rastergen.scene.model import Material, Scene, SceneMesh
+    from rastergen.scene.sky import Sky, Sun
+
+    look = building_look(building, seeds)
+    by_name = {d.name: d for d in damage or []}
+    plain = class_materials(building)
+
+    def maps(comp: Component) -> dict[str, np.ndarray] | None:
+        if comp.cls not in TEXTURED:
+            return None
+        return component_textures(building, comp, look, seeds, by_name.get(comp.name)).scene_maps()
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
+        textures = list(pool.map(maps, building.components))
+    meshes = []
+    for comp, tex in zip(building.components, textures, strict=True):
+        d = by_name.get(comp.name)
+        material, damage_map = plain[comp.cls], None
+        if tex is not None:
+            damage_map = tex.pop("damage_map")
+            material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), 1.0, 1.0, **tex)
+        meshes.append(
+            SceneMesh(
+                name=comp.name,
+                vertices=comp.mesh.vertices.astype(np.float32),
+                normals=comp.mesh.normals,
+                uvs=comp.mesh.uvs,
+                faces=comp.mesh.faces.astype(np.uint32),
+                material=material,
+                component_class=int(comp.cls),
+                instance_id=comp.instance_id,
+                damage_state=0 if d is None else d.params.state + 1,
+                damage_map=damage_map if d is not None else None,
+            )
+        )
+    if ground:
+        meshes.append(ground_mesh(building))
+    return Scene(tuple(meshes), sun=sun or Sun(), sky=sky or Sky())

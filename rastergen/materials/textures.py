@@ -1,0 +1,247 @@
+"""Procedural PBR texture layers, vectorised, seeded, at a physical scale.
+
+Every generator works on a ``Surface``: the texels of one component's texture atlas
+with, per texel, its chart-local coordinates ``a, b`` (mm, as ``rastergen.geometry``'s
+charts: ``a`` along the chart's u, ``b`` along its v) and its world height ``z`` (m).
+Images are in atlas orientation (row = ``v`` texel, row 0 at ``v = 0``), as
+``rastergen.damage.building.atlas_layer``; scene textures flip them at the end.
+
+A ``Layer`` is base colour (linear RGB), roughness, metallic and height (mm relative to
+the layer's nominal surface, negative into it). Layers:
+
+* ``concrete``: the building's concrete colour, two scales of fractal noise, pores
+  (sparse small pits), formwork board joints every ``board_mm`` across the member.
+* ``masonry``: running bond at the spec's brick size and mortar joint, courses along
+  ``b`` (up on walls), every other course shifted half a brick; per-brick colour and
+  height variation from the component's stream, recessed mortar, worn edges.
+* ``plaster``: cement stucco, fine fractal relief.
+* ``paint``: the finish colour over plaster or concrete, near-uniform roughness; dirt
+  (``dirt``): grime rising from the ground (an exponential in world height) and rain
+  streaks below openings (noise stretched along ``b``, fading down from the sill).
+* ``fracture``: the rough, darker surface of a spall or crack wall, for concrete and
+  for brick.
+* ``rust``: the exposed steel of bars and ties (rust colour, partly metallic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from rastergen.geometry import Component
+from rastergen.geometry.mesh import texel_count
+
+
+@dataclass(frozen=True)
+class Layer:
+    base: np.ndarray  # (H, W, 3) float32 linear RGB in [0, 1]
+    roughness: np.ndarray  # (H, W) float32 in [0, 1]
+    metallic: np.ndarray  # (H, W) float32 in [0, 1]
+    height_mm: np.ndarray  # (H, W) float32
+
+    def where(self, mask: np.ndarray, other: Layer) -> Layer:
+        """This layer, with ``other`` where ``mask``."""
+        m = mask[..., None]
+        return Layer(
+            np.where(m, other.base, self.base),
+            np.where(mask, other.roughness, self.roughness),
+            np.where(mask, other.metallic, self.metallic),
+            np.where(mask, other.height_mm, self.height_mm),
+        )
+
+
+@dataclass(frozen=True)
+class Surface:
+    """The texels of a component's atlas with their chart coordinates."""
+
+    shape: tuple[int, int]  # (rows, cols) = (atlas height, atlas width)
+    texel_mm: float
+    a_mm: np.ndarray  # (H, W) float32, chart-local, 0 outside charts
+    b_mm: np.ndarray
+    z_m: np.ndarray  # (H, W) float32 world height
+    chart: np.ndarray  # (H, W) int16 chart index, -1 outside charts
+
+
+def surface(comp: Component, coarsen: int = 1) -> Surface:
+    """The texels of ``comp``'s atlas, or of an image ``coarsen`` times coarser over the
+    same atlas (the UVs are fractions of the atlas, so any image size maps onto it: a
+    component seen only from afar can carry a smaller texture)."""
+    k = max(1, int(coarsen))
+    w, h = comp.atlas_size
+    texel_m = comp.texel_mm / 1000
+    shape = (-(-h // k), -(-w // k))
+    a = np.zeros(shape, np.float32)
+    b = np.zeros(shape, np.float32)
+    z = np.zeros(shape, np.float32)
+    chart = np.full(shape, -1, np.int16)
+    for n, c in enumerate(comp.charts):
+        cw, ch = texel_count(c.size[0], texel_m), texel_count(c.size[1], texel_m)
+        x0, y0 = c.offset
+        cols = np.arange(x0 // k, -(-(x0 + cw) // k))
+        rows = np.arange(y0 // k, -(-(y0 + ch) // k))
+        la = (((cols + 0.5) * k - x0) * comp.texel_mm).astype(np.float32)
+        lb = (((rows + 0.5) * k - y0) * comp.texel_mm).astype(np.float32)
+        window = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        a[window] = la[None, :]
+        b[window] = lb[:, None]
+        z[window] = c.origin[2] + (la[None, :] * c.u[2] + lb[:, None] * c.v[2]) / 1000
+        chart[window] = n
+    return Surface(shape, comp.texel_mm * k, a, b, z, chart)
+
+
+def value_noise(shape: tuple[int, int], cell_texels: float, rng: np.random.Generator):
+    """(H, W) float32 about in [0, 1] (bicubic overshoots a little): a random lattice of
+    ``cell_texels`` spacing."""
+    h, w = shape
+    cell = max(cell_texels, 1.0)
+    lattice = rng.random((int(h / cell) + 3, int(w / cell) + 3)).astype(np.float32)
+    up = cv2.resize(
+        lattice,
+        (round(lattice.shape[1] * cell), round(lattice.shape[0] * cell)),
+        interpolation=cv2.INTER_CUBIC if cell > 1 else cv2.INTER_NEAREST,
+    )
+    return up[:h, :w]
+
+
+def fbm(
+    shape: tuple[int, int],
+    texel_mm: float,
+    scale_mm: float,
+    rng: np.random.Generator,
+    octaves: int = 4,
+    gain: float = 0.5,
+) -> np.ndarray:
+    """(H, W) float32 fractal noise, mean about 0, values about in [-1, 1]: octaves of
+    value noise from features ``scale_mm`` across down to ``scale_mm / 2^(octaves-1)``
+    (octaves finer than a texel are skipped: they would only alias)."""
+    total = np.zeros(shape, np.float32)
+    amp, norm = 1.0, 0.0
+    for o in range(octaves):
+        cell = scale_mm / 2**o / texel_mm
+        if cell < 1.0:
+            break
+        total += amp * (2 * value_noise(shape, cell, rng) - 1)
+        norm += amp
+        amp *= gain
+    return total / max(norm, 1e-6)
+
+
+def hex_linear(colour: str) -> np.ndarray:
+    c = np.array([int(colour[i : i + 2], 16) for i in (1, 3, 5)], np.float32) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def _layer(base, rough, metal, height) -> Layer:
+    return Layer(
+        np.clip(base, 0, 1).astype(np.float32),
+        np.clip(rough, 0, 1).astype(np.float32),
+        np.clip(metal, 0, 1).astype(np.float32),
+        height.astype(np.float32),
+    )
+
+
+def concrete(s: Surface, colour: np.ndarray, rng: np.random.Generator, board_mm=180.0) -> Layer:
+    t = s.texel_mm
+    tone = 0.10 * fbm(s.shape, t, 400.0, rng) + 0.05 * fbm(s.shape, t, 40.0, rng)
+    # pores: sparse pits a few mm across
+    pits = value_noise(s.shape, max(1.0, 3.0 / t), rng) > 0.985
+    # formwork board joints across the member: lines of constant a every board_mm
+    joint = np.abs(((s.a_mm + board_mm / 2) % board_mm) - board_mm / 2) < max(t, 1.5)
+    base = colour[None, None, :] * (1 + tone[..., None])
+    base = np.where((pits | joint)[..., None], base * 0.8, base)
+    height = 0.4 * fbm(s.shape, t, 30.0, rng) - 1.5 * pits - 0.5 * joint
+    rough = 0.85 + 0.08 * fbm(s.shape, t, 200.0, rng)
+    return _layer(base, rough, np.zeros(s.shape), height)
+
+
+def masonry(
+    s: Surface,
+    colour: np.ndarray,
+    mortar_colour: np.ndarray,
+    brick_mm: tuple[float, float],
+    joint_mm: float,
+    rng: np.random.Generator,
+) -> Layer:
+    """Running bond (see the module docstring); ``brick_mm`` = (length, height)."""
+    length, course = brick_mm[0] + joint_mm, brick_mm[1] + joint_mm
+    row = (s.b_mm // course).astype(np.int32)
+    shift = (row & 1).astype(np.float32) * np.float32(length / 2)
+    col = ((s.a_mm + shift) // length).astype(np.int32)
+    la = s.a_mm + shift - col.astype(np.float32) * np.float32(length)  # inside the module
+    lb = s.b_mm - row.astype(np.float32) * np.float32(course)
+    mortar = (la > brick_mm[0]) | (lb > brick_mm[1])
+    # per-brick variation: a random table indexed by a hash of (row, col)
+    table = rng.normal(0, 1, (4096, 2)).astype(np.float32)
+    key = (row * 92821 + col * 68917) & 4095
+    shade, bump = table[key, 0], table[key, 1]
+    grain = fbm(s.shape, s.texel_mm, 25.0, rng)
+    base = colour[None, None, :] * (1 + 0.12 * shade[..., None] + 0.06 * grain[..., None])
+    base = np.where(
+        mortar[..., None], mortar_colour[None, None, :] * (1 + 0.05 * grain[..., None]), base
+    )
+    edge = np.minimum(np.minimum(la, brick_mm[0] - la), np.minimum(lb, brick_mm[1] - lb))
+    worn = np.clip(edge / 4.0, 0, 1)  # brick edges rounded over 4 mm
+    height = np.where(mortar, -4.0, -1.0 * (1 - worn) + 0.5 * bump + 0.3 * grain)
+    rough = np.where(mortar, 0.95, 0.8 + 0.05 * grain)
+    return _layer(base, rough, np.zeros(s.shape), height)
+
+
+def plaster(s: Surface, colour: np.ndarray, rng: np.random.Generator) -> Layer:
+    t = s.texel_mm
+    relief = fbm(s.shape, t, 60.0, rng)
+    base = colour[None, None, :] * (
+        1 + 0.04 * relief[..., None] + 0.03 * fbm(s.shape, t, 600.0, rng)[..., None]
+    )
+    return _layer(base, 0.9 + 0.05 * relief, np.zeros(s.shape), 0.3 * relief)
+
+
+def paint(s: Surface, under: Layer, colour: np.ndarray, rng: np.random.Generator) -> Layer:
+    """Paint over ``under``: its colour and sheen, the relief of what it covers."""
+    t = s.texel_mm
+    tone = 0.03 * fbm(s.shape, t, 800.0, rng)
+    base = colour[None, None, :] * (1 + tone[..., None])
+    return _layer(base, 0.7 + 0.05 * fbm(s.shape, t, 300.0, rng), under.metallic, under.height_mm)
+
+
+def dirt(
+    s: Surface,
+    layer: Layer,
+    rng: np.random.Generator,
+    ground_z: float = 0.0,
+    streaks: list[tuple[int, float, float, float]] = (),
+) -> Layer:
+    """Grime rising from the ground and rain streaks below openings; ``streaks`` holds
+    (chart index, a0 mm, a1 mm, sill b mm) of each opening's sill on its chart."""
+    t = s.texel_mm
+    grime = np.exp(-np.clip(s.z_m - ground_z, 0, None) / 0.35) * (
+        0.6 + 0.4 * value_noise(s.shape, 150 / t, rng)
+    )
+    streak = np.zeros(s.shape, np.float32)
+    if streaks:
+        stripes = value_noise(s.shape, max(1.0, 25 / t), rng)  # fine across, then
+        along = cv2.blur(stripes, (1, max(1, round(300 / t))))  # stretched along b
+        for k, a0, a1, sill in streaks:
+            on = (s.chart == k) & (s.a_mm > a0) & (s.a_mm < a1) & (s.b_mm < sill)
+            fade = np.exp(-np.clip(sill - s.b_mm, 0, None) / 600.0)
+            streak = np.where(on, np.maximum(streak, fade * np.clip(2 * along - 0.6, 0, 1)), streak)
+    darken = 1 - 0.35 * grime - 0.3 * streak
+    grey = np.array([0.09, 0.085, 0.075], np.float32)
+    base = layer.base * darken[..., None] + grey * (1 - darken[..., None]) * 0.5
+    rough = layer.roughness + 0.1 * (grime + streak)
+    return _layer(base, rough, layer.metallic, layer.height_mm)
+
+
+def fracture(s: Surface, core: Layer, rng: np.random.Generator) -> Layer:
+    """The broken surface of a spall or crack: the core material, darker and rougher,
+    with coarse relief."""
+    relief = fbm(s.shape, s.texel_mm, 15.0, rng)
+    base = core.base * (0.62 + 0.12 * relief[..., None])
+    return _layer(base, np.full(s.shape, 0.97), core.metallic, core.height_mm + 2.0 * relief)
+
+
+def rust(s: Surface, rng: np.random.Generator) -> Layer:
+    spots = fbm(s.shape, s.texel_mm, 12.0, rng)
+    base = np.array([0.19, 0.075, 0.03], np.float32)[None, None, :] * (1 + 0.3 * spots[..., None])
+    return _layer(base, 0.6 + 0.2 * spots, np.clip(0.62 + 0.15 * spots, 0.45, 0.8), np.zeros(s.shape))

@@ -1,0 +1,208 @@
+"""Procedural materials: value ranges, determinism, and texel-level agreement between
+the damage labels and the appearance."""
+
+import numpy as np
+import pytest
+
+from rastergen.damage.building import damage_building
+from rastergen.geometry import build_building
+from rastergen.labels import DAMAGE, ComponentClass
+from rastergen.materials import textures as tx
+from rastergen.materials.compose import building_look, component_textures
+from rastergen.seeding import Seeds
+from rastergen.spec import BuildingSpec
+from rastergen.spec.damage import DamageOptions
+from rastergen.spec.structure import LocalOptions
+from rastergen.structure.components import analyse_walls
+
+C = ComponentClass
+CRACK, SPALL, REBAR = (DAMAGE.by_name(n).id for n in ("crack", "spall", "rebar"))
+SPEC = BuildingSpec.model_validate(
+    {
+        "stories": 2,
+        "story_heights": 3.0,
+        "bays_x": 1,
+        "bay_widths_x": 4.0,
+        "bays_y": 1,
+        "bay_widths_y": 3.5,
+        "finish": {"frame_paint": "#b0b4b8"},
+    }
+)
+DRIFTS = {"x": [0.02, 0.012], "y": [0.015, 0.01]}
+SEEDS = Seeds(11).child("building", 0)
+
+
+@pytest.fixture(scope="module")
+def damaged(tmp_path_factory):
+    opts = LocalOptions(
+        mesh_m=0.3, step_mm=2.0, grid=32, cache_dir=str(tmp_path_factory.mktemp("cache"))
+    )
+    building = build_building(SPEC, texel_mm=10.0)
+    types = analyse_walls(SPEC, opts)
+    dmg = damage_building(
+        building, DRIFTS, types, DamageOptions(rebar_probability=[0, 1, 1, 1]), SEEDS
+    )
+    return building, {d.name: d for d in dmg}
+
+
+def _lum(rgb):
+    return rgb @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+
+
+def _angle_deg(n1, n2):
+    return np.degrees(np.arccos(np.clip((n1 * n2).sum(-1), -1, 1)))
+
+
+@pytest.mark.parametrize("cls", [C.WALL, C.COLUMN, C.BEAM])
+def test_labels_and_appearance_agree_texel_for_texel(damaged, cls):
+    building, dmg = damaged
+    look = building_look(building, SEEDS)
+    comps = [c for c in building.of_class(cls) if dmg[c.name].share("spall") > 0]
+    assert comps
+    for comp in comps[:4]:
+        got = component_textures(building, comp, look, SEEDS, dmg[comp.name])
+        clean = component_textures(building, comp, look, SEEDS, None)
+        lab = got.damage
+        crack, spall, none = lab == CRACK, lab == SPALL, lab == 0
+        assert crack.any() or spall.any()
+        # crack: darker, perturbed normal, below the surface
+        if crack.any():
+            assert (_lum(got.layer.base[crack]) < _lum(clean.layer.base[crack])).all()
+            assert (_angle_deg(got.normal[crack], clean.normal[crack]) > 1.0).all()
+            assert (got.layer.height_mm[crack] < clean.layer.height_mm[crack]).all()
+        # spall: below the finish surface, and rough
+        if spall.any():
+            assert (got.layer.height_mm[spall] < clean.layer.height_mm[spall]).all()
+            assert (got.layer.roughness[spall] > 0.9).all()
+        # nowhere else: an unlabelled texel is the undamaged texel
+        assert np.array_equal(got.layer.base[none], clean.layer.base[none])
+        assert np.array_equal(got.layer.height_mm[none], clean.layer.height_mm[none])
+        assert np.array_equal(got.normal[none], clean.normal[none])
+
+
+def test_rebar_texels_show_rusty_steel_only_inside_spalls(damaged):
+    building, dmg = damaged
+    look = building_look(building, SEEDS)
+    members = [c for c in building.components if c.cls in (C.COLUMN, C.BEAM)]
+    found = 0
+    for comp in members:
+        d = dmg[comp.name]
+        if d.share("rebar") == 0:
+            continue
+        got = component_textures(building, comp, look, SEEDS, d)
+        rebar = got.damage == REBAR
+        assert rebar.any()
+        assert (got.layer.metallic[rebar] > 0.4).all()
+        r, g, b = got.layer.base[rebar].T
+        assert (r > g).all() and (g > b).all()  # rust: red-brown
+        assert not (got.layer.metallic[got.damage != REBAR] > 0).any()
+        found += 1
+    assert found
+
+
+def test_maps_are_valid_and_seeded(damaged):
+    building, dmg = damaged
+    look = building_look(building, SEEDS)
+    for comp in building.components:
+        if comp.cls not in (C.WALL, C.COLUMN, C.SLAB):
+            continue
+        t = component_textures(building, comp, look, SEEDS, dmg.get(comp.name))
+        L = t.layer
+        assert L.base.min() >= 0 and L.base.max() <= 1
+        assert L.roughness.min() >= 0 and L.roughness.max() <= 1
+        assert L.metallic.min() >= 0 and L.metallic.max() <= 1
+        np.testing.assert_allclose(np.linalg.norm(t.normal, axis=-1), 1, atol=1e-5)
+        assert (t.normal[..., 2] > 0).all()  # tangent space: out of the surface
+        again = component_textures(building, comp, look, SEEDS, dmg.get(comp.name))
+        assert np.array_equal(t.layer.base, again.layer.base)
+        assert np.array_equal(t.normal, again.normal)
+        maps = t.scene_maps()
+        assert maps["base_color_map"].dtype == np.uint8
+        assert np.array_equal(maps["damage_map"][::-1], t.damage)
+    wall = building.of_class(C.WALL)[0]
+    other = component_textures(building, wall, look, Seeds(12).child("building", 0), dmg[wall.name])
+    same = component_textures(building, wall, look, SEEDS, dmg[wall.name])
+    assert not np.array_equal(other.layer.base, same.layer.base)
+
+
+def test_running_bond_has_the_spec_brick_and_joint():
+    building = build_building(SPEC, texel_mm=2.0)
+    wall = building.of_class(C.WALL)[0]
+    s = tx.surface(wall)
+    brick = SPEC.infill.brick
+    L, H, j = brick.length * 1000, brick.height * 1000, brick.mortar * 1000
+    layer = tx.masonry(
+        s, np.full(3, 0.4, np.float32), np.full(3, 0.2, np.float32), (L, H), j, Seeds(1).rng()
+    )
+    mortar = layer.height_mm < -3.5
+    inside = s.chart >= 0
+    expected = 1 - L * H / ((L + j) * (H + j))
+    assert mortar[inside].mean() == pytest.approx(expected, abs=0.02)
+    # courses every H + j along b: mortar rows repeat with that period on the exterior face
+    k = next(i for i, c in enumerate(wall.charts) if c.name == wall.panel.chart)
+    col = np.where((s.chart == k).any(axis=0))[0][5]
+    rows = np.where((s.chart[:, col] == k) & mortar[:, col])[0]
+    starts = rows[np.r_[True, np.diff(rows) > 1]]
+    period = np.median(np.diff(starts)) * 2.0  # texels of 2 mm
+    assert period == pytest.approx(H + j, abs=2.0)
+
+
+def test_coarser_texture_covers_the_same_charts():
+    building = build_building(SPEC, texel_mm=10.0)
+    slab = building.of_class(C.SLAB)[0]
+    fine, coarse = tx.surface(slab), tx.surface(slab, 4)
+    assert coarse.shape == (-(-fine.shape[0] // 4), -(-fine.shape[1] // 4))
+    assert coarse.texel_mm == 40.0
+    # the coarse texel's chart coordinates are those of the fine texels it covers
+    r, c = np.argwhere(coarse.chart >= 0)[len(np.argwhere(coarse.chart >= 0)) // 2]
+    block = fine.a_mm[4 * r : 4 * r + 4, 4 * c : 4 * c + 4]
+    assert coarse.a_mm[r, c] == pytest.approx(block.mean(), abs=1e-3)
+
+
+@pytest.mark.gl
+def test_a_rendered_damaged_panel_shows_what_its_labels_say(damaged, renderer):
+    import cv2
+
+    from rastergen.cameras import camera_from_sensor, look_at
+    from rastergen.materials.compose import textured_scene
+
+    building, dmg = damaged
+    scene = textured_scene(building, SEEDS, list(dmg.values()))
+
+    def close_up(name, distance):
+        comp = next(c for c in building.components if c.name == name)
+        p = comp.panel
+        o, u, v = (np.asarray(x, float) for x in (p.origin, p.u, p.v))
+        centre = o + u * p.width / 2 + v * p.height / 2
+        R, t = look_at(centre + np.cross(u, v) * distance, centre)
+        return renderer.render(scene, camera_from_sensor("dji_phantom3", 320, 240, R, t))
+
+    wall = max((d for d in dmg.values() if d.cls == "wall"), key=lambda d: d.share("crack"))
+    f = close_up(wall.name, 1.6)
+    lum = _lum(f["rgb"].astype(np.float32))
+    crack = f["damage"] == CRACK
+    assert crack.sum() > 20
+    ring = cv2.dilate(crack.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool)
+    ring &= (f["damage"] == 0) & (f["component_class"] == int(C.WALL))
+    assert lum[crack].mean() < 0.85 * lum[ring].mean()  # cracks read darker
+
+    # a member face with exposed steel: look at its steel from 0.6 m
+    member = max((d for d in dmg.values() if d.cls != "wall"), key=lambda d: d.masks.rebar.mean())
+    assert member.masks.rebar.any()
+    comp = next(c for c in building.components if c.name == member.name)
+    p, m = comp.panel, member.masks
+    rows, cols = np.nonzero(m.rebar)
+    k = len(rows) // 2
+    t_m = comp.texel_mm / 1000
+    o, u, v = (np.asarray(x, float) for x in (p.origin, p.u, p.v))
+    spot = o + u * (cols[k] + 0.5) * t_m + v * (m.shape[0] - rows[k] - 0.5) * t_m
+    R, t = look_at(spot + np.cross(u, v) * 0.6, spot)
+    f = renderer.render(scene, camera_from_sensor("dji_phantom3", 320, 240, R, t))
+    rebar = f["damage"] == REBAR
+    spall = f["damage"] == SPALL
+    assert rebar.sum() > 5 and spall.sum() > 5
+    rgb = f["rgb"].astype(np.float32)
+    r, g, b = rgb[rebar].mean(axis=0)
+    assert r > g > b  # rust-coloured steel where the label says rebar
+    sr, _, sb = rgb[spall].mean(axis=0)
+    assert (r - b) / max(r, 1) > (sr - sb) / max(sr, 1)  # redder than the broken concrete
