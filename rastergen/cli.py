@@ -140,9 +140,24 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     config = load_config(args.config, _render_overrides(args))
     opts = config.render
-    building = build_building(config.building_spec(), texel_mm=config.geometry.texel_mm)
     sun = Sun(tuple(opts.sun.direction), tuple(opts.sun.radiance))
-    scene = scene_from_building(building, sun=sun, sky=Sky(overcast=opts.overcast))
+    sky = Sky(overcast=opts.overcast)
+    if args.damaged:
+        from rastergen.damage.building import damage_building
+        from rastergen.materials.compose import textured_scene
+        from rastergen.structure.components import analyse_walls
+
+        spec = config.building_spec()
+        _, response = _structural_response(config, args.config)
+        walls = analyse_walls(spec, config.structure.local)
+        # textures at the damage masks' resolution: the building's atlas at that density
+        building = build_building(spec, texel_mm=config.damage.texel_mm)
+        seeds = config.building_seeds()
+        damage = damage_building(building, response.peak_drift(), walls, config.damage, seeds)
+        scene = textured_scene(building, seeds, damage, sun=sun, sky=sky)
+    else:
+        building = build_building(config.building_spec(), texel_mm=config.geometry.texel_mm)
+        scene = scene_from_building(building, sun=sun, sky=sky)
     scene = type(scene)(scene.meshes, scene.sun, scene.sky, opts.exposure)
     camera = camera_from_options(opts, building.bounds())
     t0 = time.perf_counter()
@@ -309,6 +324,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hfov", type=float, help="horizontal field of view of a pinhole (deg)")
     p.add_argument("--passes", help="comma-separated passes (default: all)")
     p.add_argument("--msaa", type=int, help="RGB multisampling: 1, 2, 4 or 8")
+    p.add_argument(
+        "--damaged",
+        action="store_true",
+        help="analyse and damage the building first (cached FE panels), then render it with "
+        "procedural materials showing its cracks, spalls and exposed rebar",
+    )
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("analyze", help=cmd_analyze.__doc__, description=cmd_analyze.__doc__)

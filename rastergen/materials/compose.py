@@ -104,10 +104,18 @@ class ComponentTextures:
         }
 
 
+_SRGB_LUT = np.round(
+    255
+    * np.where(
+        (x := np.linspace(0, 1, 4096)) <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055
+    )
+).astype(np.uint8)
+
+
 def linear_to_srgb8(rgb: np.ndarray) -> np.ndarray:
-    c = np.clip(rgb, 0, 1)
-    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-    return np.round(s * 255).astype(np.uint8)
+    """Linear [0, 1] to 8-bit sRGB through a 4096-entry table (within one 8-bit step of
+    the exact transfer function)."""
+    return _SRGB_LUT[np.clip(np.round(rgb * 4095), 0, 4095).astype(np.int32)]
 
 
 def normals_from_height(
@@ -119,8 +127,13 @@ def normals_from_height(
     sx, sy = -gx, -gy
     if tilt is not None:
         sx, sy = sx + tilt[..., 0], sy + tilt[..., 1]
-    n = np.stack([sx, sy, np.ones_like(sx)], -1)
-    return (n / np.linalg.norm(n, axis=-1, keepdims=True)).astype(np.float32)
+    inv = 1.0 / np.sqrt(sx * sx + sy * sy + 1.0)
+    return np.stack([sx * inv, sy * inv, inv], -1).astype(np.float32)
+
+
+def _bbox(mask: np.ndarray) -> tuple[slice, slice]:
+    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
 
 
 def _angle(n1: np.ndarray, n2: np.ndarray) -> np.ndarray:
@@ -177,21 +190,32 @@ def component_textures(
         rebar = atlas_layer(comp, damage, "rebar")
         crack_depth = atlas_layer(comp, damage, "crack_depth_mm")
         spall_depth = atlas_layer(comp, damage, "spall_depth_mm")
-        cracked = tx.Layer(
-            finish.base * 0.3,
-            np.ones(s.shape, np.float32),
-            finish.metallic,
-            finish.height_mm - np.maximum(crack_depth, 0.5),
+        layer = tx.Layer(
+            layer.base.copy(), layer.roughness.copy(), layer.metallic.copy(), layer.height_mm.copy()
         )
-        layer = layer.where(crack, cracked)
-        hole = tx.fracture(s, core, rng)
-        hole = tx.Layer(hole.base, hole.roughness, hole.metallic, hole.height_mm - spall_depth)
-        layer = layer.where(spall, hole)
+        if crack.any():
+            w = _bbox(crack)
+            cracked = tx.Layer(
+                finish.base[w] * 0.3,
+                np.ones(crack[w].shape, np.float32),
+                finish.metallic[w],
+                finish.height_mm[w] - np.maximum(crack_depth[w], 0.5),
+            )
+            layer.paste(w, crack[w], cracked)
+        if spall.any():  # layers of the damage are made over its bounding box only
+            w = _bbox(spall)
+            sub = tx.crop(s, w)
+            hole = tx.fracture(sub, core.crop(w), rng)
+            hole = tx.Layer(
+                hole.base, hole.roughness, hole.metallic, hole.height_mm - spall_depth[w]
+            )
+            layer.paste(w, spall[w], hole)
         if rebar.any():
-            steel = tx.rust(s, rng)
+            w = _bbox(rebar)
+            steel = tx.rust(tx.crop(s, w), rng)
             # the steel surface sits just above the spall bottom
-            steel = tx.Layer(steel.base, steel.roughness, steel.metallic, -spall_depth * 0.9)
-            layer = layer.where(rebar, steel)
+            steel = tx.Layer(steel.base, steel.roughness, steel.metallic, -spall_depth[w] * 0.9)
+            layer.paste(w, rebar[w], steel)
         labels[crack] = CRACK
         labels[spall] = SPALL
         labels[rebar] = REBAR

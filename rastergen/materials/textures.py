@@ -41,6 +41,21 @@ class Layer:
     metallic: np.ndarray  # (H, W) float32 in [0, 1]
     height_mm: np.ndarray  # (H, W) float32
 
+    def crop(self, window: tuple[slice, slice]) -> Layer:
+        return Layer(
+            self.base[window], self.roughness[window], self.metallic[window], self.height_mm[window]
+        )
+
+    def paste(self, window: tuple[slice, slice], mask: np.ndarray, other: Layer) -> None:
+        """In place: ``other`` (the size of ``window``) where ``mask`` inside ``window``."""
+        for mine, theirs in (
+            (self.base, other.base),
+            (self.roughness, other.roughness),
+            (self.metallic, other.metallic),
+            (self.height_mm, other.height_mm),
+        ):
+            mine[window][mask] = theirs[mask]
+
     def where(self, mask: np.ndarray, other: Layer) -> Layer:
         """This layer, with ``other`` where ``mask``."""
         m = mask[..., None]
@@ -89,6 +104,12 @@ def surface(comp: Component, coarsen: int = 1) -> Surface:
         z[window] = c.origin[2] + (la[None, :] * c.u[2] + lb[:, None] * c.v[2]) / 1000
         chart[window] = n
     return Surface(shape, comp.texel_mm * k, a, b, z, chart)
+
+
+def crop(s: Surface, window: tuple[slice, slice]) -> Surface:
+    """The texels of ``s`` inside ``window`` (row and column slices)."""
+    sub = s.a_mm[window]
+    return Surface(sub.shape, s.texel_mm, sub, s.b_mm[window], s.z_m[window], s.chart[window])
 
 
 def value_noise(shape: tuple[int, int], cell_texels: float, rng: np.random.Generator):
@@ -244,4 +265,6 @@ def fracture(s: Surface, core: Layer, rng: np.random.Generator) -> Layer:
 def rust(s: Surface, rng: np.random.Generator) -> Layer:
     spots = fbm(s.shape, s.texel_mm, 12.0, rng)
     base = np.array([0.19, 0.075, 0.03], np.float32)[None, None, :] * (1 + 0.3 * spots[..., None])
-    return _layer(base, 0.6 + 0.2 * spots, np.clip(0.62 + 0.15 * spots, 0.45, 0.8), np.zeros(s.shape))
+    return _layer(
+        base, 0.6 + 0.2 * spots, np.clip(0.62 + 0.15 * spots, 0.45, 0.8), np.zeros(s.shape)
+    )

@@ -159,7 +159,9 @@ class _GpuScene:
             )
             tex.build_mipmaps()
             tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            tex.anisotropy = anisotropy
+            # anisotropic filtering where it shows (colour); normal and roughness maps
+            # trilinear: on llvmpipe every anisotropic map costs about 10 % of a frame
+            tex.anisotropy = anisotropy if srgb else 1.0
             self.textures.append(tex)
             out[name] = tex
         return out

@@ -1,0 +1,122 @@
+"""Benchmark: procedural damaged materials per building against the paper's Table 10.
+
+For a preset (default corner-1) damaged at its peak drifts (FE panels from the cache):
+the time to build every texture set (layered materials with the damage applied, normal
+maps, label textures) of the whole building at the damage resolution, on two threads
+and on one; their size (texels, and resident bytes once uploaded: RGBA8 base colour,
+normal and metallic-roughness maps with mipmaps, and the R8 damage labels); then the
+raster frame time at 1920x1080 and 640x360 with these materials against the plain
+per-class materials, same geometry and cameras, in the same run (the first frame, which
+uploads the textures and builds their mipmaps, is reported apart). The paper's figure
+is Table 10's "damage texture generation, per building" (25 min, with the damage
+masks). Not a test.
+
+    python tools/bench_materials.py [--preset corner-1] [--frames 12]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rastergen.cameras import camera_from_sensor, look_at
+from rastergen.damage.building import damage_building
+from rastergen.geometry import build_building
+from rastergen.materials.compose import textured_scene
+from rastergen.render import RasterRenderer
+from rastergen.scene import scene_from_building
+from rastergen.spec import load_config
+from rastergen.structure.components import analyse_walls
+from rastergen.structure.ground_motion import motion_from_spec
+from rastergen.structure.response import global_response
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER_S = 25 * 60
+
+
+def _bytes(scene) -> tuple[int, int]:
+    """(texels, resident bytes) of a scene's textures as the raster backend holds them."""
+    texels = total = 0
+    for m in scene.meshes:
+        mat = m.material
+        for arr in (mat.base_color_map, mat.normal_map, mat.metallic_roughness_map):
+            if arr is not None:
+                texels += arr.shape[0] * arr.shape[1]
+                total += arr.shape[0] * arr.shape[1] * 4 * 4 // 3  # RGBA8 + mipmaps
+        if m.damage_map is not None:
+            total += m.damage_map.size
+    return texels // 3, total
+
+
+def _frames(scene, cameras) -> tuple[float, float]:
+    with RasterRenderer() as r:
+        t = time.perf_counter()
+        r.render(scene, cameras[0])
+        first = time.perf_counter() - t
+        times = []
+        for cam in cameras[1:]:
+            t = time.perf_counter()
+            r.render(scene, cam)
+            times.append(time.perf_counter() - t)
+    return first, statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", default="corner-1")
+    parser.add_argument("--frames", type=int, default=12)
+    args = parser.parse_args()
+    path = ROOT / "configs" / "buildings" / f"{args.preset}.yaml"
+    config = load_config(path)
+    spec, seeds = config.building_spec(), config.building_seeds()
+    motion = motion_from_spec(
+        config.structure.ground_motion, seeds.child("ground_motion"), base_dir=path.parent
+    )
+    peak = global_response(spec, motion).peak_drift()
+    walls = analyse_walls(spec, config.structure.local)
+    texel = config.damage.texel_mm
+    building = build_building(spec, texel_mm=texel)
+    damage = damage_building(building, peak, walls, config.damage, seeds)
+
+    t = time.perf_counter()
+    scene = textured_scene(building, seeds, damage)
+    t_two = time.perf_counter() - t
+    t = time.perf_counter()
+    textured_scene(building, seeds, damage, workers=1)
+    t_one = time.perf_counter() - t
+    texels, resident = _bytes(scene)
+    print(
+        f"{args.preset} at {texel:g} mm: {texels / 1e6:.0f} M texels per map, resident "
+        f"{resident / 2**30:.2f} GiB\n"
+    )
+    print(f"{'texture generation':<28}{'seconds':>9}{'paper s':>9}{'speed-up':>10}")
+    print(f"{'  2 threads':<28}{t_two:>9.1f}{PAPER_S:>9}{PAPER_S / t_two:>9.0f}x")
+    print(f"{'  1 thread':<28}{t_one:>9.1f}{PAPER_S:>9}{PAPER_S / t_one:>9.0f}x")
+
+    plain = scene_from_building(building)
+    lo, hi = building.bounds()
+    centre = (lo + hi) / 2
+    radius = 1.6 * float(np.linalg.norm(hi - lo))
+    print(f"\n{'frame (median ms)':<28}{'plain':>9}{'materials':>11}{'first frame s':>15}")
+    for w, h in ((1920, 1080), (640, 360)):
+        cams = []
+        for k in range(args.frames):
+            a = 2 * np.pi * k / args.frames
+            eye = centre + radius * np.array([np.cos(a), np.sin(a), 0.45])
+            R, tt = look_at(eye, centre)
+            cams.append(camera_from_sensor("dji_phantom3", w, h, R, tt))
+        _, t_plain = _frames(plain, cams)
+        first, t_mat = _frames(scene, cams)
+        print(f"{f'  {w}x{h}':<28}{t_plain * 1000:>9.0f}{t_mat * 1000:>11.0f}{first:>15.1f}")
+    print(
+        "\npaper = Table 10, damage texture generation per building (with the masks); "
+        "plain = uniform per-class materials; first frame = texture upload and mipmaps"
+    )
+
+
+if __name__ == "__main__":
+    main()
