@@ -10,7 +10,9 @@ Layers, outermost first (``rastergen.materials.textures``):
 * walls: paint (with dirt) over plaster over brick masonry;
 * columns and beams: paint over concrete when the spec gives ``finish.frame_paint``,
   else bare concrete, with dirt;
-* slabs, balconies and parapets: concrete (parapets: painted like the walls).
+* slabs, balconies and parapets: concrete (parapets: painted like the walls);
+* window panes: dark glass with a dirt haze; frames: painted, satin; doors: wood
+  grain; railings: painted steel with rust breaking through (solid ones: painted concrete).
 
 Damage decides the visible layer texel by texel, from the component's atlas masks
 (``rastergen.damage``): a crack cuts through the finish (the finish darkened to a
@@ -42,7 +44,16 @@ from rastergen.materials import textures as tx
 from rastergen.seeding import Seeds
 
 C = ComponentClass
-COARSEN = {C.SLAB: 4, C.BALCONY: 2, C.PARAPET: 2}  # texture texel = atlas texel x this
+# texture texel = atlas texel x this
+COARSEN = {
+    C.SLAB: 4,
+    C.BALCONY: 2,
+    C.PARAPET: 2,
+    C.WINDOW_PANE: 2,
+    C.WINDOW_FRAME: 2,
+    C.DOOR: 2,
+    C.RAILING: 2,
+}
 CRACK, SPALL, REBAR = (DAMAGE.by_name(n).id for n in ("crack", "spall", "rebar"))
 
 
@@ -58,6 +69,8 @@ class Look:
     mortar: np.ndarray
     brick_mm: tuple[float, float]
     joint_mm: float
+    window_frame: np.ndarray
+    door: np.ndarray
 
 
 def _vary(colour: np.ndarray, rng: np.random.Generator, amount: float) -> np.ndarray:
@@ -77,7 +90,20 @@ def building_look(building: Building, seeds: Seeds) -> Look:
         mortar=_vary(np.array([0.42, 0.40, 0.36], np.float32), rng, 0.05),
         brick_mm=(brick.length * 1000, brick.height * 1000),
         joint_mm=brick.mortar * 1000,
+        window_frame=_vary(tx.hex_linear(f.window_frame), rng, 0.04),
+        door=_vary(tx.hex_linear(f.door), rng, 0.06),
     )
+
+
+# components without a damage model: one layer each, from the building's look
+OPENINGS = {
+    C.WINDOW_PANE: lambda s, look, rng: tx.glass(s, rng),
+    C.WINDOW_FRAME: lambda s, look, rng: tx.painted_frame(s, look.window_frame, rng),
+    C.DOOR: lambda s, look, rng: tx.wood(s, look.door, rng),
+    C.RAILING: lambda s, look, rng: tx.painted_steel(
+        s, look.paint if look.frame_paint is None else look.frame_paint, rng
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -131,6 +157,14 @@ def normals_from_height(
     return np.stack([sx * inv, sy * inv, inv], -1).astype(np.float32)
 
 
+def _railing_kind(building: Building, comp: Component) -> str:
+    for bal in building.spec.balconies:
+        here = bal.facade == comp.facade and comp.story in bal.stories
+        if here and (bal.bays is None or comp.bay in bal.bays):
+            return bal.railing.kind
+    return "bars"
+
+
 def _bbox(mask: np.ndarray) -> tuple[slice, slice]:
     rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
     return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
@@ -167,6 +201,18 @@ def component_textures(
     # damage needs the masks' own resolution; the rest is seen from afar (slabs) or
     # small in frame (balconies, parapets)
     s = tx.surface(comp, 1 if damage is not None else COARSEN.get(comp.cls, 1))
+    if comp.cls == C.RAILING and _railing_kind(building, comp) == "solid":
+        concrete = tx.concrete(s, _vary(look.concrete, rng, 0.03), rng)
+        layer = tx.dirt(s, tx.paint(s, concrete, _vary(look.paint, rng, 0.02), rng), rng)
+        return ComponentTextures(
+            layer, normals_from_height(layer.height_mm, s.texel_mm), np.zeros(s.shape, np.uint8)
+        )
+    if comp.cls in OPENINGS:
+        layer = OPENINGS[comp.cls](s, look, rng)
+        height = layer.height_mm
+        return ComponentTextures(
+            layer, normals_from_height(height, s.texel_mm), np.zeros(s.shape, np.uint8)
+        )
     if comp.cls == C.WALL:
         core = tx.masonry(
             s, _vary(look.brick, rng, 0.04), look.mortar, look.brick_mm, look.joint_mm, rng
@@ -239,7 +285,7 @@ def component_textures(
     return ComponentTextures(layer, normal, labels)
 
 
-TEXTURED = (C.WALL, C.COLUMN, C.BEAM, C.SLAB, C.BALCONY, C.PARAPET)
+TEXTURED = (C.WALL, C.COLUMN, C.BEAM, C.SLAB, C.BALCONY, C.PARAPET, *OPENINGS)
 
 
 def textured_scene(
@@ -277,7 +323,9 @@ def textured_scene(
         material, damage_map = plain[comp.cls], None
         if tex is not None:
             damage_map = tex.pop("damage_map")
-            material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), 1.0, 1.0, **tex)
+            # glass: the map's roughness scaled to a glossy range (the GLOSSY variant)
+            rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
+            material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
         meshes.append(
             SceneMesh(
                 name=comp.name,

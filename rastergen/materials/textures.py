@@ -268,3 +268,35 @@ def rust(s: Surface, rng: np.random.Generator) -> Layer:
     return _layer(
         base, 0.6 + 0.2 * spots, np.clip(0.62 + 0.15 * spots, 0.45, 0.8), np.zeros(s.shape)
     )
+
+
+def glass(s: Surface, rng: np.random.Generator) -> Layer:
+    """Window glass: dark (what lies behind is not modelled), glossy, with a faint haze
+    of dirt that roughens it towards the bottom of the pane."""
+    t = s.texel_mm
+    haze = np.clip(0.5 + fbm(s.shape, t, 200.0, rng), 0, 1) * np.exp(-s.b_mm / 600.0)
+    base = np.array([0.02, 0.025, 0.03], np.float32)[None, None, :] * (1 + 0.6 * haze[..., None])
+    return _layer(base, 0.6 + 0.4 * haze, np.zeros(s.shape), np.zeros(s.shape))
+
+
+def painted_frame(s: Surface, colour: np.ndarray, rng: np.random.Generator) -> Layer:
+    """Painted window frames and doors' metal: near-uniform colour, satin sheen."""
+    tone = 0.04 * fbm(s.shape, s.texel_mm, 150.0, rng)
+    base = colour[None, None, :] * (1 + tone[..., None])
+    return _layer(base, 0.45 + 0.05 * tone, np.zeros(s.shape), np.zeros(s.shape))
+
+
+def wood(s: Surface, colour: np.ndarray, rng: np.random.Generator) -> Layer:
+    """A wooden door: grain running along ``b`` (noise stretched 20:1), satin varnish."""
+    fine = value_noise(s.shape, max(1.0, 4.0 / s.texel_mm), rng)
+    grain = cv2.blur(fine, (1, max(1, round(80.0 / s.texel_mm)))) - 0.5
+    tone = 0.06 * fbm(s.shape, s.texel_mm, 300.0, rng)
+    base = colour[None, None, :] * (1 + 0.35 * grain[..., None] + tone[..., None])
+    return _layer(base, 0.55 + 0.1 * grain, np.zeros(s.shape), 0.2 * grain)
+
+
+def painted_steel(s: Surface, colour: np.ndarray, rng: np.random.Generator) -> Layer:
+    """Railings: painted steel with rust breaking through in patches."""
+    patches = fbm(s.shape, s.texel_mm, 40.0, rng) > 0.6  # a few per cent of the surface
+    paint_layer = painted_frame(s, colour, rng)
+    return paint_layer.where(patches, rust(s, rng))

@@ -104,7 +104,7 @@ def test_maps_are_valid_and_seeded(damaged):
     building, dmg = damaged
     look = building_look(building, SEEDS)
     for comp in building.components:
-        if comp.cls not in (C.WALL, C.COLUMN, C.SLAB):
+        if comp.cls not in (C.WALL, C.COLUMN, C.SLAB, C.WINDOW_PANE, C.DOOR, C.RAILING):
             continue
         t = component_textures(building, comp, look, SEEDS, dmg.get(comp.name))
         L = t.layer
@@ -206,3 +206,24 @@ def test_a_rendered_damaged_panel_shows_what_its_labels_say(damaged, renderer):
     assert r > g > b  # rust-coloured steel where the label says rebar
     sr, _, sb = rgb[spall].mean(axis=0)
     assert (r - b) / max(r, 1) > (sr - sb) / max(sr, 1)  # redder than the broken concrete
+
+
+def test_openings_get_their_own_materials():
+    data = SPEC.model_dump()
+    data["openings"]["south"] = {
+        "typical": {"kind": "window", "width": 1.2, "height": 1.2, "sill": 0.9},
+        "ground": {"kind": "door", "width": 1.0, "height": 2.1, "sill": 0.0},
+    }
+    building = build_building(BuildingSpec.model_validate(data), texel_mm=10.0)
+    look = building_look(building, SEEDS)
+    by_class = {}
+    for comp in building.components:
+        if comp.cls in (C.WINDOW_PANE, C.WINDOW_FRAME, C.DOOR) and comp.cls not in by_class:
+            by_class[comp.cls] = component_textures(building, comp, look, SEEDS)
+    assert set(by_class) == {C.WINDOW_PANE, C.WINDOW_FRAME, C.DOOR}
+    glass = by_class[C.WINDOW_PANE].layer
+    assert _lum(glass.base).mean() < 0.05  # dark: nothing behind it is modelled
+    wood = by_class[C.DOOR].layer
+    assert wood.base.std(axis=(0, 1)).max() > 0.005  # grain
+    for t in by_class.values():
+        assert not t.damage.any()  # no damage model: no damage labels
