@@ -129,6 +129,15 @@ def _parallel(fn, items: list, workers: int) -> list:
         return list(pool.map(fn, items))
 
 
+def _draw(
+    seeds: Seeds, opts: DamageOptions, comp: Component, drift: float
+) -> tuple[np.random.Generator, DamageParameters]:
+    """The component's own stream, after drawing its state and parameters from it."""
+    rng = seeds.child("damage", comp.name).rng()
+    state = sample_state(opts.fragility, drift, rng)
+    return rng, sample_parameters(opts, state, rng)
+
+
 def damage_walls(
     building: Building,
     peak_drift: dict[str, list[float]],
@@ -145,9 +154,7 @@ def damage_walls(
     def one(comp: Component) -> ComponentDamage:
         wall_type = type_of[comp.name]
         drift = wall_drift(peak_drift, comp.facade, comp.story)
-        rng = seeds.child("damage", comp.name).rng()
-        state = sample_state(opts.fragility, drift, rng)
-        params = sample_parameters(opts, state, rng)
+        rng, params = _draw(seeds, opts, comp, drift)
         chart = comp.charts[_principal_first(comp)[0]]
         shape = chart_shape(chart, comp.texel_mm / 1000)
         fields = tuple(resample(f, shape) for f in wall_type.fields.at_drift(drift))
@@ -176,9 +183,7 @@ def damage_members(
 
     def one(comp: Component) -> ComponentDamage:
         drift = member_drift(peak_drift, comp)
-        rng = seeds.child("damage", comp.name).rng()
-        state = sample_state(opts.fragility, drift, rng)
-        params = sample_parameters(opts, state, rng)
+        rng, params = _draw(seeds, opts, comp, drift)
         fields = fields_of[comp.name]
         order = _principal_first(comp)
         charts = [comp.charts[i] for i in order]

@@ -302,9 +302,8 @@ def textured_scene(
     railings), its damage drawn from ``damage`` and the damage labels from the same
     masks; every damaged component carries its state (DS + 1) as its damage-state label
     (components without a damage model: 0)."""
-    from rastergen.scene.building import class_materials, ground_mesh
-    from rastergen.scene.model import Material, Scene, SceneMesh
-    from rastergen.scene.sky import Sky, Sun
+    from rastergen.scene.building import building_scene, class_materials, component_mesh
+    from rastergen.scene.model import Material
 
     look = building_look(building, seeds)
     by_name = {d.name: d for d in damage or []}
@@ -326,20 +325,6 @@ def textured_scene(
             # glass: the map's roughness scaled to a glossy range (the GLOSSY variant)
             rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
             material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
-        meshes.append(
-            SceneMesh(
-                name=comp.name,
-                vertices=comp.mesh.vertices.astype(np.float32),
-                normals=comp.mesh.normals,
-                uvs=comp.mesh.uvs,
-                faces=comp.mesh.faces.astype(np.uint32),
-                material=material,
-                component_class=int(comp.cls),
-                instance_id=comp.instance_id,
-                damage_state=0 if d is None else d.params.state + 1,
-                damage_map=damage_map if d is not None else None,
-            )
-        )
-    if ground:
-        meshes.append(ground_mesh(building))
-    return Scene(tuple(meshes), sun=sun or Sun(), sky=sky or Sky())
+        state = 0 if d is None else d.params.state + 1
+        meshes.append(component_mesh(comp, material, state, damage_map if d else None))
+    return building_scene(building, meshes, ground, sun, sky)

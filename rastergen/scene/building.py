@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rastergen.geometry import Building
+from rastergen.geometry import Building, Component
 from rastergen.labels import ComponentClass as C
 from rastergen.scene.model import Material, Scene, SceneMesh
 from rastergen.scene.sky import Sky, Sun
@@ -53,23 +53,42 @@ def ground_mesh(building: Building, margin: float = 60.0) -> SceneMesh:
     )
 
 
+def component_mesh(
+    comp: Component,
+    material: Material,
+    damage_state: int = 0,
+    damage_map: np.ndarray | None = None,
+) -> SceneMesh:
+    """The scene mesh of one building component, with its labels."""
+    return SceneMesh(
+        name=comp.name,
+        vertices=comp.mesh.vertices.astype(np.float32),
+        normals=comp.mesh.normals,
+        uvs=comp.mesh.uvs,
+        faces=comp.mesh.faces.astype(np.uint32),
+        material=material,
+        component_class=int(comp.cls),
+        instance_id=comp.instance_id,
+        damage_state=damage_state,
+        damage_map=damage_map,
+    )
+
+
+def building_scene(
+    building: Building,
+    meshes: list[SceneMesh],
+    ground: bool = True,
+    sun: Sun | None = None,
+    sky: Sky | None = None,
+) -> Scene:
+    """A scene of a building's meshes, on a ground plane unless ``ground`` is False."""
+    meshes = list(meshes) + ([ground_mesh(building)] if ground else [])
+    return Scene(tuple(meshes), sun=sun or Sun(), sky=sky or Sky())
+
+
 def scene_from_building(
     building: Building, ground: bool = True, sun: Sun | None = None, sky: Sky | None = None
 ) -> Scene:
     mats = class_materials(building)
-    meshes = [
-        SceneMesh(
-            name=c.name,
-            vertices=c.mesh.vertices.astype(np.float32),
-            normals=c.mesh.normals,
-            uvs=c.mesh.uvs,
-            faces=c.mesh.faces.astype(np.uint32),
-            material=mats[c.cls],
-            component_class=int(c.cls),
-            instance_id=c.instance_id,
-        )
-        for c in building.components
-    ]
-    if ground:
-        meshes.append(ground_mesh(building))
-    return Scene(tuple(meshes), sun=sun or Sun(), sky=sky or Sky())
+    meshes = [component_mesh(c, mats[c.cls]) for c in building.components]
+    return building_scene(building, meshes, ground, sun, sky)
