@@ -267,3 +267,29 @@ def test_damage_writes_the_table_and_figures(tmp_path):
     with np.load(masks[0]) as z:
         assert z["crack"].dtype == bool and z["spall_depth_mm"].dtype == np.float32
         assert not (z["rebar"] & ~z["spall"]).any()
+
+
+@pytest.mark.gl
+def test_render_damaged_shows_the_damage_labels(tmp_path):
+    cfg = tmp_path / "d.yaml"
+    cfg.write_text(
+        TINY_ANALYSIS.replace("CACHE", str(tmp_path / "cache")).replace("pga_g: 0.1", "pga_g: 0.6")
+        + "damage: {texel_mm: 20, rebar_probability: [0, 1, 1, 1]}\n"
+    )
+    out = run(
+        "render",
+        str(cfg),
+        "--out",
+        str(tmp_path / "r"),
+        "--damaged",
+        "--width",
+        "96",
+        "--height",
+        "64",
+    )
+    assert out.returncode == 0, out.stderr
+    damage = cv2.imread(str(tmp_path / "r" / "frame_damage.png"), cv2.IMREAD_UNCHANGED)
+    states = cv2.imread(str(tmp_path / "r" / "frame_damage_state.png"), cv2.IMREAD_UNCHANGED)
+    assert damage is not None and states is not None
+    assert set(np.unique(damage)) <= {0, 1, 2, 3}
+    assert (states > 1).any()  # components above DS0 carry their state
