@@ -24,8 +24,10 @@ void main() {
 #endif
 
 #if defined(FRAGMENT_SHADER)
+#include "common/cut.glsl"
 uniform usampler2D u_damage;  // damage class per texel of the component atlas
 uniform bool u_has_damage;
+uniform bool u_cut;           // spall and rebar texels are holes (SceneMesh.cut)
 in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -44,6 +46,7 @@ void main() {
         ivec2 size = textureSize(u_damage, 0);
         ivec2 texel = clamp(ivec2(floor(v_uv * vec2(size))), ivec2(0), size - 1);
         damage = texelFetch(u_damage, texel, 0).r;  // nearest by construction
+        if (u_cut && cut_here(u_damage, v_uv)) discard;
     }
     out_class = v_ids.x;
     out_instance = v_ids.y;

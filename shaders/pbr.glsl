@@ -3,8 +3,8 @@
 // map, and ambient light from the analytic sky (SH irradiance + environment BRDF).
 //
 // Compiled in variants (defines set by the renderer per material): BASE_MAP,
-// NORMAL_MAP, MR_MAP (textures), GLOSSY (roughness < 0.3: reflect the sky itself) and
-// SHADOW. On llvmpipe both sides of a branch cost time, so features are compiled in or
+// NORMAL_MAP, MR_MAP (textures), GLOSSY (roughness < 0.3: reflect the sky itself),
+// SHADOW, and CUT (spall and rebar texels are holes, as in the label pass). On llvmpipe both sides of a branch cost time, so features are compiled in or
 // out rather than switched by uniforms.
 
 #if defined(VERTEX_SHADER)
@@ -36,6 +36,10 @@ void main() {
 #include "common/sh.glsl"
 #include "common/sky.glsl"
 #include "common/tonemap.glsl"
+#if defined(CUT)
+#include "common/cut.glsl"
+uniform usampler2D u_damage;
+#endif
 uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
 uniform float u_metallic;
@@ -66,6 +70,9 @@ float sun_visibility(float nol) {
 }
 
 void main() {
+#if defined(CUT)
+    if (cut_here(u_damage, v_uv)) discard;
+#endif
     vec4 base = u_base_color;
 #if defined(BASE_MAP)
     base *= texture(u_base_map, v_uv);

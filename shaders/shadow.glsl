@@ -1,14 +1,23 @@
 #version 330 core
-// Depth-only pass from the sun for the shadow map.
+// Depth-only pass from the sun for the shadow map (holes of cut meshes let light in).
 
 #if defined(VERTEX_SHADER)
 uniform mat4 u_light;  // world -> light clip space (orthographic)
 in vec3 in_position;
+in vec2 in_uv;
+out vec2 v_uv;
 void main() {
+    v_uv = in_uv;
     gl_Position = u_light * vec4(in_position, 1.0);
 }
 #endif
 
 #if defined(FRAGMENT_SHADER)
-void main() {}
+#include "common/cut.glsl"
+uniform usampler2D u_damage;
+uniform bool u_cut;
+in vec2 v_uv;
+void main() {
+    if (u_cut && cut_here(u_damage, v_uv)) discard;
+}
 #endif

@@ -33,7 +33,7 @@ uploaded with mipmaps.
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -41,6 +41,7 @@ from rastergen.damage.building import ComponentDamage, atlas_layer
 from rastergen.geometry import Building, Component
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
+from rastergen.materials.relief import spall_relief
 from rastergen.seeding import Seeds
 
 C = ComponentClass
@@ -297,13 +298,13 @@ def textured_scene(
     sky=None,
     workers: int = 2,
 ):
-    """A ``Scene`` of ``building`` with procedural layered materials on its walls, frame
-    members, slabs, balconies and parapets (plain per-class materials on openings and
-    railings), its damage drawn from ``damage`` and the damage labels from the same
-    masks; every damaged component carries its state (DS + 1) as its damage-state label
+    """A ``Scene`` of ``building`` with procedural layered materials on every component,
+    its damage drawn from ``damage`` and the damage labels from the same masks; spalls
+    are holes in their face filled by a relief mesh (``rastergen.materials.relief``);
+    every damaged component carries its state (DS + 1) as its damage-state label
     (components without a damage model: 0)."""
     from rastergen.scene.building import building_scene, class_materials, component_mesh
-    from rastergen.scene.model import Material
+    from rastergen.scene.model import Material, SceneMesh
 
     look = building_look(building, seeds)
     by_name = {d.name: d for d in damage or []}
@@ -326,5 +327,30 @@ def textured_scene(
             rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
             material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
         state = 0 if d is None else d.params.state + 1
-        meshes.append(component_mesh(comp, material, state, damage_map if d else None))
+        damage_map = damage_map if d else None
+        relief = spall_relief(comp, d) if d is not None and damage_map is not None else None
+        face = component_mesh(comp, material, state, damage_map)
+        if relief is None:
+            meshes.append(face)
+            continue
+        # the spalls are holes in the face, filled from behind by their relief
+        meshes.append(replace(face, cut=True))
+        # all of the relief is inside a spall: seen through the hole at an angle, it
+        # shows points whose texel lies outside the spall, still spall (or rebar)
+        inside = np.where(damage_map == REBAR, REBAR, SPALL).astype(np.uint8)
+        v, n, uv, f = relief
+        meshes.append(
+            SceneMesh(
+                name=f"{comp.name}/relief",
+                vertices=v,
+                normals=n,
+                uvs=uv,
+                faces=f,
+                material=material,
+                component_class=int(comp.cls),
+                instance_id=comp.instance_id,
+                damage_state=state,
+                damage_map=inside,
+            )
+        )
     return building_scene(building, meshes, ground, sun, sky)

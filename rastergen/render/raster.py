@@ -75,6 +75,7 @@ class _Group:
     material: int
     damage: moderngl.Texture | None
     casts_shadow: bool
+    cut: bool = False  # spall and rebar texels are holes (SceneMesh.cut)
 
 
 class _GpuScene:
@@ -110,7 +111,8 @@ class _GpuScene:
             verts.append(block)
             damage = self._damage_texture(m.damage_map) if m.damage_map is not None else None
             idx.append((m.faces.astype(np.uint32) + base).ravel())
-            self._add_group(first, m.faces.size, mat_index[key], damage, m.casts_shadow)
+            cut = m.cut and damage is not None
+            self._add_group(first, m.faces.size, mat_index[key], damage, m.casts_shadow, cut)
             base, first = base + n, first + m.faces.size
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
@@ -119,7 +121,7 @@ class _GpuScene:
         self.caster_bounds = scene.bounds(casters_only=True)
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
-    def _add_group(self, first, count, material, damage, casts) -> None:
+    def _add_group(self, first, count, material, damage, casts, cut=False) -> None:
         g = self.groups[-1] if self.groups else None
         if (
             g
@@ -131,7 +133,7 @@ class _GpuScene:
         ):
             g.count += count
         else:
-            self.groups.append(_Group(first, count, material, damage, casts))
+            self.groups.append(_Group(first, count, material, damage, casts, cut))
 
     def _damage_texture(self, damage_map: np.ndarray) -> moderngl.Texture:
         arr = np.ascontiguousarray(damage_map[::-1], np.uint8)  # row 0 = v = 0 at the bottom
@@ -364,6 +366,7 @@ class RasterRenderer:
         for g in gpu.groups:
             has = g.damage is not None
             _set(prog, "u_has_damage", has)
+            _set(prog, "u_cut", g.cut)
             if has:
                 g.damage.use(location=0)
                 _set(prog, "u_damage", 0)
@@ -413,6 +416,10 @@ class RasterRenderer:
         vao = gpu.vao(prog)
         for g in gpu.groups:
             if g.casts_shadow:
+                _set(prog, "u_cut", g.cut)
+                if g.cut:  # the sun shines into a spall
+                    g.damage.use(location=0)
+                    _set(prog, "u_damage", 0)
                 vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         self._shadow = (key, tex, fbo, light)
         return tex, light
@@ -435,7 +442,7 @@ class RasterRenderer:
             ctx.depth_func = "<"
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            prog = self._pbr_program(gpu, g.material, shadow_tex is not None)
+            prog = self._pbr_program(gpu, g.material, shadow_tex is not None, g.cut)
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
@@ -447,6 +454,9 @@ class RasterRenderer:
             if shadow_tex is not None:
                 shadow_tex.use(location=3)
             self._set_material(prog, gpu, g.material)
+            if g.cut:
+                g.damage.use(location=4)
+                _set(prog, "u_damage", 4)
             gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         self._sky(gpu, scene, cam, tg)
         fbo.depth_mask = True
@@ -456,7 +466,9 @@ class RasterRenderer:
         fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
 
-    def _pbr_program(self, gpu: _GpuScene, material: int, shadow: bool) -> moderngl.Program:
+    def _pbr_program(
+        self, gpu: _GpuScene, material: int, shadow: bool, cut: bool = False
+    ) -> moderngl.Program:
         """The PBR variant for a material: features compiled in, not branched on."""
         mat, tex = gpu.materials[material], gpu.material_textures(material)
         defines = tuple(
@@ -467,6 +479,7 @@ class RasterRenderer:
                 ("MR_MAP", "mr" in tex),
                 ("GLOSSY", mat.roughness < _GLOSSY_BELOW),
                 ("SHADOW", shadow),
+                ("CUT", cut),
             )
             if on
         )

@@ -47,6 +47,9 @@ class SceneMesh:
     # (H, W) uint8 DAMAGE ids over the UV atlas; like every texture here it is stored as an
     # image: row 0 is the top of the atlas (v = 1)
     damage_map: np.ndarray | None = None
+    # texels whose damage id is spall or rebar are holes in this mesh, in every pass:
+    # the spall's own relief mesh (drawn behind it) shows through them
+    cut: bool = False
     casts_shadow: bool = True
 
     def bounds(self) -> np.ndarray:

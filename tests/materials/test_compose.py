@@ -227,3 +227,42 @@ def test_openings_get_their_own_materials():
     assert wood.base.std(axis=(0, 1)).max() > 0.005  # grain
     for t in by_class.values():
         assert not t.damage.any()  # no damage model: no damage labels
+
+
+@pytest.mark.gl
+def test_spalls_are_holes_whose_floor_the_depth_pass_sees(damaged, renderer):
+    from rastergen.cameras import camera_from_sensor, look_at
+    from rastergen.materials.compose import textured_scene
+    from rastergen.materials.relief import spall_relief
+
+    building, dmg = damaged
+    scene = textured_scene(building, SEEDS, list(dmg.values()))
+    wall = max((d for d in dmg.values() if d.cls == "wall"), key=lambda d: d.share("spall"))
+    comp = next(c for c in building.components if c.name == wall.name)
+    relief = spall_relief(comp, wall)
+    assert relief is not None and len(relief[3]) > 0
+    names = {m.name for m in scene.meshes}
+    assert f"{wall.name}/relief" in names
+    p = comp.panel
+    o, u, v = (np.asarray(x, float) for x in (p.origin, p.u, p.v))
+    n = np.cross(u, v)
+    centre = o + u * p.width / 2 + v * p.height / 2
+    R, t = look_at(centre + n * 2.0 + u * 0.8, centre)  # oblique
+    cam = camera_from_sensor("dji_phantom3", 320, 240, R, t)
+    f = renderer.render(scene, cam)
+    # depth of the wall's plane along each pixel's ray (an analytic reference)
+    origin, rays = cam.rays()
+    distance = (n @ (o - origin)) / (rays @ n)
+    plane = distance * (rays @ cam.R[2])  # z along the optical axis
+    # the wall's exterior face and what shows through its holes (not its reveals)
+    on_wall = (f["instance"] == comp.instance_id) & (f["normals"] @ n > 0.99)
+    spall = on_wall & (f["damage"] == SPALL)
+    intact = on_wall & (f["damage"] == 0)
+    assert spall.sum() > 50 and intact.sum() > 50
+    behind = (f["depth"] - plane) * 1000  # mm behind the plane
+    assert np.abs(behind[intact]).max() < 0.5  # the face where it is not spalled
+    assert (behind[spall] > 1.0).all()  # the floor of the hole, behind the face
+    assert np.median(behind[spall]) > 5.0
+    # no relief without damage: the same wall undamaged has none
+    plain = textured_scene(building, SEEDS, [d for d in dmg.values() if d.name != wall.name])
+    assert f"{wall.name}/relief" not in {m.name for m in plain.meshes}
