@@ -262,14 +262,38 @@ def member_section(building: Building, comp: Component) -> Section:
     )
 
 
-def chart_steel(section: Section, chart: Chart, shape: tuple[int, int], texel_m: float) -> Steel:
-    """Where steel lies behind ``chart`` and how deep (see the module docstring). Charts
-    of box members are axis-aligned, so every section coordinate varies along one side
-    of the chart only: bars are profiles across the member, ties profiles along it."""
+@dataclass(frozen=True)
+class FaceFrame:
+    """Section coordinates of a side face's texels: ``lateral`` across the member and
+    ``t`` along its axis, each a profile along one side of the chart (``lateral_cols``:
+    lateral varies along the columns, t along the rows; else the other way round)."""
+
+    lateral: np.ndarray
+    t: np.ndarray
+    lateral_cols: bool
+    e_face: np.ndarray  # section axis normal to the face
+    e_lat: np.ndarray  # section axis across the face
+    sign: float  # the face's outward normal along e_face
+    face: float  # the face's coordinate along e_face
+    own: int  # index of e_face's coordinate in a bar tuple (p1, p2, d)
+
+    def visible_bars(self, section: Section) -> list[tuple[float, float, float]]:
+        """(p1, p2, diameter) of the bars of this face's own row (centres at the cover)."""
+        return [
+            bar
+            for bar in section.bars
+            if abs((self.face - bar[self.own]) * self.sign - section.cover) <= 1e-4
+        ]
+
+
+def face_frame(
+    section: Section, chart: Chart, shape: tuple[int, int], texel_m: float
+) -> FaceFrame | None:
+    """The section frame of a side face's texels; None for an end face."""
     h, w = shape
     n = np.asarray(chart.normal)
-    if abs(float(np.dot(n, section.axis))) > 0.5:  # an end face
-        return Steel(np.zeros(shape, bool), np.zeros(shape, np.float32))
+    if abs(float(np.dot(n, section.axis))) > 0.5:
+        return None
     u, v = np.asarray(chart.u), np.asarray(chart.v)
     base = np.asarray(chart.origin) - section.corner
     a = (np.arange(w) + 0.5) * texel_m  # along u, per column
@@ -278,8 +302,6 @@ def chart_steel(section: Section, chart: Chart, shape: tuple[int, int], texel_m:
         e_face, e_lat, own = section.e1, section.e2, 0
     else:
         e_face, e_lat, own = section.e2, section.e1, 1
-    sign = float(np.sign(np.dot(n, e_face)))
-    face = float(np.dot(base, e_face))
 
     def profile(e: np.ndarray) -> tuple[np.ndarray, bool]:
         """A section coordinate along the chart's columns (True) or rows (False)."""
@@ -288,14 +310,23 @@ def chart_steel(section: Section, chart: Chart, shape: tuple[int, int], texel_m:
 
     lateral, lat_cols = profile(e_lat)
     t, _ = profile(section.axis)
+    sign = float(np.sign(np.dot(n, e_face)))
+    return FaceFrame(lateral, t, lat_cols, e_face, e_lat, sign, float(np.dot(base, e_face)), own)
+
+
+def chart_steel(section: Section, chart: Chart, shape: tuple[int, int], texel_m: float) -> Steel:
+    """Where steel lies behind ``chart`` and how deep (see the module docstring). Charts
+    of box members are axis-aligned, so every section coordinate varies along one side
+    of the chart only: bars are profiles across the member, ties profiles along it."""
+    frame = face_frame(section, chart, shape, texel_m)
+    if frame is None:  # an end face
+        return Steel(np.zeros(shape, bool), np.zeros(shape, np.float32))
+    lateral, t, lat_cols, own = frame.lateral, frame.t, frame.lateral_cols, frame.own
     half = texel_m / 2
     on_bar = np.zeros(lateral.shape, bool)
     bar_depth = np.full(lateral.shape, np.inf)
     rows = []
-    for bar in section.bars:
-        behind = (face - bar[own]) * sign  # face to the bar centre, inward
-        if abs(behind - section.cover) > 1e-4:
-            continue
+    for bar in frame.visible_bars(section):
         r, q = bar[2] / 2, bar[1 - own]
         dist = np.abs(lateral - q)
         on = dist <= max(r, half)

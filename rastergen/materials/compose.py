@@ -41,7 +41,7 @@ from rastergen.damage.building import ComponentDamage, atlas_layer
 from rastergen.geometry import Building, Component
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
-from rastergen.materials.relief import spall_relief
+from rastergen.materials.relief import rebar_geometry, spall_relief
 from rastergen.seeding import Seeds
 
 C = ComponentClass
@@ -317,6 +317,7 @@ def textured_scene(
 
     with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
         textures = list(pool.map(maps, building.components))
+    steel = Material("rebar", (0.19, 0.075, 0.03, 1.0), 0.6, 0.6)  # rusted, partly bare
     meshes = []
     for comp, tex in zip(building.components, textures, strict=True):
         d = by_name.get(comp.name)
@@ -333,6 +334,23 @@ def textured_scene(
         if relief is None:
             meshes.append(face)
             continue
+        bars = rebar_geometry(building, comp, d) if comp.cls in (C.COLUMN, C.BEAM) else None
+        if bars is not None:  # exposed steel as cylinders, labelled rebar all over
+            v, n, f = bars
+            meshes.append(
+                SceneMesh(
+                    name=f"{comp.name}/rebar",
+                    vertices=v,
+                    normals=n,
+                    uvs=np.zeros((len(v), 2), np.float32),
+                    faces=f,
+                    material=steel,
+                    component_class=int(comp.cls),
+                    instance_id=comp.instance_id,
+                    damage_state=state,
+                    damage_map=np.full((1, 1), REBAR, np.uint8),
+                )
+            )
         # the spalls are holes in the face, filled from behind by their relief
         meshes.append(replace(face, cut=True))
         # all of the relief is inside a spall: seen through the hole at an angle, it

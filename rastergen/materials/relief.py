@@ -76,3 +76,127 @@ def spall_relief(
         np.concatenate(uvs).astype(np.float32),
         np.concatenate(faces).astype(np.uint32),
     )
+
+
+def _runs(mask: np.ndarray, gap: int = 2) -> list[tuple[int, int]]:
+    """(first, last) indices of the runs of True in a 1D mask, bridging gaps <= gap."""
+    idx = np.nonzero(mask)[0]
+    if not len(idx):
+        return []
+    cut = np.nonzero(np.diff(idx) > gap + 1)[0]
+    starts = np.r_[idx[0], idx[cut + 1]]
+    ends = np.r_[idx[cut], idx[-1]]
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def cylinder(a: np.ndarray, b: np.ndarray, radius: float, sides: int = 8):
+    """(vertices, normals, faces) of a capped cylinder from ``a`` to ``b``."""
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    k = axis / length
+    helper = np.array([0.0, 0.0, 1.0]) if abs(k[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(k, helper)
+    x /= np.linalg.norm(x)
+    y = np.cross(k, x)
+    ang = 2 * np.pi * np.arange(sides) / sides
+    ring = np.cos(ang)[:, None] * x + np.sin(ang)[:, None] * y  # (sides, 3) unit
+    side_v = np.concatenate([a + radius * ring, b + radius * ring])
+    side_n = np.concatenate([ring, ring])
+    i = np.arange(sides)
+    j = (i + 1) % sides
+    # outward, counter-clockwise seen from outside: (a_i, a_j, b_j), (a_i, b_j, b_i)
+    side_f = np.concatenate(
+        [np.stack([i, j, sides + j], -1), np.stack([i, sides + j, sides + i], -1)]
+    )
+    caps_v = np.concatenate([a + radius * ring, b + radius * ring, [a, b]])
+    caps_n = np.concatenate([np.tile(-k, (sides, 1)), np.tile(k, (sides, 1)), [-k, k]])
+    c0, c1 = 2 * sides, 2 * sides + 1
+    cap_f = np.concatenate(
+        [
+            np.stack([np.full(sides, c0), j, i], -1),
+            np.stack([np.full(sides, c1), sides + i, sides + j], -1),
+        ]
+    )
+    verts = np.concatenate([side_v, caps_v])
+    norms = np.concatenate([side_n, caps_n])
+    faces = np.concatenate([side_f, cap_f + len(side_v)])
+    return verts, norms, faces
+
+
+def rebar_geometry(building, comp: Component, damage: ComponentDamage, sides: int = 8):
+    """(vertices, normals, faces) of the exposed bars and ties of a member as cylinders
+    at the bar layout's positions and diameters, over the stretches where its rebar
+    mask shows them; None when no steel is exposed."""
+    from rastergen.damage.members import face_frame, member_section
+
+    if not any(s.masks.rebar.any() for s in damage.sheets):
+        return None
+    section = member_section(building, comp)
+    charts = {c.name: c for c in comp.charts}
+    t_m = comp.texel_mm / 1000
+    parts = []
+    for sheet in damage.sheets:
+        rebar = sheet.masks.rebar
+        if not rebar.any():
+            continue
+        frame = face_frame(section, charts[sheet.chart], rebar.shape, t_m)
+        if frame is None:
+            continue
+        # (lateral, axial) per texel as 2D grids
+        lat = frame.lateral[None, :] if frame.lateral_cols else frame.lateral[:, None]
+        ax = frame.t[:, None] if frame.lateral_cols else frame.t[None, :]
+        lat, ax = np.broadcast_to(lat, rebar.shape), np.broadcast_to(ax, rebar.shape)
+        inward = -frame.sign * frame.e_face
+        face_point = section.corner + frame.face * frame.e_face
+        bars = frame.visible_bars(section)
+        for p1p2d in bars:
+            r, q = p1p2d[2] / 2, p1p2d[1 - frame.own]
+            on = rebar & (np.abs(lat - q) <= max(r, t_m / 2))
+            if not on.any():
+                continue
+            along = np.zeros(len(frame.t), bool)
+            hit_t = ax[on]
+            order = np.sort(frame.t)
+            along[np.searchsorted(order, hit_t).clip(0, len(order) - 1)] = True
+            for i0, i1 in _runs(along):
+                t0, t1 = max(order[i0] - r, 0.0), min(order[i1] + r, section.length)
+                centre = face_point + inward * section.cover + q * frame.e_lat
+                parts.append(
+                    cylinder(centre + t0 * section.axis, centre + t1 * section.axis, r, sides)
+                )
+        if not bars:
+            continue
+        d_b = max(b[2] for b in bars)
+        d_t, s = section.tie_diameter, section.tie_spacing
+        lo = min(b[1 - frame.own] - b[2] / 2 for b in bars) - d_t
+        hi = max(b[1 - frame.own] + b[2] / 2 for b in bars) + d_t
+        centres = s / 2 + s * np.arange(int(section.length // s) + 1)
+        depth = section.cover - d_b / 2 - d_t / 2  # the tie's centre line
+        lats = np.sort(frame.lateral)
+        for tc in centres[centres <= section.length]:
+            on = rebar & (np.abs(ax - tc) <= max(d_t / 2, t_m / 2)) & (lat >= lo) & (lat <= hi)
+            if not on.any():
+                continue
+            across = np.zeros(len(lats), bool)
+            across[np.searchsorted(lats, lat[on]).clip(0, len(lats) - 1)] = True
+            for i0, i1 in _runs(across):
+                # within the hoop, and within the face (a beam's hoop runs on into the slab)
+                l0 = max(lats[i0] - d_t, lo, lats[0] - t_m / 2)
+                l1 = min(lats[i1] + d_t, hi, lats[-1] + t_m / 2)
+                centre = face_point + inward * depth + tc * section.axis
+                parts.append(
+                    cylinder(centre + l0 * frame.e_lat, centre + l1 * frame.e_lat, d_t / 2, sides)
+                )
+    if not parts:
+        return None
+    verts, norms, faces, base = [], [], [], 0
+    for v, n, f in parts:
+        verts.append(v)
+        norms.append(n)
+        faces.append(f + base)
+        base += len(v)
+    return (
+        np.concatenate(verts).astype(np.float32),
+        np.concatenate(norms).astype(np.float32),
+        np.concatenate(faces).astype(np.uint32),
+    )

@@ -206,6 +206,9 @@ def test_a_rendered_damaged_panel_shows_what_its_labels_say(damaged, renderer):
     assert r > g > b  # rust-coloured steel where the label says rebar
     sr, _, sb = rgb[spall].mean(axis=0)
     assert (r - b) / max(r, 1) > (sr - sb) / max(sr, 1)  # redder than the broken concrete
+    # the steel is round: cylinder geometry, its normals turning away from the face's
+    tilt = np.degrees(np.arccos(np.clip(f["normals"][rebar] @ np.cross(u, v), -1, 1)))
+    assert (tilt > 20).sum() > 5
 
 
 def test_openings_get_their_own_materials():
@@ -266,3 +269,55 @@ def test_spalls_are_holes_whose_floor_the_depth_pass_sees(damaged, renderer):
     # no relief without damage: the same wall undamaged has none
     plain = textured_scene(building, SEEDS, [d for d in dmg.values() if d.name != wall.name])
     assert f"{wall.name}/relief" not in {m.name for m in plain.meshes}
+
+
+def test_cylinders_face_outward():
+    from rastergen.materials.relief import cylinder
+
+    a, b = np.array([0.1, 0.2, 0.3]), np.array([0.1, 0.2, 1.3])
+    v, n, f = cylinder(a, b, 0.01, sides=8)
+    p0, p1, p2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    geo = np.cross(p1 - p0, p2 - p0)
+    centroid = (p0 + p1 + p2) / 3
+    axis_pt = a + np.clip((centroid - a) @ (b - a) / np.dot(b - a, b - a), 0, 1)[:, None] * (b - a)
+    out = centroid - axis_pt
+    out[np.linalg.norm(out, axis=1) < 1e-9] = 0
+    caps = np.abs((centroid - a) @ (b - a) / np.linalg.norm(b - a)) % 1.0 < 1e-9
+    sides = ~caps & (np.linalg.norm(out, axis=1) > 1e-6)
+    assert ((geo[sides] * out[sides]).sum(1) > 0).all()  # counter-clockwise from outside
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-9)
+
+
+def test_rebar_cylinders_lie_on_the_bar_layout_inside_the_member(damaged):
+    from rastergen.damage.members import member_section
+    from rastergen.materials.relief import rebar_geometry
+
+    building, dmg = damaged
+    found = 0
+    for comp in building.components:
+        if comp.cls not in (C.COLUMN, C.BEAM):
+            continue
+        d = dmg[comp.name]
+        geo = rebar_geometry(building, comp, d)
+        if not d.share("rebar"):
+            assert geo is None
+            continue
+        assert geo is not None
+        found += 1
+        v, _, _ = geo
+        lo, hi = comp.mesh.vertices.min(0), comp.mesh.vertices.max(0)
+        assert (v >= lo - 1e-6).all() and (v <= hi + 1e-6).all()  # inside the member
+        sec = member_section(building, comp)
+        rel = v - sec.corner
+        p1, p2 = rel @ sec.e1, rel @ sec.e2
+        # every vertex within a bar's radius of a bar axis, or on a tie hoop
+        near_bar = np.zeros(len(v), bool)
+        for q1, q2, db in sec.bars:
+            near_bar |= np.hypot(p1 - q1, p2 - q2) <= db / 2 + 1e-6
+        d_t = sec.tie_diameter
+        d_b = max(b[2] for b in sec.bars)
+        ring = sec.cover - d_b / 2 - d_t / 2
+        edge = np.minimum.reduce([p1, sec.w1 - p1, p2, sec.w2 - p2])
+        on_tie = np.abs(edge - ring) <= d_t / 2 + 1e-6
+        assert (near_bar | on_tie).all()
+    assert found
