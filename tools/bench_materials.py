@@ -41,14 +41,17 @@ PAPER_S = 25 * 60
 def _bytes(scene) -> tuple[int, int]:
     """(texels, resident bytes) of a scene's textures as the raster backend holds them."""
     texels = total = 0
+    seen: set[int] = set()
     for m in scene.meshes:
         mat = m.material
-        for arr in (mat.base_color_map, mat.normal_map, mat.metallic_roughness_map):
-            if arr is not None:
-                texels += arr.shape[0] * arr.shape[1]
-                total += arr.shape[0] * arr.shape[1] * 4 * 4 // 3  # RGBA8 + mipmaps
+        if id(mat) not in seen:  # a material's textures are uploaded once (relief shares)
+            seen.add(id(mat))
+            for arr in (mat.base_color_map, mat.normal_map, mat.metallic_roughness_map):
+                if arr is not None:
+                    texels += arr.shape[0] * arr.shape[1]
+                    total += arr.shape[0] * arr.shape[1] * 4 * 4 // 3  # RGBA8 + mipmaps
         if m.damage_map is not None:
-            total += m.damage_map.size
+            total += m.damage_map.size  # R8, one per mesh
     return texels // 3, total
 
 

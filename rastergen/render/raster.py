@@ -236,8 +236,13 @@ def _write_mat(prog: moderngl.Program, name: str, m: np.ndarray) -> None:
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
-    if name in prog:  # uniforms the compiler optimised away are absent
-        prog[name].value = value
+    # uniforms the compiler optimised away are absent; `name in prog` would walk every
+    # member of the program on each call, which costs milliseconds per frame
+    try:
+        member = prog[name]
+    except KeyError:
+        return
+    member.value = value
 
 
 class RasterRenderer:
