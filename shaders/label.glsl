@@ -28,6 +28,7 @@ void main() {
 uniform usampler2D u_damage;  // damage class per texel of the component atlas
 uniform bool u_has_damage;
 uniform bool u_cut;           // spall and rebar texels are holes (SceneMesh.cut)
+uniform bool u_inside;        // inside a spall: spall unless rebar (SceneMesh.inside_spall)
 in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -47,6 +48,7 @@ void main() {
         ivec2 texel = clamp(ivec2(floor(v_uv * vec2(size))), ivec2(0), size - 1);
         damage = texelFetch(u_damage, texel, 0).r;  // nearest by construction
         if (u_cut && cut_here(u_damage, v_uv)) discard;
+        if (u_inside && damage != 3u) damage = 2u;
     }
     out_class = v_ids.x;
     out_instance = v_ids.y;

@@ -50,8 +50,9 @@ def _bytes(scene) -> tuple[int, int]:
                 if arr is not None:
                     texels += arr.shape[0] * arr.shape[1]
                     total += arr.shape[0] * arr.shape[1] * 4 * 4 // 3  # RGBA8 + mipmaps
-        if m.damage_map is not None:
-            total += m.damage_map.size  # R8, one per mesh
+        if m.damage_map is not None and id(m.damage_map) not in seen:
+            seen.add(id(m.damage_map))
+            total += m.damage_map.size  # R8, one per map
     return texels // 3, total
 
 

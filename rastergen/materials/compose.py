@@ -353,9 +353,6 @@ def textured_scene(
             )
         # the spalls are holes in the face, filled from behind by their relief
         meshes.append(replace(face, cut=True))
-        # all of the relief is inside a spall: seen through the hole at an angle, it
-        # shows points whose texel lies outside the spall, still spall (or rebar)
-        inside = np.where(damage_map == REBAR, REBAR, SPALL).astype(np.uint8)
         v, n, uv, f = relief
         meshes.append(
             SceneMesh(
@@ -368,7 +365,10 @@ def textured_scene(
                 component_class=int(comp.cls),
                 instance_id=comp.instance_id,
                 damage_state=state,
-                damage_map=inside,
+                damage_map=damage_map,
+                # all of the relief is inside a spall: seen through the hole at an angle
+                # it shows points whose texel lies outside the spall, still spall
+                inside_spall=True,
             )
         )
     return building_scene(building, meshes, ground, sun, sky)

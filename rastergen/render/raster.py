@@ -76,6 +76,7 @@ class _Group:
     damage: moderngl.Texture | None
     casts_shadow: bool
     cut: bool = False  # spall and rebar texels are holes (SceneMesh.cut)
+    inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
 
 
 class _GpuScene:
@@ -89,6 +90,7 @@ class _GpuScene:
         self.groups: list[_Group] = []
         verts, idx, base, first = [], [], 0, 0
         mat_index: dict[int, int] = {}
+        damage_tex: dict[int, moderngl.Texture] = {}
         order = sorted(
             range(len(scene.meshes)),
             key=lambda i: (id(scene.meshes[i].material), scene.meshes[i].damage_map is None),
@@ -109,10 +111,16 @@ class _GpuScene:
             block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
             block[:, 12:15] = ids.view(np.float32)
             verts.append(block)
-            damage = self._damage_texture(m.damage_map) if m.damage_map is not None else None
+            damage = None
+            if m.damage_map is not None:  # one texture per map (a relief shares its face's)
+                if id(m.damage_map) not in damage_tex:
+                    damage_tex[id(m.damage_map)] = self._damage_texture(m.damage_map)
+                damage = damage_tex[id(m.damage_map)]
             idx.append((m.faces.astype(np.uint32) + base).ravel())
             cut = m.cut and damage is not None
-            self._add_group(first, m.faces.size, mat_index[key], damage, m.casts_shadow, cut)
+            self._add_group(
+                first, m.faces.size, mat_index[key], damage, m.casts_shadow, cut, m.inside_spall
+            )
             base, first = base + n, first + m.faces.size
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
@@ -121,7 +129,7 @@ class _GpuScene:
         self.caster_bounds = scene.bounds(casters_only=True)
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
-    def _add_group(self, first, count, material, damage, casts, cut=False) -> None:
+    def _add_group(self, first, count, material, damage, casts, cut=False, inside=False):
         g = self.groups[-1] if self.groups else None
         if (
             g
@@ -133,7 +141,7 @@ class _GpuScene:
         ):
             g.count += count
         else:
-            self.groups.append(_Group(first, count, material, damage, casts, cut))
+            self.groups.append(_Group(first, count, material, damage, casts, cut, inside))
 
     def _damage_texture(self, damage_map: np.ndarray) -> moderngl.Texture:
         arr = np.ascontiguousarray(damage_map[::-1], np.uint8)  # row 0 = v = 0 at the bottom
@@ -372,6 +380,7 @@ class RasterRenderer:
             has = g.damage is not None
             _set(prog, "u_has_damage", has)
             _set(prog, "u_cut", g.cut)
+            _set(prog, "u_inside", g.inside)
             if has:
                 g.damage.use(location=0)
                 _set(prog, "u_damage", 0)

@@ -50,6 +50,9 @@ class SceneMesh:
     # texels whose damage id is spall or rebar are holes in this mesh, in every pass:
     # the spall's own relief mesh (drawn behind it) shows through them
     cut: bool = False
+    # the mesh lies inside a spall (a spall's relief): its damage label is rebar where
+    # ``damage_map`` says rebar and spall everywhere else
+    inside_spall: bool = False
     casts_shadow: bool = True
 
     def bounds(self) -> np.ndarray:
