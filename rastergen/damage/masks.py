@@ -185,11 +185,6 @@ class CentreSampler:
         return i, (r, col)
 
 
-def sample_centre(weight: np.ndarray, rng: np.random.Generator) -> tuple[int, int]:
-    """A texel drawn with probability proportional to ``weight`` (Eq. 3's f)."""
-    return CentreSampler([weight]).draw(rng)[1]
-
-
 def width_texels(width_mm: float, texel_mm: float) -> int:
     """Dilation kernel size for a crack ``width_mm`` wide at ``texel_mm`` per texel."""
     return max(1, round(width_mm / texel_mm))
