@@ -244,13 +244,22 @@ def _write_mat(prog: moderngl.Program, name: str, m: np.ndarray) -> None:
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
-    # uniforms the compiler optimised away are absent; `name in prog` would walk every
-    # member of the program on each call, which costs milliseconds per frame
+    """Set a uniform unless it already holds ``value`` (a program keeps its uniforms
+    between draws; with hundreds of draws a frame the writes add up). Uniforms the
+    compiler optimised away are absent (looked up directly: ``name in prog`` walks
+    every member of the program)."""
+    cache = prog.extra
+    if cache is None:
+        cache = prog.extra = {}
+    if name in cache and cache[name] == value:
+        return
     try:
         member = prog[name]
     except KeyError:
+        cache[name] = value
         return
     member.value = value
+    cache[name] = value
 
 
 class RasterRenderer:
