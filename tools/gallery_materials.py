@@ -92,10 +92,19 @@ def _overlay(frame) -> np.ndarray:
     return out
 
 
-def close_up(renderer, scene, comp, distance: float, size=(480, 320)):
+def close_up(renderer, scene, comp, distance: float, size=(480, 320), damage=None):
+    """A view along the principal face's normal at its centre, or at the middle of its
+    damage (spall, else crack) when ``damage`` is given."""
     p = comp.panel
     o, u, v = (np.asarray(x, float) for x in (p.origin, p.u, p.v))
     centre = o + u * p.width / 2 + v * p.height / 2
+    if damage is not None:
+        m = damage.masks
+        mask = m.spall if m.spall.any() else m.crack
+        if mask.any():
+            rows, cols = np.nonzero(mask)
+            k, t = len(rows) // 2, comp.texel_mm / 1000
+            centre = o + u * (cols[k] + 0.5) * t + v * (m.shape[0] - rows[k] - 0.5) * t
     R, t = look_at(centre + np.cross(u, v) * distance, centre)
     return renderer.render(scene, camera_from_sensor("dji_phantom3", *size, R, t))
 
@@ -136,7 +145,9 @@ def main() -> None:
                 ]
                 if cands:
                     d = max(cands, key=lambda x: x.share("spall") + x.share("crack"))
-                    f = close_up(renderer, scene, comps[d.name], dist)
+                    f = close_up(
+                        renderer, scene, comps[d.name], dist, damage=d if cls != "wall" else None
+                    )
                     img = np.hstack([cv2.cvtColor(f["rgb"], cv2.COLOR_RGB2BGR), _overlay(f)])
                     picks.append(_caption(img, f"DS{ds} {d.name}: image | labels"))
             if picks:
