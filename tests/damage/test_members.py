@@ -150,21 +150,13 @@ def test_rebar_is_exposed_steel_inside_deep_spalls(setup):
     building, types = setup
     opts = DamageOptions(rebar_probability=[0, 1, 1, 1])
     dmg = damage_members(building, DRIFTS, types, opts, Seeds(2).child("building", 0))
-    texel_m = TEXEL_MM / 1000
     exposed = 0
-    for d in dmg:
-        comp = _comp(building, d.name)
-        sec = member_section(building, comp)
-        charts = {c.name: c for c in comp.charts}
-        for s in d.sheets:
-            m = s.masks
-            assert not (m.rebar & ~m.spall).any()  # a subset of the spall
-            steel = chart_steel(sec, charts[s.chart], m.shape, texel_m)
-            assert not (m.rebar & ~steel.mask).any()  # on bar or tie positions
-            assert (m.spall_depth_mm[m.rebar] > steel.depth_mm[m.rebar]).all()
-            exposed += int(m.rebar.sum())
-        if d.params.state == 0:
-            assert not any(s.masks.rebar.any() for s in d.sheets)
+    for d, m, steel in _sheets_and_steel(building, dmg):
+        assert not (m.rebar & ~m.spall).any()  # a subset of the spall
+        assert not (m.rebar & ~steel.mask).any()  # on bar or tie positions
+        assert (m.spall_depth_mm[m.rebar] > steel.depth_mm[m.rebar]).all()
+        assert d.params.state > 0 or not m.rebar.any()
+        exposed += int(m.rebar.sum())
     assert exposed > 0
 
 
@@ -172,18 +164,21 @@ def test_without_the_draw_no_spall_reaches_the_steel(setup):
     building, types = setup
     opts = DamageOptions(rebar_probability=[0, 0, 0, 0])
     dmg = damage_members(building, DRIFTS, types, opts, Seeds(2).child("building", 0))
-    texel_m = TEXEL_MM / 1000
     assert any(s.masks.spall.any() for d in dmg for s in d.sheets)
+    for _, m, steel in _sheets_and_steel(building, dmg):
+        assert not m.rebar.any()
+        both = m.spall & steel.mask
+        assert (m.spall_depth_mm[both] < steel.depth_mm[both]).all()
+
+
+def _sheets_and_steel(building, dmg):
+    """(damage, masks, steel behind the sheet) for every sheet of every member."""
     for d in dmg:
         comp = _comp(building, d.name)
         sec = member_section(building, comp)
         charts = {c.name: c for c in comp.charts}
         for s in d.sheets:
-            m = s.masks
-            assert not m.rebar.any()
-            steel = chart_steel(sec, charts[s.chart], m.shape, texel_m)
-            both = m.spall & steel.mask
-            assert (m.spall_depth_mm[both] < steel.depth_mm[both]).all()
+            yield d, s.masks, chart_steel(sec, charts[s.chart], s.masks.shape, TEXEL_MM / 1000)
 
 
 # -- fields -------------------------------------------------------------------------
