@@ -44,8 +44,8 @@ uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
 uniform float u_metallic;
 uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
-uniform sampler2D u_normal_map;  // tangent space, glTF convention
-uniform sampler2D u_mr_map;      // G: roughness, B: metallic (glTF)
+uniform sampler2D u_normal_map;  // tangent space, glTF convention; RG only (z rebuilt)
+uniform sampler2D u_mr_map;      // R: roughness, G: metallic (glTF's G and B, repacked)
 uniform vec3 u_eye;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
@@ -79,16 +79,18 @@ void main() {
 #endif
     float rough = u_roughness, metal = u_metallic;
 #if defined(MR_MAP)
-    vec4 mr = texture(u_mr_map, v_uv);
-    rough *= mr.g;
-    metal *= mr.b;
+    vec2 mr = texture(u_mr_map, v_uv).rg;
+    rough *= mr.r;
+    metal *= mr.g;
 #endif
     rough = clamp(rough, 0.03, 1.0);
     vec3 n = normalize(v_normal);
 #if defined(NORMAL_MAP)
     vec3 t = normalize(v_tangent.xyz - n * dot(n, v_tangent.xyz));
     vec3 b = cross(n, t) * v_tangent.w;
-    vec3 tn = texture(u_normal_map, v_uv).xyz * 2.0 - 1.0;
+    vec3 tn;
+    tn.xy = texture(u_normal_map, v_uv).rg * 2.0 - 1.0;
+    tn.z = sqrt(max(1.0 - dot(tn.xy, tn.xy), 0.0));
     n = normalize(mat3(t, b, n) * tn);
 #endif
     vec3 v = normalize(u_eye - v_world);

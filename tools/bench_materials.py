@@ -4,7 +4,7 @@ For a preset (default corner-1) damaged at its peak drifts (FE panels from the c
 the time to build every texture set (layered materials with the damage applied, normal
 maps, label textures) of the whole building at the damage resolution, on two threads
 and on one; their size (texels, and resident bytes once uploaded: RGBA8 base colour,
-normal and metallic-roughness maps with mipmaps, and the R8 damage labels); then the
+RG8 normal and metallic-roughness maps, with mipmaps, and the R8 damage labels); then the
 raster frame time at 1920x1080 and 640x360 with these materials against the plain
 per-class materials, same geometry and cameras, in the same run (the first frame, which
 uploads the textures and builds their mipmaps, is reported apart). The paper's figure
@@ -46,10 +46,14 @@ def _bytes(scene) -> tuple[int, int]:
         mat = m.material
         if id(mat) not in seen:  # a material's textures are uploaded once (relief shares)
             seen.add(id(mat))
-            for arr in (mat.base_color_map, mat.normal_map, mat.metallic_roughness_map):
+            for arr, channels in (
+                (mat.base_color_map, 4),  # RGBA8 sRGB
+                (mat.normal_map, 2),  # RG8
+                (mat.metallic_roughness_map, 2),  # RG8
+            ):
                 if arr is not None:
                     texels += arr.shape[0] * arr.shape[1]
-                    total += arr.shape[0] * arr.shape[1] * 4 * 4 // 3  # RGBA8 + mipmaps
+                    total += arr.shape[0] * arr.shape[1] * channels * 4 // 3  # + mipmaps
         if m.damage_map is not None and id(m.damage_map) not in seen:
             seen.add(id(m.damage_map))
             total += m.damage_map.size  # R8, one per map

@@ -161,11 +161,19 @@ class _GpuScene:
             if arr is None:
                 continue
             arr = np.ascontiguousarray(arr[::-1], np.uint8)
-            if arr.shape[2] == 3:
+            if name == "normal":  # RG8: x and y; the shader rebuilds z (half the memory)
+                arr = np.ascontiguousarray(arr[..., :2])
+            elif name == "mr":  # RG8: glTF's G (roughness) and B (metallic)
+                arr = np.ascontiguousarray(arr[..., 1:3])
+            elif arr.shape[2] == 3:
                 arr = np.concatenate([arr, np.full((*arr.shape[:2], 1), 255, np.uint8)], 2)
             size = (arr.shape[1], arr.shape[0])
             tex = self.ctx.texture(
-                size, 4, arr.tobytes(), internal_format=_SRGB8_ALPHA8 if srgb else None
+                size,
+                arr.shape[2],
+                arr.tobytes(),
+                alignment=1,
+                internal_format=_SRGB8_ALPHA8 if srgb else None,
             )
             tex.build_mipmaps()
             tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)

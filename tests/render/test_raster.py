@@ -463,3 +463,33 @@ def test_the_building_casts_its_shadow_where_ray_casting_puts_it(renderer, scene
     # away from shadow edges (the map is filtered) shadowed ground is much darker
     assert np.median(lum[hit]) < 0.6 * np.median(lum[~hit])
     assert (lum[hit] < np.median(lum[~hit])).mean() > 0.9
+
+
+def test_metallic_roughness_maps_follow_gltf_channels(renderer):
+    """glTF packs roughness in G and metallic in B: a map that says metal loses the
+    diffuse light of a grey dielectric; one that says rough matches a rough factor."""
+    R, t = look_at((0.0, -6.0, 1.5), (0.0, 0.0, 1.5))
+    cam = Camera.from_fov(W, H, 30.0, R, t, near=0.5, far=100.0)
+
+    def render(mat):
+        return renderer.render(Scene((_textured_wall(mat),)), cam, ["rgb", "instance"])
+
+    def mr(rough, metal):
+        m = np.zeros((16, 16, 3), np.uint8)
+        m[..., 0] = 77  # R (occlusion in glTF) must not matter
+        m[..., 1], m[..., 2] = rough, metal
+        return m
+
+    grey = (0.5, 0.5, 0.5, 1.0)
+    dielectric = render(Material("d", grey, 1.0, 1.0, metallic_roughness_map=mr(230, 0)))
+    metal = render(Material("m", grey, 1.0, 1.0, metallic_roughness_map=mr(230, 255)))
+    plain = render(Material("p", grey, 230 / 255, 0.0))
+    plain_metal = render(Material("q", grey, 230 / 255, 1.0))
+    on = plain["instance"] == 1
+
+    def diff(a, b):
+        return np.abs(a["rgb"][on].astype(int) - b["rgb"][on]).max()
+
+    assert diff(dielectric, plain) <= 2  # G scales the roughness factor; R is ignored
+    assert diff(metal, plain_metal) <= 2  # B scales the metallic factor
+    assert metal["rgb"][on].mean() < 0.9 * dielectric["rgb"][on].mean()  # and it shows
