@@ -286,9 +286,6 @@ def component_textures(
     return ComponentTextures(layer, normal, labels)
 
 
-TEXTURED = (C.WALL, C.COLUMN, C.BEAM, C.SLAB, C.BALCONY, C.PARAPET, *OPENINGS)
-
-
 def textured_scene(
     building: Building,
     seeds: Seeds,
@@ -303,16 +300,13 @@ def textured_scene(
     are holes in their face filled by a relief mesh (``rastergen.materials.relief``);
     every damaged component carries its state (DS + 1) as its damage-state label
     (components without a damage model: 0)."""
-    from rastergen.scene.building import building_scene, class_materials, component_mesh
+    from rastergen.scene.building import building_scene, component_mesh
     from rastergen.scene.model import Material, SceneMesh
 
     look = building_look(building, seeds)
     by_name = {d.name: d for d in damage or []}
-    plain = class_materials(building)
 
-    def maps(comp: Component) -> dict[str, np.ndarray] | None:
-        if comp.cls not in TEXTURED:
-            return None
+    def maps(comp: Component) -> dict[str, np.ndarray]:
         return component_textures(building, comp, look, seeds, by_name.get(comp.name)).scene_maps()
 
     with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
@@ -321,15 +315,13 @@ def textured_scene(
     meshes = []
     for comp, tex in zip(building.components, textures, strict=True):
         d = by_name.get(comp.name)
-        material, damage_map = plain[comp.cls], None
-        if tex is not None:
-            damage_map = tex.pop("damage_map")
-            # glass: the map's roughness scaled to a glossy range (the GLOSSY variant)
-            rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
-            material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
+        damage_map = tex.pop("damage_map") if d is not None else None
+        tex.pop("damage_map", None)
+        # glass: the map's roughness scaled to a glossy range (the GLOSSY variant)
+        rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
+        material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
         state = 0 if d is None else d.params.state + 1
-        damage_map = damage_map if d else None
-        relief = spall_relief(comp, d) if d is not None and damage_map is not None else None
+        relief = spall_relief(comp, d) if d is not None else None
         face = component_mesh(comp, material, state, damage_map)
         if relief is None:
             meshes.append(face)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from rastergen.damage.building import ComponentDamage
+from rastergen.damage.members import face_frame, member_section
 from rastergen.geometry import Component
 
 
@@ -127,8 +128,6 @@ def rebar_geometry(building, comp: Component, damage: ComponentDamage, sides: in
     """(vertices, normals, faces) of the exposed bars and ties of a member as cylinders
     at the bar layout's positions and diameters, over the stretches where its rebar
     mask shows them; None when no steel is exposed."""
-    from rastergen.damage.members import face_frame, member_section
-
     if not any(s.masks.rebar.any() for s in damage.sheets):
         return None
     section = member_section(building, comp)

@@ -274,17 +274,21 @@ def test_spalls_are_holes_whose_floor_the_depth_pass_sees(damaged, renderer):
 def test_cylinders_face_outward():
     from rastergen.materials.relief import cylinder
 
-    a, b = np.array([0.1, 0.2, 0.3]), np.array([0.1, 0.2, 1.3])
+    a, b = np.array([0.1, 0.2, 0.3]), np.array([0.4, -0.2, 1.3])
     v, n, f = cylinder(a, b, 0.01, sides=8)
     p0, p1, p2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    geo = np.cross(p1 - p0, p2 - p0)
+    geo = np.cross(p1 - p0, p2 - p0)  # counter-clockwise seen from outside: outward
     centroid = (p0 + p1 + p2) / 3
-    axis_pt = a + np.clip((centroid - a) @ (b - a) / np.dot(b - a, b - a), 0, 1)[:, None] * (b - a)
-    out = centroid - axis_pt
-    out[np.linalg.norm(out, axis=1) < 1e-9] = 0
-    caps = np.abs((centroid - a) @ (b - a) / np.linalg.norm(b - a)) % 1.0 < 1e-9
-    sides = ~caps & (np.linalg.norm(out, axis=1) > 1e-6)
-    assert ((geo[sides] * out[sides]).sum(1) > 0).all()  # counter-clockwise from outside
+    length = np.linalg.norm(b - a)
+    k = (b - a) / length
+    along = (centroid - a) @ k
+    radial = centroid - a - along[:, None] * k
+    # outward: away from the axis on the sides, along the axis away from the caps' middle
+    at_a, at_b = np.abs(along) < 1e-9, np.abs(along - length) < 1e-9
+    out = np.where(at_a[:, None], -k, np.where(at_b[:, None], k, radial))
+    assert at_a.sum() == at_b.sum() == 8
+    assert ((geo * out).sum(1) > 0).all()
+    assert ((geo * n[f].sum(1)).sum(1) > 0).all()  # vertex normals agree with the winding
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-9)
 
 
