@@ -2,8 +2,8 @@
 // Image pass: metallic-roughness PBR with normal mapping, a sun with a filtered shadow
 // map, and ambient light from the analytic sky (SH irradiance + environment BRDF).
 //
-// Compiled in variants (defines set by the renderer per material): BASE_MAP,
-// NORMAL_MAP, MR_MAP (textures), GLOSSY (roughness < 0.3: reflect the sky itself),
+// Compiled in variants (defines set by the renderer per material): BASE_MAP and
+// SURFACE_MAP (textures; NORMAL_MAP: the surface map carries normals), GLOSSY (roughness < 0.3: reflect the sky itself),
 // SHADOW, and CUT (spall and rebar texels are holes, as in the label pass). On llvmpipe both sides of a branch cost time, so features are compiled in or
 // out rather than switched by uniforms.
 
@@ -44,8 +44,8 @@ uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
 uniform float u_metallic;
 uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
-uniform sampler2D u_normal_map;  // tangent space, glTF convention; RG only (z rebuilt)
-uniform sampler2D u_mr_map;      // R: roughness, G: metallic (glTF's G and B, repacked)
+// RG: tangent-space normal x, y (glTF convention; z rebuilt), B: roughness, A: metallic
+uniform sampler2D u_surface_map;
 uniform vec3 u_eye;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
@@ -78,10 +78,10 @@ void main() {
     base *= texture(u_base_map, v_uv);
 #endif
     float rough = u_roughness, metal = u_metallic;
-#if defined(MR_MAP)
-    vec2 mr = texture(u_mr_map, v_uv).rg;
-    rough *= mr.r;
-    metal *= mr.g;
+#if defined(SURFACE_MAP)
+    vec4 surface = texture(u_surface_map, v_uv);
+    rough *= surface.b;
+    metal *= surface.a;
 #endif
     rough = clamp(rough, 0.03, 1.0);
     vec3 n = normalize(v_normal);
@@ -89,7 +89,7 @@ void main() {
     vec3 t = normalize(v_tangent.xyz - n * dot(n, v_tangent.xyz));
     vec3 b = cross(n, t) * v_tangent.w;
     vec3 tn;
-    tn.xy = texture(u_normal_map, v_uv).rg * 2.0 - 1.0;
+    tn.xy = surface.rg * 2.0 - 1.0;
     tn.z = sqrt(max(1.0 - dot(tn.xy, tn.xy), 0.0));
     n = normalize(mat3(t, b, n) * tn);
 #endif

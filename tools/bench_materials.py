@@ -38,39 +38,29 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER_S = 25 * 60
 
 
-def _bytes(scene) -> tuple[int, int]:
-    """(texels, resident bytes) of a scene's textures as the raster backend holds them."""
-    texels = total = 0
+def _texels(scene) -> int:
+    """Texels per map over the scene's materials (a relief shares its face's)."""
     seen: set[int] = set()
+    total = 0
     for m in scene.meshes:
-        mat = m.material
-        if id(mat) not in seen:  # a material's textures are uploaded once (relief shares)
-            seen.add(id(mat))
-            for arr, channels in (
-                (mat.base_color_map, 4),  # RGBA8 sRGB
-                (mat.normal_map, 2),  # RG8
-                (mat.metallic_roughness_map, 2),  # RG8
-            ):
-                if arr is not None:
-                    texels += arr.shape[0] * arr.shape[1]
-                    total += arr.shape[0] * arr.shape[1] * channels * 4 // 3  # + mipmaps
-        if m.damage_map is not None and id(m.damage_map) not in seen:
-            seen.add(id(m.damage_map))
-            total += m.damage_map.size  # R8, one per map
-    return texels // 3, total
+        if m.material.base_color_map is not None and id(m.material) not in seen:
+            seen.add(id(m.material))
+            total += m.material.base_color_map.shape[0] * m.material.base_color_map.shape[1]
+    return total
 
 
-def _frames(scene, cameras) -> tuple[float, float]:
+def _frames(scene, cameras) -> tuple[float, float, dict]:
     with RasterRenderer() as r:
         t = time.perf_counter()
         r.render(scene, cameras[0])
         first = time.perf_counter() - t
+        stats = r.scene_stats(scene)
         times = []
         for cam in cameras[1:]:
             t = time.perf_counter()
             r.render(scene, cam)
             times.append(time.perf_counter() - t)
-    return first, statistics.median(times)
+    return first, statistics.median(times), stats
 
 
 def main() -> None:
@@ -96,11 +86,7 @@ def main() -> None:
     t = time.perf_counter()
     textured_scene(building, seeds, damage, workers=1)
     t_one = time.perf_counter() - t
-    texels, resident = _bytes(scene)
-    print(
-        f"{args.preset} at {texel:g} mm: {texels / 1e6:.0f} M texels per map, resident "
-        f"{resident / 2**30:.2f} GiB\n"
-    )
+    print(f"{args.preset} at {texel:g} mm: {_texels(scene) / 1e6:.0f} M texels per map\n")
     print(f"{'texture generation':<28}{'seconds':>9}{'paper s':>9}{'speed-up':>10}")
     print(f"{'  2 threads':<28}{t_two:>9.1f}{PAPER_S:>9}{PAPER_S / t_two:>9.0f}x")
     print(f"{'  1 thread':<28}{t_one:>9.1f}{PAPER_S:>9}{PAPER_S / t_one:>9.0f}x")
@@ -110,6 +96,7 @@ def main() -> None:
     centre = (lo + hi) / 2
     radius = 1.6 * float(np.linalg.norm(hi - lo))
     print(f"\n{'frame (median ms)':<28}{'plain':>9}{'materials':>11}{'first frame s':>15}")
+    stats = {}
     for w, h in ((1920, 1080), (640, 360)):
         cams = []
         for k in range(args.frames):
@@ -117,9 +104,14 @@ def main() -> None:
             eye = centre + radius * np.array([np.cos(a), np.sin(a), 0.45])
             R, tt = look_at(eye, centre)
             cams.append(camera_from_sensor("dji_phantom3", w, h, R, tt))
-        _, t_plain = _frames(plain, cams)
-        first, t_mat = _frames(scene, cams)
+        _, t_plain, stats["plain"] = _frames(plain, cams)
+        first, t_mat, stats["materials"] = _frames(scene, cams)
         print(f"{f'  {w}x{h}':<28}{t_plain * 1000:>9.0f}{t_mat * 1000:>11.0f}{first:>15.1f}")
+    for name, st in stats.items():
+        print(
+            f"{name}: {st['draws']} draws per pass, textures resident "
+            f"{st['texture_bytes'] / 2**30:.2f} GiB (with mipmaps)"
+        )
     print(
         "\npaper = Table 10, damage texture generation per building (with the masks); "
         "plain = uniform per-class materials; first frame = texture upload and mipmaps"

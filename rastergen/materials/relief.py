@@ -21,7 +21,7 @@ from rastergen.geometry import Component
 
 
 def spall_relief(
-    comp: Component, damage: ComponentDamage, step: int = 3, floor_mm: float = 2.0
+    comp: Component, damage: ComponentDamage, step: int = 6, floor_mm: float = 2.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """(vertices (V, 3) float32, normals (V, 3) float32, uvs (V, 2) float32, faces (F, 3)
     uint32) of the relief behind ``comp``'s spalls, or None without spalls."""

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import moderngl
 import numpy as np
 
@@ -28,8 +29,9 @@ from rastergen.labels import ComponentClass as C
 from rastergen.render.context import HeapTrimmer, create_context
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
+from rastergen.render.pages import pack, paste
 from rastergen.render.shaders import load_program
-from rastergen.scene import Material, Scene
+from rastergen.scene import Material, Scene, SceneMesh
 from rastergen.scene.sky import sh_irradiance
 
 # one interleaved vertex layout for every program (60 bytes): attribute, format, bytes
@@ -70,57 +72,159 @@ def tangents(vertices: np.ndarray, uvs: np.ndarray, faces: np.ndarray, normals) 
 
 @dataclass
 class _Group:
+    """A run of the index buffer drawn in one call: same textures and program variant."""
+
     first: int  # first index in the index buffer
     count: int
-    material: int
+    material: Material  # its uniform factors (base colour, roughness, metallic)
+    textures: dict[str, moderngl.Texture]  # "base", "surface" present
+    normals: bool  # the surface map carries normals (NORMAL_MAP)
     damage: moderngl.Texture | None
     casts_shadow: bool
     cut: bool = False  # spall and rebar texels are holes (SceneMesh.cut)
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
 
 
+_PAGE_LIMIT = 8192  # texels, page side (16384 is allowed by llvmpipe: 1 GiB per RGBA map)
+# page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
+_MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "damage": 0}
+
+
+def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
+    """A mesh's maps as GL images (row 0 at v = 0) in upload layout: base RGBA8 (sRGB);
+    one "surface" RGBA8 map of the normal's x and y (the shader rebuilds z) with
+    roughness and metal (glTF's G and B), so that shading samples two maps, not three
+    (a metallic-roughness map of another size than the normal map is resized to it);
+    damage R8UI."""
+    mat, out = m.material, {}
+    if mat.base_color_map is not None:
+        a = mat.base_color_map[::-1]
+        if a.shape[2] == 3:
+            a = np.concatenate([a, np.full((*a.shape[:2], 1), 255, np.uint8)], 2)
+        out["base"] = a
+    normal, mr = mat.normal_map, mat.metallic_roughness_map
+    if normal is not None or mr is not None:
+        shape = (normal if normal is not None else mr).shape[:2]
+        surface = np.zeros((*shape, 4), np.uint8)
+        surface[..., :2] = normal[::-1, :, :2] if normal is not None else _MAP_FILL["normal"]
+        if mr is not None and mr.shape[:2] != shape:
+            mr = cv2.resize(mr, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+        surface[..., 2:] = mr[::-1, :, 1:3] if mr is not None else _MAP_FILL["mr"]
+        out["surface"] = surface
+    if m.damage_map is not None:
+        out["damage"] = m.damage_map[::-1]
+    return {k: np.ascontiguousarray(v, np.uint8) for k, v in out.items()}
+
+
+def _packable(m: SceneMesh) -> tuple[int, int] | None:
+    """(width, height) of a mesh's maps if they can go on a page: the material has a
+    map, every map has one size and the UVs do not wrap."""
+    mat = m.material
+    maps = [mat.base_color_map, mat.normal_map, mat.metallic_roughness_map]
+    if all(a is None for a in maps):
+        return None
+    shapes = {a.shape[:2] for a in (*maps, m.damage_map) if a is not None}
+    if len(shapes) != 1 or len(m.uvs) == 0:
+        return None
+    if m.uvs.min() < -1e-4 or m.uvs.max() > 1 + 1e-4:
+        return None
+    h, w = shapes.pop()
+    return w, h
+
+
 class _GpuScene:
     """A scene's buffers and textures on one context."""
 
-    def __init__(self, ctx: moderngl.Context, scene: Scene, anisotropy: float) -> None:
-        self.ctx, self.uid = ctx, scene.uid
-        self.materials: list[Material] = []
+    def __init__(
+        self, ctx: moderngl.Context, scene: Scene, anisotropy: float, pack_pages: bool = True
+    ) -> None:
+        self.ctx, self.uid, self.anisotropy = ctx, scene.uid, anisotropy
         self.textures: list[moderngl.Texture] = []
-        self._mat_tex: dict[int, dict[str, moderngl.Texture]] = {}
+        self.texture_bytes = 0  # resident bytes of the textures (with mipmaps)
         self.groups: list[_Group] = []
-        verts, idx, base, first = [], [], 0, 0
-        mat_index: dict[int, int] = {}
+        meshes = scene.meshes
+        # texture pages: one slot per (material, damage map) of the packable meshes
+        slot_of: dict[tuple[int, int], int] = {}
+        slots: list[SceneMesh] = []
+        sizes: list[tuple[int, int]] = []
+        mesh_slot: list[int | None] = []
+        for m in meshes:
+            size = _packable(m) if pack_pages else None
+            key = (id(m.material), id(m.damage_map))
+            if size is not None and key not in slot_of:
+                slot_of[key] = len(slots)
+                slots.append(m)
+                sizes.append(size)
+            mesh_slot.append(slot_of[key] if size is not None else None)
+        page_sizes, places = pack(sizes, min(_PAGE_LIMIT, ctx.info["GL_MAX_TEXTURE_SIZE"]))
+        mesh_slot = [None if s is None or places[s] is None else s for s in mesh_slot]
+        self.pages = self._pages(page_sizes, slots, places)
+        self.page_normals = [False] * len(page_sizes)
+        for m, p in zip(slots, places, strict=True):
+            if p is not None and m.material.normal_map is not None:
+                self.page_normals[p.page] = True
+        # one draw per run of meshes with equal keys
+        own_tex: dict[int, dict[str, moderngl.Texture]] = {}
         damage_tex: dict[int, moderngl.Texture] = {}
-        order = sorted(
-            range(len(scene.meshes)),
-            key=lambda i: (id(scene.meshes[i].material), scene.meshes[i].damage_map is None),
-        )
-        for i in order:
-            m = scene.meshes[i]
-            key = id(m.material)
-            if key not in mat_index:
-                mat_index[key] = len(self.materials)
-                self.materials.append(m.material)
-                self._mat_tex[mat_index[key]] = self._material_textures(m.material, anisotropy)
+        keyed = []
+        for i, m in enumerate(meshes):
+            has = m.damage_map is not None
+            flags = (m.cut and has, m.inside_spall and has, m.casts_shadow)
+            s = mesh_slot[i]
+            if s is None:
+                keyed.append((("own", id(m.material), id(m.damage_map) if has else 0, *flags), i))
+            else:
+                uniforms = (*m.material.base_color, m.material.roughness, m.material.metallic)
+                keyed.append((("page", places[s].page, *uniforms, *flags), i))
+        keyed.sort(key=lambda k: k[0])
+        verts, idx, base, first, last = [], [], 0, 0, None
+        for key, i in keyed:
+            m, s = meshes[i], mesh_slot[i]
             n = len(m.vertices)
+            uvs = m.uvs
+            normals = m.material.normal_map is not None
+            if s is None:
+                if id(m.material) not in own_tex:
+                    own_tex[id(m.material)] = self._own_textures(m)
+                textures = own_tex[id(m.material)]
+                damage = None
+                if m.damage_map is not None:  # one texture per map (a relief shares its face's)
+                    if id(m.damage_map) not in damage_tex:
+                        damage_tex[id(m.damage_map)] = self._damage_texture(_mesh_maps(m)["damage"])
+                    damage = damage_tex[id(m.damage_map)]
+            else:
+                page = self.pages[places[s].page]
+                textures = {k: v for k, v in page.items() if k != "damage"}
+                damage = page.get("damage")
+                uvs = places[s].remap(m.uvs, (textures["base"].width, textures["base"].height))
+                normals = self.page_normals[places[s].page]
             ids = np.tile(
                 np.array([m.component_class, m.instance_id, m.damage_state], np.uint32), (n, 1)
             )
             block = np.zeros((n, 15), np.float32)
-            block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, m.uvs
+            block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, uvs
             block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
             block[:, 12:15] = ids.view(np.float32)
             verts.append(block)
-            damage = None
-            if m.damage_map is not None:  # one texture per map (a relief shares its face's)
-                if id(m.damage_map) not in damage_tex:
-                    damage_tex[id(m.damage_map)] = self._damage_texture(m.damage_map)
-                damage = damage_tex[id(m.damage_map)]
             idx.append((m.faces.astype(np.uint32) + base).ravel())
-            cut = m.cut and damage is not None
-            self._add_group(
-                first, m.faces.size, mat_index[key], damage, m.casts_shadow, cut, m.inside_spall
-            )
+            if key == last:
+                self.groups[-1].count += m.faces.size
+            else:
+                cut, inside, casts = key[-3:]
+                self.groups.append(
+                    _Group(
+                        first,
+                        m.faces.size,
+                        m.material,
+                        textures,
+                        normals,
+                        damage,
+                        casts,
+                        cut,
+                        inside,
+                    )
+                )
+            last = key
             base, first = base + n, first + m.faces.size
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
@@ -129,60 +233,59 @@ class _GpuScene:
         self.caster_bounds = scene.bounds(casters_only=True)
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
-    def _add_group(self, first, count, material, damage, casts, cut=False, inside=False):
-        g = self.groups[-1] if self.groups else None
-        if (
-            g
-            and g.material == material
-            and g.damage is None
-            and damage is None
-            and g.casts_shadow == casts
-            and g.first + g.count == first
-        ):
-            g.count += count
-        else:
-            self.groups.append(_Group(first, count, material, damage, casts, cut, inside))
+    def _pages(self, sizes, slots: list[SceneMesh], places) -> list[dict[str, moderngl.Texture]]:
+        """Upload the texture pages (see ``rastergen.render.pages``)."""
+        out = []
+        for k, (w, h) in enumerate(sizes):
+            here = [(m, p) for m, p in zip(slots, places, strict=True) if p and p.page == k]
+            arrays = {
+                "base": np.full((h, w, 4), _MAP_FILL["base"], np.uint8),
+                "surface": np.zeros((h, w, 4), np.uint8),
+            }
+            arrays["surface"][..., :2] = _MAP_FILL["normal"]
+            arrays["surface"][..., 2:] = _MAP_FILL["mr"]
+            if any(m.damage_map is not None for m, _ in here):
+                arrays["damage"] = np.zeros((h, w), np.uint8)
+            for m, p in here:
+                for name, image in _mesh_maps(m).items():
+                    paste(arrays[name], p, image)
+            page = {n: self._map_texture(n, a) for n, a in arrays.items() if n != "damage"}
+            if "damage" in arrays:
+                page["damage"] = self._damage_texture(arrays["damage"])
+            out.append(page)
+        return out
 
-    def _damage_texture(self, damage_map: np.ndarray) -> moderngl.Texture:
-        arr = np.ascontiguousarray(damage_map[::-1], np.uint8)  # row 0 = v = 0 at the bottom
+    def _damage_texture(self, gl_image: np.ndarray) -> moderngl.Texture:
+        arr = np.ascontiguousarray(gl_image, np.uint8)
         tex = self.ctx.texture((arr.shape[1], arr.shape[0]), 1, arr.tobytes(), dtype="u1")
         tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         tex.repeat_x = tex.repeat_y = False
         self.textures.append(tex)
+        self.texture_bytes += arr.size
         return tex
 
-    def _material_textures(self, mat: Material, anisotropy: float) -> dict[str, moderngl.Texture]:
-        out = {}
-        for name, arr, srgb in (
-            ("base", mat.base_color_map, True),
-            ("normal", mat.normal_map, False),
-            ("mr", mat.metallic_roughness_map, False),
-        ):
-            if arr is None:
-                continue
-            arr = np.ascontiguousarray(arr[::-1], np.uint8)
-            if name == "normal":  # RG8: x and y; the shader rebuilds z (half the memory)
-                arr = np.ascontiguousarray(arr[..., :2])
-            elif name == "mr":  # RG8: glTF's G (roughness) and B (metallic)
-                arr = np.ascontiguousarray(arr[..., 1:3])
-            elif arr.shape[2] == 3:
-                arr = np.concatenate([arr, np.full((*arr.shape[:2], 1), 255, np.uint8)], 2)
-            size = (arr.shape[1], arr.shape[0])
-            tex = self.ctx.texture(
-                size,
-                arr.shape[2],
-                arr.tobytes(),
-                alignment=1,
-                internal_format=_SRGB8_ALPHA8 if srgb else None,
-            )
-            tex.build_mipmaps()
-            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            # anisotropic filtering where it shows (colour); normal and roughness maps
-            # trilinear: on llvmpipe every anisotropic map costs about 10 % of a frame
-            tex.anisotropy = anisotropy if srgb else 1.0
-            self.textures.append(tex)
-            out[name] = tex
-        return out
+    def _map_texture(self, name: str, arr: np.ndarray) -> moderngl.Texture:
+        srgb = name == "base"
+        tex = self.ctx.texture(
+            (arr.shape[1], arr.shape[0]),
+            arr.shape[2],
+            np.ascontiguousarray(arr).tobytes(),
+            alignment=1,
+            internal_format=_SRGB8_ALPHA8 if srgb else None,
+        )
+        tex.build_mipmaps()
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        # anisotropic filtering where it shows (colour); the surface map (normal,
+        # roughness, metal) trilinear: on llvmpipe every anisotropic map costs about 10 %
+        # of a frame
+        tex.anisotropy = self.anisotropy if srgb else 1.0
+        self.textures.append(tex)
+        self.texture_bytes += arr.size * 4 // 3  # with its mipmaps
+        return tex
+
+    def _own_textures(self, m: SceneMesh) -> dict[str, moderngl.Texture]:
+        """Textures of a material that is not on a page (wrapping UVs, mixed sizes)."""
+        return {n: self._map_texture(n, a) for n, a in _mesh_maps(m).items() if n != "damage"}
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
         """The vertex array binding this scene's buffers to ``prog``'s attributes (the
@@ -200,9 +303,6 @@ class _GpuScene:
                 prog, [(self.vbo, " ".join(fmt), *names)], self.ibo
             )
         return self.vaos[key]
-
-    def material_textures(self, index: int) -> dict[str, moderngl.Texture]:
-        return self._mat_tex[index]
 
     def release(self) -> None:
         for obj in (*self.vaos.values(), *self.textures, self.vbo, self.ibo):
@@ -276,7 +376,16 @@ class RasterRenderer:
     backend = "raster"
     supported_passes = frozenset(PASSES)
 
-    def __init__(self, msaa: int = 1, shadow_map_size: int = 2048, anisotropy: float = 8.0):
+    def __init__(
+        self,
+        msaa: int = 1,
+        shadow_map_size: int = 2048,
+        anisotropy: float = 8.0,
+        texture_pages: bool = True,
+    ):
+        """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
+        few calls (``rastergen.render.pages``); off, every material keeps its own
+        textures and draws apart (the reference the pages are tested against)."""
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
         self.ctx = create_context()
@@ -284,6 +393,7 @@ class RasterRenderer:
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
         self.shadow_map_size = shadow_map_size
+        self.texture_pages = texture_pages
         self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "sky", "shadow")}
         self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
         self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [(self._sky_vbo, "2f", "in_ndc")])
@@ -354,8 +464,14 @@ class RasterRenderer:
             if self._scene is not None:
                 self._scene.release()
             self._scene = None
-            self._scene = _GpuScene(self.ctx, scene, self.anisotropy)
+            self._scene = _GpuScene(self.ctx, scene, self.anisotropy, self.texture_pages)
         return self._scene
+
+    def scene_stats(self, scene: Scene) -> dict[str, int]:
+        """``draws`` (per pass) and resident ``texture_bytes`` of ``scene`` once uploaded."""
+        with self.ctx:
+            gpu = self._upload(scene)
+        return {"draws": len(gpu.groups), "texture_bytes": gpu.texture_bytes}
 
     def _targets_for(self, size: tuple[int, int]) -> _Targets:
         if self._targets is None or self._targets.size != size:
@@ -473,7 +589,7 @@ class RasterRenderer:
             ctx.depth_func = "<"
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            prog = self._pbr_program(gpu, g.material, shadow_tex is not None, g.cut)
+            prog = self._pbr_program(g, shadow_tex is not None)
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
@@ -484,7 +600,7 @@ class RasterRenderer:
                 _set(prog, "u_shadow_texel", 1.0 / self.shadow_map_size)
             if shadow_tex is not None:
                 shadow_tex.use(location=3)
-            self._set_material(prog, gpu, g.material)
+            self._set_material(prog, g)
             if g.cut:
                 g.damage.use(location=4)
                 _set(prog, "u_damage", 4)
@@ -497,17 +613,15 @@ class RasterRenderer:
         fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
 
-    def _pbr_program(
-        self, gpu: _GpuScene, material: int, shadow: bool, cut: bool = False
-    ) -> moderngl.Program:
-        """The PBR variant for a material: features compiled in, not branched on."""
-        mat, tex = gpu.materials[material], gpu.material_textures(material)
+    def _pbr_program(self, g: _Group, shadow: bool) -> moderngl.Program:
+        """The PBR variant for a group: features compiled in, not branched on."""
+        mat, tex, cut = g.material, g.textures, g.cut
         defines = tuple(
             d
             for d, on in (
                 ("BASE_MAP", "base" in tex),
-                ("NORMAL_MAP", "normal" in tex),
-                ("MR_MAP", "mr" in tex),
+                ("SURFACE_MAP", "surface" in tex),
+                ("NORMAL_MAP", "surface" in tex and g.normals),
                 ("GLOSSY", mat.roughness < _GLOSSY_BELOW),
                 ("SHADOW", shadow),
                 ("CUT", cut),
@@ -529,13 +643,13 @@ class RasterRenderer:
         if "u_sh" in prog:
             prog["u_sh"].write(gpu.sh.tobytes())
 
-    def _set_material(self, prog, gpu: _GpuScene, index: int) -> None:
-        mat, tex = gpu.materials[index], gpu.material_textures(index)
+    def _set_material(self, prog, g: _Group) -> None:
+        mat, tex = g.material, g.textures
         _set(prog, "u_base_color", tuple(mat.base_color))
         _set(prog, "u_roughness", float(mat.roughness))
         _set(prog, "u_metallic", float(mat.metallic))
         for loc, (name, uniform) in enumerate(
-            (("base", "u_base_map"), ("normal", "u_normal_map"), ("mr", "u_mr_map"))
+            (("base", "u_base_map"), ("surface", "u_surface_map"))
         ):
             if name in tex:
                 tex[name].use(location=loc)

@@ -66,7 +66,7 @@ def test_include_cycles_and_missing_files(ctx, tmp_path):
 
 @pytest.mark.parametrize(
     "defines",
-    [(), ("BASE_MAP", "NORMAL_MAP", "MR_MAP", "GLOSSY", "SHADOW"), ("GLOSSY",), ("SHADOW",)],
+    [(), ("BASE_MAP", "SURFACE_MAP", "NORMAL_MAP", "GLOSSY", "SHADOW"), ("GLOSSY",), ("SHADOW",)],
 )
 def test_every_pbr_variant_compiles(ctx, defines):
     load_program(ctx, "pbr.glsl", defines=defines).release()
