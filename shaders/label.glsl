@@ -1,6 +1,8 @@
 #version 330 core
 // Exact label pass: one geometry pass into integer targets, no blending, no MSAA.
 // A label pixel is the label of the surface point seen at the pixel centre.
+// Variant CRACK: the mesh has a crack distance field (common/crack.glsl); a point in
+// a crack is labelled crack where the damage texture says nothing.
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
@@ -8,7 +10,9 @@ in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
 in uvec3 in_ids;  // component class, instance id, damage-state label
+in vec2 in_crack;  // crack half width and offset range, texels (0: none)
 out float v_zcam;
+flat out vec2 v_crack;
 out vec3 v_normal;
 out vec2 v_uv;
 flat out uvec3 v_ids;
@@ -19,13 +23,17 @@ void main() {
     v_normal = in_normal;
     v_uv = in_uv;
     v_ids = in_ids;
+    v_crack = in_crack;
     gl_Position = u_proj * cam;
 }
 #endif
 
 #if defined(FRAGMENT_SHADER)
 #include "common/cut.glsl"
-uniform usampler2D u_damage;  // damage class per texel of the component atlas
+#if defined(CRACK)
+#include "common/crack.glsl"
+#endif
+uniform sampler2D u_damage;  // base map: damage class per texel in its alpha
 uniform bool u_has_damage;
 uniform bool u_cut;           // spall and rebar texels are holes (SceneMesh.cut)
 uniform bool u_inside;        // inside a spall: spall unless rebar (SceneMesh.inside_spall)
@@ -33,6 +41,7 @@ in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
 flat in uvec3 v_ids;
+flat in vec2 v_crack;
 // one target per label, so that each reads back as a contiguous image
 layout(location = 0) out uint out_class;     // component_class id (R8UI)
 layout(location = 1) out uint out_instance;  // instance id (R16UI)
@@ -44,12 +53,16 @@ layout(location = 5) out vec4 out_normal;    // world-space unit normal (RGBA32F
 void main() {
     uint damage = 0u;
     if (u_has_damage) {
-        ivec2 size = textureSize(u_damage, 0);
-        ivec2 texel = clamp(ivec2(floor(v_uv * vec2(size))), ivec2(0), size - 1);
-        damage = texelFetch(u_damage, texel, 0).r;  // nearest by construction
+        damage = damage_at(u_damage, v_uv);  // nearest by construction
         if (u_cut && cut_here(u_damage, v_uv)) discard;
         if (u_inside && damage != 3u) damage = 2u;
     }
+#if defined(CRACK)
+    if (damage == 0u && v_crack.x > 0.0) {
+        vec4 field = crack_field(v_uv, v_crack, v_crack.x + CORNER_SLACK);
+        if (crack_inside(field, v_crack)) damage = 1u;
+    }
+#endif
     out_class = v_ids.x;
     out_instance = v_ids.y;
     out_state = v_ids.z;

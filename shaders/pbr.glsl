@@ -3,9 +3,11 @@
 // map, and ambient light from the analytic sky (SH irradiance + environment BRDF).
 //
 // Compiled in variants (defines set by the renderer per material): BASE_MAP and
-// SURFACE_MAP (textures; NORMAL_MAP: the surface map carries normals), GLOSSY (roughness < 0.3: reflect the sky itself),
-// SHADOW, and CUT (spall and rebar texels are holes, as in the label pass). On llvmpipe both sides of a branch cost time, so features are compiled in or
-// out rather than switched by uniforms.
+// SURFACE_MAP (textures; NORMAL_MAP: the surface map carries normals), GLOSSY
+// (roughness < 0.3: reflect the sky itself), SHADOW, CUT (spall and rebar texels are
+// holes, as in the label pass) and CRACK (cracks from a distance field, drawn with
+// their coverage of the pixel). On llvmpipe both sides of a branch cost time, so
+// features are compiled in or out rather than switched by uniforms.
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
@@ -14,7 +16,9 @@ in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
 in vec4 in_tangent;
+in vec2 in_crack;
 out vec3 v_world;
+flat out vec2 v_crack;
 out vec3 v_normal;
 out vec2 v_uv;
 out vec4 v_tangent;
@@ -26,6 +30,7 @@ void main() {
     v_normal = in_normal;
     v_uv = in_uv;
     v_tangent = in_tangent;
+    v_crack = in_crack;
     v_light = u_light * vec4(in_position, 1.0);
     gl_Position = u_proj * (u_view * vec4(in_position, 1.0));
 }
@@ -38,7 +43,12 @@ void main() {
 #include "common/tonemap.glsl"
 #if defined(CUT)
 #include "common/cut.glsl"
-uniform usampler2D u_damage;
+uniform sampler2D u_damage;  // base map: damage class in its alpha
+#endif
+#if defined(CRACK)
+#include "common/crack.glsl"
+const float CRACK_ALBEDO = 0.12;  // a crack's opening, seen from outside: a dark cavity
+const float CRACK_TILT = 0.8;    // slope of its lips towards the centre line
 #endif
 uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
@@ -54,6 +64,7 @@ in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_tangent;
 in vec4 v_light;
+flat in vec2 v_crack;
 out vec4 out_color;
 
 float sun_visibility(float nol) {
@@ -83,6 +94,26 @@ void main() {
     rough *= surface.b;
     metal *= surface.a;
 #endif
+    float crack = 0.0;  // the crack's coverage of this pixel's footprint
+    vec2 crack_dir = vec2(0.0);
+#if defined(CRACK)
+    // the pixel's footprint in texels (derivatives outside the branch)
+    vec2 st = v_uv * vec2(textureSize(u_crack_map, 0));
+    float fw = max(max(length(dFdx(st)), length(dFdy(st))), 1e-4);
+    if (v_crack.x > 0.0) {
+        vec4 c = crack_field(v_uv, v_crack, v_crack.x + CORNER_SLACK + 0.5 * fw);
+        // the label pass's test at the pixel centre; around it a box filter across the
+        // line over the footprint (RGB anti-aliased, labels exact)
+        if (c.w < v_crack.x + CORNER_SLACK + 0.5 * fw && c.z - 0.5 * fw < v_crack.x) {
+            float covered = min(c.z + 0.5 * fw, v_crack.x) - max(c.z - 0.5 * fw, -v_crack.x);
+            crack = clamp(covered / fw, 0.0, 1.0);
+            if (crack_inside(c, v_crack)) crack = max(crack, 0.5);  // labelled: reads dark
+            crack_dir = c.z > 1e-4 ? c.xy / c.z : vec2(0.0);
+        }
+    }
+    base.rgb *= mix(1.0, CRACK_ALBEDO, crack);
+    rough = mix(rough, 1.0, crack);
+#endif
     rough = clamp(rough, 0.03, 1.0);
     vec3 n = normalize(v_normal);
 #if defined(NORMAL_MAP)
@@ -91,6 +122,9 @@ void main() {
     vec3 tn;
     tn.xy = surface.rg * 2.0 - 1.0;
     tn.z = sqrt(max(1.0 - dot(tn.xy, tn.xy), 0.0));
+#if defined(CRACK)
+    tn = normalize(tn + vec3(crack_dir * CRACK_TILT * crack, 0.0));
+#endif
     n = normalize(mat3(t, b, n) * tn);
 #endif
     vec3 v = normalize(u_eye - v_world);

@@ -14,7 +14,7 @@ void main() {
 
 #if defined(FRAGMENT_SHADER)
 #include "common/cut.glsl"
-uniform usampler2D u_damage;
+uniform sampler2D u_damage;  // base map: damage class in its alpha
 uniform bool u_cut;
 in vec2 v_uv;
 void main() {

@@ -2,10 +2,10 @@
 
 For a preset (default corner-1) damaged at its peak drifts (FE panels from the cache):
 the time to build every texture set (layered materials with the damage applied, normal
-maps, label textures) of the whole building at the damage resolution, on two threads
-and on one; their size (texels, and resident bytes once uploaded: RGBA8 base colour,
-RG8 normal and metallic-roughness maps, with mipmaps, and the R8 damage labels); then the
-raster frame time at 1920x1080 and 640x360 with these materials against the plain
+maps, label textures, crack distance fields) of the whole building at the damage
+resolution, on two threads and on one; their size (texels per map; draws per pass and
+resident texture bytes as the renderer reports them once uploaded on its texture
+pages); then the raster frame time at 1920x1080 and 640x360 with these materials against the plain
 per-class materials, same geometry and cameras, in the same run (the first frame, which
 uploads the textures and builds their mipmaps, is reported apart). The paper's figure
 is Table 10's "damage texture generation, per building" (25 min, with the damage

@@ -65,6 +65,9 @@ class Masks:
     spall: np.ndarray  # (H, W) bool
     spall_depth_mm: np.ndarray  # (H, W) float32, 0 where no spall
     rebar: np.ndarray  # (H, W) bool, exposed steel: a subset of spall
+    # (H, W) bool, the cracks' centre lines (the edge texels the crack mask widens to
+    # W); None where not made
+    crack_line: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -293,11 +296,16 @@ def crack_sheets(
     blur_sigma: float,
     radius: float,
     valid: list[np.ndarray] | None = None,
+    lines: list | None = None,
 ) -> list[np.ndarray]:
     """Cracks over the sheets (faces) of one component: ``Nc`` blobs of ``radius``
     texels, centred on the dilated edges of all sheets, cut the edges of the sheet they
-    fall on. Returns a crack mask (bool) per sheet."""
+    fall on. Returns a crack mask (bool) per sheet; ``lines``, if given, receives the
+    undilated edges inside the blobs per sheet (the cracks' centre lines)."""
     out = [np.zeros(p.shape, bool) for p in plastics]
+    centre_lines = [np.zeros(p.shape, bool) for p in plastics]
+    if lines is not None:
+        lines.extend(centre_lines)
     peak = max(float(p.max()) for p in plastics)
     if params.crack_count <= 0 or peak <= 0:
         return out
@@ -319,6 +327,7 @@ def crack_sheets(
         patch, (r0, c0) = blob_patch(plastics[i].shape, centre, radius, rng)
         window = (slice(r0, r0 + patch.shape[0]), slice(c0, c0 + patch.shape[1]))
         out[i][window] |= wide[i][window] & patch
+        centre_lines[i][window] |= edges[i][window] & patch
     return out
 
 
@@ -485,8 +494,16 @@ def sheet_masks(
     shows. ``valid`` (per sheet, bool) marks the texels that are material (not an
     opening): masks never cover the others."""
     plastics = [f[2] for f in fields]
+    lines: list[np.ndarray] = []
     cracks = crack_sheets(
-        plastics, params, texel_mm, rng, blur_sigma, crack_radius(params, panel_shape), valid
+        plastics,
+        params,
+        texel_mm,
+        rng,
+        blur_sigma,
+        crack_radius(params, panel_shape),
+        valid,
+        lines,
     )
     # S_E on the compression damage blurred over about one FE element: its level sets
     # then follow the field, not the element blocks
@@ -525,6 +542,7 @@ def sheet_masks(
                 spall,
                 sd,
                 rebar,
+                lines[k] & crack,
             )
         )
     return out

@@ -62,7 +62,15 @@ def write_report(
     return paths
 
 
-MASK_LAYERS = ("crack", "crack_width_mm", "crack_depth_mm", "spall", "spall_depth_mm", "rebar")
+MASK_LAYERS = (
+    "crack",
+    "crack_line",
+    "crack_width_mm",
+    "crack_depth_mm",
+    "spall",
+    "spall_depth_mm",
+    "rebar",
+)
 
 
 def write_masks(damage: list[ComponentDamage], building: Building, folder: Path) -> list[Path]:

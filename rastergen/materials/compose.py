@@ -15,16 +15,20 @@ Layers, outermost first (``rastergen.materials.textures``):
   grain; railings: painted steel with rust breaking through (solid ones: painted concrete).
 
 Damage decides the visible layer texel by texel, from the component's atlas masks
-(``rastergen.damage``): a crack cuts through the finish (the finish darkened to a
-third, fully rough, sunk by the crack-depth map); a spall removes finish and plaster
-and shows the core's fracture surface (brick or concrete, darker and rougher), sunk by
-the spall-depth map; exposed rebar shows rust-coloured steel at the steel's depth.
-The damage label texture is built from the same masks (rebar over spall over crack),
-so a texel the label calls crack is exactly a texel drawn as crack, and a texel it
-calls nothing keeps the undamaged colour, height and normal. Normals come from the
-height map (central differences in millimetres); inside cracks and spalls the fracture
-surface tilts them further by a random amount (a broken surface is rough at every
-scale, and a crack one texel wide has no height gradient at its centre).
+(``rastergen.damage``): a spall removes finish and plaster and shows the core's
+fracture surface (brick or concrete, darker and rougher), sunk by the spall-depth
+map; exposed rebar shows rust-coloured steel at the steel's depth. The damage label
+texture is built from the same masks (rebar over spall), so a texel the label calls
+spall is exactly a texel drawn as spall, and a texel it calls nothing keeps the
+undamaged colour, height and normal. Normals come from the height map (central
+differences in millimetres); inside spalls the fracture surface tilts them further by
+a random amount (a broken surface is rough at every scale).
+
+Cracks are narrower than a texel (Table 4's W is 1 to 5 mm; textures are 5 mm), so
+they are not painted into the maps: the crack mask becomes a vector distance field to
+the cracks' centre lines (``rastergen.materials.cracks``) that the label pass and the
+image shader test the same way at any point, so a crack keeps its width in
+millimetres in the image and in the labels at any texel size.
 
 All maps are at the component's atlas resolution (the building's ``texel_mm``),
 uploaded with mipmaps.
@@ -41,7 +45,9 @@ from rastergen.damage.building import ComponentDamage, atlas_layer
 from rastergen.geometry import Building, Component
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
+from rastergen.materials.cracks import crack_map
 from rastergen.materials.relief import rebar_geometry, spall_relief
+from rastergen.scene.model import CrackMap
 from rastergen.seeding import Seeds
 
 C = ComponentClass
@@ -113,7 +119,8 @@ class ComponentTextures:
 
     layer: tx.Layer
     normal: np.ndarray  # (H, W, 3) float32 unit, tangent space (x along u, y along v)
-    damage: np.ndarray  # (H, W) uint8 DAMAGE ids
+    damage: np.ndarray  # (H, W) uint8 DAMAGE ids (spall, rebar; cracks are in ``crack``)
+    crack: CrackMap | None = None
 
     def scene_maps(self) -> dict[str, np.ndarray]:
         """uint8 images for ``rastergen.scene.Material`` (row 0 at the top, v = 1)."""
@@ -231,24 +238,14 @@ def component_textures(
     labels = np.zeros(s.shape, np.uint8)
     layer = finish
     broken = np.zeros(s.shape, bool)
+    cracks = None
     if damage is not None:
-        crack = atlas_layer(comp, damage, "crack")
         spall = atlas_layer(comp, damage, "spall")
         rebar = atlas_layer(comp, damage, "rebar")
-        crack_depth = atlas_layer(comp, damage, "crack_depth_mm")
         spall_depth = atlas_layer(comp, damage, "spall_depth_mm")
         layer = tx.Layer(
             layer.base.copy(), layer.roughness.copy(), layer.metallic.copy(), layer.height_mm.copy()
         )
-        if crack.any():
-            w = _bbox(crack)
-            cracked = tx.Layer(
-                finish.base[w] * 0.3,
-                np.ones(crack[w].shape, np.float32),
-                finish.metallic[w],
-                finish.height_mm[w] - np.maximum(crack_depth[w], 0.5),
-            )
-            layer.paste(w, crack[w], cracked)
         if spall.any():  # layers of the damage are made over its bounding box only
             w = _bbox(spall)
             sub = tx.crop(s, w)
@@ -263,13 +260,18 @@ def component_textures(
             # the steel surface sits just above the spall bottom
             steel = tx.Layer(steel.base, steel.roughness, steel.metallic, -spall_depth[w] * 0.9)
             layer.paste(w, rebar[w], steel)
-        labels[crack] = CRACK
         labels[spall] = SPALL
         labels[rebar] = REBAR
-        broken = crack | spall
+        broken = spall
+        cracks = crack_map(
+            [(sh.masks.crack_line[::-1], sh.offset) for sh in damage.sheets],
+            comp.atlas_size,
+            damage.params.crack_width_mm,
+            s.texel_mm,
+        )
     normal = normals_from_height(finish.height_mm, s.texel_mm)
     if broken.any():
-        # inside the damage: the damaged relief, tilted by the fracture's roughness;
+        # inside a spall: the damaged relief, tilted by the fracture's roughness;
         # outside it the undamaged normals, so that an unlabelled texel looks undamaged
         tilt = np.zeros((*s.shape, 2), np.float32)
         k = int(broken.sum())
@@ -283,7 +285,7 @@ def component_textures(
             other = normals_from_height(layer.height_mm, s.texel_mm, -tilt)
             damaged = np.where(flat[..., None], other, damaged)
         normal = np.where(broken[..., None], damaged, normal)
-    return ComponentTextures(layer, normal, labels)
+    return ComponentTextures(layer, normal, labels, cracks)
 
 
 def textured_scene(
@@ -306,14 +308,15 @@ def textured_scene(
     look = building_look(building, seeds)
     by_name = {d.name: d for d in damage or []}
 
-    def maps(comp: Component) -> dict[str, np.ndarray]:
-        return component_textures(building, comp, look, seeds, by_name.get(comp.name)).scene_maps()
+    def maps(comp: Component) -> tuple[dict[str, np.ndarray], CrackMap | None]:
+        t = component_textures(building, comp, look, seeds, by_name.get(comp.name))
+        return t.scene_maps(), t.crack
 
     with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
         textures = list(pool.map(maps, building.components))
     steel = Material("rebar", (0.19, 0.075, 0.03, 1.0), 0.6, 0.6)  # rusted, partly bare
     meshes = []
-    for comp, tex in zip(building.components, textures, strict=True):
+    for comp, (tex, cracks) in zip(building.components, textures, strict=True):
         d = by_name.get(comp.name)
         damage_map = tex.pop("damage_map") if d is not None else None
         tex.pop("damage_map", None)
@@ -322,7 +325,7 @@ def textured_scene(
         material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
         state = 0 if d is None else d.params.state + 1
         relief = spall_relief(comp, d) if d is not None else None
-        face = component_mesh(comp, material, state, damage_map)
+        face = replace(component_mesh(comp, material, state, damage_map), crack_map=cracks)
         if relief is None:
             meshes.append(face)
             continue

@@ -49,7 +49,8 @@ class Placement:
 
 
 def pack(sizes: list[tuple[int, int]], max_width: int) -> tuple[list[tuple[int, int]], list]:
-    """Shelf packing of ``(width, height)`` maps into pages at most ``max_width`` square.
+    """Skyline bottom-left packing of ``(width, height)`` maps (tallest first) into pages
+    at most ``max_width`` square: each map goes where its cell's bottom is lowest.
     Returns the pages' ``(width, height)`` and a ``Placement`` per map (None for a map
     too large for a page: it keeps a texture of its own)."""
     cells = [(_up(w + 2 * PAD), _up(h + 2 * PAD)) for w, h in sizes]
@@ -57,21 +58,61 @@ def pack(sizes: list[tuple[int, int]], max_width: int) -> tuple[list[tuple[int, 
     area = sum(cw * ch for (cw, ch), f in zip(cells, fits, strict=True) if f)
     widest = max((cw for (cw, _), f in zip(cells, fits, strict=True) if f), default=ALIGN)
     width = min(max_width, max(widest, _up(int(np.sqrt(area) * 1.05))))
-    order = sorted((i for i in range(len(sizes)) if fits[i]), key=lambda i: -cells[i][1])
+    order = sorted(
+        (i for i in range(len(sizes)) if fits[i]), key=lambda i: (-cells[i][1], -cells[i][0])
+    )
     places: list = [None] * len(sizes)
-    pages: list[list[int]] = []  # per page: [height used]
-    page, x, y, shelf = -1, width, 0, 0
+    heights: list[int] = []
+    sky: list[list[int]] = []  # the current page's skyline: [x, y, width] left to right
     for i in order:
         cw, ch = cells[i]
-        if x + cw > width:  # next shelf
-            y, x, shelf = y + shelf, 0, ch
-            if page < 0 or y + ch > max_width:  # next page
-                pages.append([0])
-                page, y = page + 1, 0
-        places[i] = Placement(page, x + PAD, y + PAD, *sizes[i])
-        x += cw
-        pages[page][0] = max(pages[page][0], y + ch)
-    return [(width, h) for (h,) in pages], places
+        spot = _lowest(sky, cw, width) if heights else None
+        if spot is None or spot[1] + ch > max_width:  # a new page
+            heights.append(0)
+            sky = [[0, 0, width]]
+            spot = (0, 0)
+        x, y = spot
+        places[i] = Placement(len(heights) - 1, x + PAD, y + PAD, *sizes[i])
+        heights[-1] = max(heights[-1], y + ch)
+        _raise(sky, x, cw, y + ch)
+    return [(width, h) for h in heights], places
+
+
+def _lowest(sky: list[list[int]], cw: int, width: int) -> tuple[int, int] | None:
+    """(x, y) of the lowest (then leftmost) place for a cell ``cw`` wide on ``sky``."""
+    best = None
+    for k, (x, _, _) in enumerate(sky):
+        if x + cw > width:
+            break
+        y, j = 0, k
+        while j < len(sky) and sky[j][0] < x + cw:
+            y = max(y, sky[j][1])
+            j += 1
+        if best is None or y < best[1]:
+            best = (x, y)
+    return best
+
+
+def _raise(sky: list[list[int]], x: int, cw: int, top: int) -> None:
+    """Raise the skyline over [x, x + cw) to ``top``."""
+    out = []
+    for sx, sy, sw in sky:
+        if sx + sw <= x or sx >= x + cw:
+            out.append([sx, sy, sw])
+            continue
+        if sx < x:
+            out.append([sx, sy, x - sx])
+        if sx + sw > x + cw:
+            out.append([x + cw, sy, sx + sw - x - cw])
+    out.append([x, top, cw])
+    out.sort()
+    merged = [out[0]]
+    for seg in out[1:]:
+        if seg[1] == merged[-1][1] and merged[-1][0] + merged[-1][2] == seg[0]:
+            merged[-1][2] += seg[2]
+        else:
+            merged.append(seg)
+    sky[:] = merged
 
 
 def paste(page: np.ndarray, place: Placement, image: np.ndarray) -> None:

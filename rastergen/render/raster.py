@@ -34,13 +34,14 @@ from rastergen.render.shaders import load_program
 from rastergen.scene import Material, Scene, SceneMesh
 from rastergen.scene.sky import sh_irradiance
 
-# one interleaved vertex layout for every program (60 bytes): attribute, format, bytes
+# one interleaved vertex layout for every program (68 bytes): attribute, format, bytes
 _LAYOUT = (
     ("in_position", "3f", 12),
     ("in_normal", "3f", 12),
     ("in_uv", "2f", 8),
     ("in_tangent", "4f", 16),
     ("in_ids", "3u", 12),
+    ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
 )
 _GLOSSY_BELOW = 0.3  # materials smoother than this reflect the sky itself (GLOSSY variant)
 _SRGB8_ALPHA8 = 0x8C43
@@ -80,6 +81,7 @@ class _Group:
     textures: dict[str, moderngl.Texture]  # "base", "surface" present
     normals: bool  # the surface map carries normals (NORMAL_MAP)
     damage: moderngl.Texture | None
+    crack: moderngl.Texture | None  # crack distance field (CRACK variants)
     casts_shadow: bool
     cut: bool = False  # spall and rebar texels are holes (SceneMesh.cut)
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
@@ -87,20 +89,29 @@ class _Group:
 
 _PAGE_LIMIT = 8192  # texels, page side (16384 is allowed by llvmpipe: 1 GiB per RGBA map)
 # page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
-_MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "damage": 0}
+_MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": 255}
 
 
 def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
     """A mesh's maps as GL images (row 0 at v = 0) in upload layout: base RGBA8 (sRGB);
     one "surface" RGBA8 map of the normal's x and y (the shader rebuilds z) with
     roughness and metal (glTF's G and B), so that shading samples two maps, not three
-    (a metallic-roughness map of another size than the normal map is resized to it);
-    damage R8UI."""
+    (a metallic-roughness map of another size than the normal map is resized to it).
+    The damage labels ride in the base map's alpha (0 where there is no damage map;
+    base colour alpha is not used for shading): the label pass fetches them at level 0
+    with ``texelFetch``, exact, and they cost no texture of their own. A mesh with a
+    damage map and no base map gets a white base map (factor 1 after sRGB decoding)."""
     mat, out = m.material, {}
-    if mat.base_color_map is not None:
-        a = mat.base_color_map[::-1]
-        if a.shape[2] == 3:
-            a = np.concatenate([a, np.full((*a.shape[:2], 1), 255, np.uint8)], 2)
+    damage = m.damage_map
+    if mat.base_color_map is not None or damage is not None:
+        if mat.base_color_map is not None:
+            rgb = mat.base_color_map[::-1, :, :3]
+        else:
+            rgb = np.full((*damage.shape, 3), 255, np.uint8)
+        a = np.zeros((*rgb.shape[:2], 4), np.uint8)
+        a[..., :3] = rgb
+        if damage is not None:
+            a[..., 3] = damage[::-1]
         out["base"] = a
     normal, mr = mat.normal_map, mat.metallic_roughness_map
     if normal is not None or mr is not None:
@@ -111,8 +122,8 @@ def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
             mr = cv2.resize(mr, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
         surface[..., 2:] = mr[::-1, :, 1:3] if mr is not None else _MAP_FILL["mr"]
         out["surface"] = surface
-    if m.damage_map is not None:
-        out["damage"] = m.damage_map[::-1]
+    if m.crack_map is not None:  # the vectors keep their (+u, +v) components
+        out["crack"] = m.crack_map.offsets[::-1]
     return {k: np.ascontiguousarray(v, np.uint8) for k, v in out.items()}
 
 
@@ -123,7 +134,8 @@ def _packable(m: SceneMesh) -> tuple[int, int] | None:
     maps = [mat.base_color_map, mat.normal_map, mat.metallic_roughness_map]
     if all(a is None for a in maps):
         return None
-    shapes = {a.shape[:2] for a in (*maps, m.damage_map) if a is not None}
+    crack = m.crack_map.offsets if m.crack_map is not None else None
+    shapes = {a.shape[:2] for a in (*maps, m.damage_map, crack) if a is not None}
     if len(shapes) != 1 or len(m.uvs) == 0:
         return None
     if m.uvs.min() < -1e-4 or m.uvs.max() > 1 + 1e-4:
@@ -143,36 +155,47 @@ class _GpuScene:
         self.texture_bytes = 0  # resident bytes of the textures (with mipmaps)
         self.groups: list[_Group] = []
         meshes = scene.meshes
-        # texture pages: one slot per (material, damage map) of the packable meshes
+        # texture pages: one slot per (material, damage map) of the packable meshes (a
+        # face and its spall relief share one; the face's crack map goes with it)
         slot_of: dict[tuple[int, int], int] = {}
         slots: list[SceneMesh] = []
         sizes: list[tuple[int, int]] = []
         mesh_slot: list[int | None] = []
         for m in meshes:
             size = _packable(m) if pack_pages else None
-            key = (id(m.material), id(m.damage_map))
-            if size is not None and key not in slot_of:
-                slot_of[key] = len(slots)
-                slots.append(m)
-                sizes.append(size)
-            mesh_slot.append(slot_of[key] if size is not None else None)
+            key, slot = (id(m.material), id(m.damage_map)), None
+            if size is not None:
+                if key not in slot_of:
+                    slot_of[key] = len(slots)
+                    slots.append(m)
+                    sizes.append(size)
+                slot = slot_of[key]
+                held = slots[slot].crack_map
+                if m.crack_map is not None and held is None:
+                    slots[slot] = m
+                elif m.crack_map is not None and held is not m.crack_map:
+                    slot = None  # another crack map over the same maps: its own textures
+            mesh_slot.append(slot)
         page_sizes, places = pack(sizes, min(_PAGE_LIMIT, ctx.info["GL_MAX_TEXTURE_SIZE"]))
         mesh_slot = [None if s is None or places[s] is None else s for s in mesh_slot]
         self.pages = self._pages(page_sizes, slots, places)
         self.page_normals = [False] * len(page_sizes)
+        self.page_damage = [False] * len(page_sizes)
         for m, p in zip(slots, places, strict=True):
-            if p is not None and m.material.normal_map is not None:
-                self.page_normals[p.page] = True
+            if p is not None:
+                self.page_normals[p.page] |= m.material.normal_map is not None
+                self.page_damage[p.page] |= m.damage_map is not None
         # one draw per run of meshes with equal keys
-        own_tex: dict[int, dict[str, moderngl.Texture]] = {}
-        damage_tex: dict[int, moderngl.Texture] = {}
+        own_tex: dict[tuple[int, int], dict[str, moderngl.Texture]] = {}
+        crack_tex: dict[int, moderngl.Texture] = {}
         keyed = []
         for i, m in enumerate(meshes):
             has = m.damage_map is not None
-            flags = (m.cut and has, m.inside_spall and has, m.casts_shadow)
+            flags = (m.crack_map is not None, m.cut and has, m.inside_spall and has, m.casts_shadow)
             s = mesh_slot[i]
             if s is None:
-                keyed.append((("own", id(m.material), id(m.damage_map) if has else 0, *flags), i))
+                maps = (id(m.material), id(m.damage_map) if has else 0, id(m.crack_map))
+                keyed.append((("own", *maps, *flags), i))
             else:
                 uniforms = (*m.material.base_color, m.material.roughness, m.material.metallic)
                 keyed.append((("page", places[s].page, *uniforms, *flags), i))
@@ -184,27 +207,33 @@ class _GpuScene:
             uvs = m.uvs
             normals = m.material.normal_map is not None
             if s is None:
-                if id(m.material) not in own_tex:
-                    own_tex[id(m.material)] = self._own_textures(m)
-                textures = own_tex[id(m.material)]
-                damage = None
-                if m.damage_map is not None:  # one texture per map (a relief shares its face's)
-                    if id(m.damage_map) not in damage_tex:
-                        damage_tex[id(m.damage_map)] = self._damage_texture(_mesh_maps(m)["damage"])
-                    damage = damage_tex[id(m.damage_map)]
+                # the base map carries the damage labels: one set per (material, map)
+                own = (id(m.material), id(m.damage_map))
+                if own not in own_tex:
+                    own_tex[own] = self._own_textures(m)
+                textures = own_tex[own]
+                damage = textures["base"] if m.damage_map is not None else None
+                crack = None
+                if m.crack_map is not None:
+                    if id(m.crack_map) not in crack_tex:
+                        crack_tex[id(m.crack_map)] = self._crack_texture(_mesh_maps(m)["crack"])
+                    crack = crack_tex[id(m.crack_map)]
             else:
                 page = self.pages[places[s].page]
-                textures = {k: v for k, v in page.items() if k != "damage"}
-                damage = page.get("damage")
+                textures = {k: v for k, v in page.items() if k in ("base", "surface")}
+                damage = textures["base"] if self.page_damage[places[s].page] else None
+                crack = page.get("crack")
                 uvs = places[s].remap(m.uvs, (textures["base"].width, textures["base"].height))
                 normals = self.page_normals[places[s].page]
             ids = np.tile(
                 np.array([m.component_class, m.instance_id, m.damage_state], np.uint32), (n, 1)
             )
-            block = np.zeros((n, 15), np.float32)
+            block = np.zeros((n, 17), np.float32)
             block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, uvs
             block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
             block[:, 12:15] = ids.view(np.float32)
+            if m.crack_map is not None:
+                block[:, 15:17] = m.crack_map.half_width, m.crack_map.range
             verts.append(block)
             idx.append((m.faces.astype(np.uint32) + base).ravel())
             if key == last:
@@ -219,6 +248,7 @@ class _GpuScene:
                         textures,
                         normals,
                         damage,
+                        crack,
                         casts,
                         cut,
                         inside,
@@ -242,22 +272,24 @@ class _GpuScene:
                 "base": np.full((h, w, 4), _MAP_FILL["base"], np.uint8),
                 "surface": np.zeros((h, w, 4), np.uint8),
             }
+            arrays["base"][..., 3] = 0  # no damage
             arrays["surface"][..., :2] = _MAP_FILL["normal"]
             arrays["surface"][..., 2:] = _MAP_FILL["mr"]
-            if any(m.damage_map is not None for m, _ in here):
-                arrays["damage"] = np.zeros((h, w), np.uint8)
+            if any(m.crack_map is not None for m, _ in here):
+                arrays["crack"] = np.full((h, w, 2), _MAP_FILL["crack"], np.uint8)
             for m, p in here:
                 for name, image in _mesh_maps(m).items():
                     paste(arrays[name], p, image)
-            page = {n: self._map_texture(n, a) for n, a in arrays.items() if n != "damage"}
-            if "damage" in arrays:
-                page["damage"] = self._damage_texture(arrays["damage"])
+            page = {n: self._map_texture(n, arrays[n]) for n in ("base", "surface")}
+            if "crack" in arrays:
+                page["crack"] = self._crack_texture(arrays["crack"])
             out.append(page)
         return out
 
-    def _damage_texture(self, gl_image: np.ndarray) -> moderngl.Texture:
+    def _crack_texture(self, gl_image: np.ndarray) -> moderngl.Texture:
+        """RG8 crack offsets, fetched texel by texel (``common/crack.glsl``)."""
         arr = np.ascontiguousarray(gl_image, np.uint8)
-        tex = self.ctx.texture((arr.shape[1], arr.shape[0]), 1, arr.tobytes(), dtype="u1")
+        tex = self.ctx.texture((arr.shape[1], arr.shape[0]), 2, arr.tobytes(), alignment=1)
         tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         tex.repeat_x = tex.repeat_y = False
         self.textures.append(tex)
@@ -285,7 +317,8 @@ class _GpuScene:
 
     def _own_textures(self, m: SceneMesh) -> dict[str, moderngl.Texture]:
         """Textures of a material that is not on a page (wrapping UVs, mixed sizes)."""
-        return {n: self._map_texture(n, a) for n, a in _mesh_maps(m).items() if n != "damage"}
+        maps = _mesh_maps(m)
+        return {n: self._map_texture(n, maps[n]) for n in ("base", "surface") if n in maps}
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
         """The vertex array binding this scene's buffers to ``prog``'s attributes (the
@@ -395,6 +428,7 @@ class RasterRenderer:
         self.shadow_map_size = shadow_map_size
         self.texture_pages = texture_pages
         self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "sky", "shadow")}
+        self.progs["label_crack"] = load_program(self.ctx, "label.glsl", defines=("CRACK",))
         self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
         self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [(self._sky_vbo, "2f", "in_ndc")])
         self._pbr: dict[tuple[str, ...], moderngl.Program] = {}  # variants by defines
@@ -497,7 +531,7 @@ class RasterRenderer:
         return DistortionWarp(render, w.map_x, w.map_y)
 
     def _label_pass(self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes) -> dict:
-        ctx, prog = self.ctx, self.progs["label"]
+        ctx = self.ctx
         tg.label_fbo.use()
         tg.label_fbo.viewport = (0, 0, *tg.size)
         ctx.disable(moderngl.BLEND)
@@ -506,10 +540,11 @@ class RasterRenderer:
         ctx.depth_func = "<"
         tg.label_fbo.depth_mask = True
         tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        _write_mat(prog, "u_view", cam.view_matrix())
-        _write_mat(prog, "u_proj", cam.gl_projection())
-        vao = gpu.vao(prog)
+        for name in ("label", "label_crack"):
+            _write_mat(self.progs[name], "u_view", cam.view_matrix())
+            _write_mat(self.progs[name], "u_proj", cam.gl_projection())
         for g in gpu.groups:
+            prog = self.progs["label_crack" if g.crack is not None else "label"]
             has = g.damage is not None
             _set(prog, "u_has_damage", has)
             _set(prog, "u_cut", g.cut)
@@ -517,7 +552,10 @@ class RasterRenderer:
             if has:
                 g.damage.use(location=0)
                 _set(prog, "u_damage", 0)
-            vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+            if g.crack is not None:
+                g.crack.use(location=1)
+                _set(prog, "u_crack_map", 1)
+            gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         return self._read_labels(tg, passes)
 
     def _read_labels(self, tg: _Targets, passes) -> dict:
@@ -604,6 +642,9 @@ class RasterRenderer:
             if g.cut:
                 g.damage.use(location=4)
                 _set(prog, "u_damage", 4)
+            if g.crack is not None:
+                g.crack.use(location=5)
+                _set(prog, "u_crack_map", 5)
             gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         self._sky(gpu, scene, cam, tg)
         fbo.depth_mask = True
@@ -625,6 +666,7 @@ class RasterRenderer:
                 ("GLOSSY", mat.roughness < _GLOSSY_BELOW),
                 ("SHADOW", shadow),
                 ("CUT", cut),
+                ("CRACK", g.crack is not None),
             )
             if on
         )

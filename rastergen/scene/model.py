@@ -32,6 +32,22 @@ class Material:
 
 
 @dataclass(frozen=True, eq=False)
+class CrackMap:
+    """Cracks of a mesh as a vector distance field (``rastergen.materials.cracks``).
+
+    ``offsets`` (H, W, 2) uint8 is an image over the UV atlas like every texture here
+    (row 0 at the top, v = 1); per texel, the vector from its centre to the nearest
+    point of a crack's centre line, in texels along +u and +v, stored as
+    ``round(o / range * 127) + 128``. A point is in a crack where the bilinear
+    interpolation of its cell's four vectors is shorter than ``half_width`` (texels)
+    and a corner of its cell lies within ``half_width + 0.75`` texels of a line."""
+
+    offsets: np.ndarray
+    half_width: float
+    range: float
+
+
+@dataclass(frozen=True, eq=False)
 class SceneMesh:
     """One mesh to draw; labels are ids of the sets in ``rastergen.labels``."""
 
@@ -47,6 +63,8 @@ class SceneMesh:
     # (H, W) uint8 DAMAGE ids over the UV atlas; like every texture here it is stored as an
     # image: row 0 is the top of the atlas (v = 1)
     damage_map: np.ndarray | None = None
+    # cracks finer than a texel, labelled crack where ``damage_map`` says nothing
+    crack_map: CrackMap | None = None
     # texels whose damage id is spall or rebar are holes in this mesh, in every pass:
     # the spall's own relief mesh (drawn behind it) shows through them
     cut: bool = False

@@ -1,9 +1,16 @@
+// Damage labels ride in the alpha of the base colour map (the raster backend's
+// upload layout): fetched at level 0 texel by texel, exact (8-bit unorm alpha is not
+// sRGB-decoded). damage_at: the DAMAGE id of the texel under uv.
+uint damage_at(sampler2D base_map, vec2 uv) {
+    ivec2 size = textureSize(base_map, 0);
+    ivec2 texel = clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1);
+    return uint(texelFetch(base_map, texel, 0).a * 255.0 + 0.5);
+}
+
 // Spall holes (SceneMesh.cut): a mesh whose damage texel is spall (2) or rebar (3)
 // is not there, so the spall's relief mesh behind it shows. Every pass makes the same
 // decision from the same interpolated UV and the same texel (nearest, texelFetch).
-bool cut_here(usampler2D damage_map, vec2 uv) {
-    ivec2 size = textureSize(damage_map, 0);
-    ivec2 texel = clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1);
-    uint d = texelFetch(damage_map, texel, 0).r;
+bool cut_here(sampler2D base_map, vec2 uv) {
+    uint d = damage_at(base_map, uv);
     return d == 2u || d == 3u;
 }

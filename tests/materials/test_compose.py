@@ -1,14 +1,16 @@
 """Procedural materials: value ranges, determinism, and texel-level agreement between
 the damage labels and the appearance."""
 
+import cv2
 import numpy as np
 import pytest
 
-from rastergen.damage.building import damage_building
+from rastergen.damage.building import atlas_layer, damage_building
 from rastergen.geometry import build_building
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
 from rastergen.materials.compose import building_look, component_textures
+from rastergen.materials.cracks import crack_at
 from rastergen.seeding import Seeds
 from rastergen.spec import BuildingSpec
 from rastergen.spec.damage import DamageOptions
@@ -63,13 +65,29 @@ def test_labels_and_appearance_agree_texel_for_texel(damaged, cls):
         got = component_textures(building, comp, look, SEEDS, dmg[comp.name])
         clean = component_textures(building, comp, look, SEEDS, None)
         lab = got.damage
-        crack, spall, none = lab == CRACK, lab == SPALL, lab == 0
-        assert crack.any() or spall.any()
-        # crack: darker, perturbed normal, below the surface
-        if crack.any():
-            assert (_lum(got.layer.base[crack]) < _lum(clean.layer.base[crack])).all()
-            assert (_angle_deg(got.normal[crack], clean.normal[crack]) > 1.0).all()
-            assert (got.layer.height_mm[crack] < clean.layer.height_mm[crack]).all()
+        spall, none = lab == SPALL, lab == 0
+        assert not (lab == CRACK).any()  # cracks are a distance field, not texels
+        # the crack field follows the crack mask: every mask texel is within reach of
+        # its centre line, every point the field calls crack lies on a mask texel or
+        # beside one
+        mask = atlas_layer(comp, dmg[comp.name], "crack")
+        line = atlas_layer(comp, dmg[comp.name], "crack_line")
+        assert not (line & ~mask).any() and (mask.any() == line.any())
+        assert spall.any() or mask.any()
+        if mask.any():
+            cm = got.crack
+            h, w = mask.shape
+            rows, cols = np.nonzero(mask)
+            uv = np.stack([(cols + 0.5) / w, (rows + 0.5) / h], -1)
+            _, d = crack_at(cm, uv)
+            k = max(1, int(np.ceil(dmg[comp.name].params.crack_width_mm / comp.texel_mm)))
+            assert np.median(d) < 0.5 and d.max() < k / 2 + 1.5
+            rng = np.random.default_rng(0)
+            pts = rng.uniform(0, 1, (200_000, 2))
+            inside, _ = crack_at(cm, pts)
+            texel = np.floor(pts[inside] * (w, h)).astype(int)
+            near = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+            assert inside.any() and near[texel[:, 1], texel[:, 0]].all()
         # spall: below the finish surface, and rough
         if spall.any():
             assert (got.layer.height_mm[spall] < clean.layer.height_mm[spall]).all()
