@@ -144,8 +144,45 @@ DAMAGE = LabelSet(
     "visible damage class at a pixel: crack, spalling, exposed rebar",
 )
 
+
+class SceneClass(IntEnum):
+    """What a pixel shows at the scene level; values are ``scene`` label ids."""
+
+    NONE = 0  # sky, nothing
+    BUILDING = 1  # the inspected building (its components carry component labels)
+    GROUND = 2
+    ROAD = 3
+    ROAD_MARKING = 4
+    SIDEWALK = 5
+    CURB = 6
+    NEIGHBOUR = 7  # a neighbouring building (not inspected)
+    TREE = 8
+    POLE = 9  # light poles, utility poles
+    CABLE = 10  # overhead cables
+    VEHICLE = 11  # parked cars and other clutter
+
+
+SCENE = LabelSet(
+    "scene",
+    (
+        Label(0, "none", (0, 0, 0)),
+        Label(1, "building", (0, 130, 200)),
+        Label(2, "ground", (110, 90, 70)),
+        Label(3, "road", (80, 80, 80)),
+        Label(4, "road_marking", (255, 255, 255)),
+        Label(5, "sidewalk", (180, 180, 170)),
+        Label(6, "curb", (220, 200, 120)),
+        Label(7, "neighbour", (150, 100, 200)),
+        Label(8, "tree", (40, 160, 60)),
+        Label(9, "pole", (250, 150, 50)),
+        Label(10, "cable", (255, 60, 200)),
+        Label(11, "vehicle", (230, 30, 30)),
+    ),
+    "scene-level class of a pixel: the inspected building, or the city context around it",
+)
+
 LABEL_SETS: dict[str, LabelSet] = {
-    s.name: s for s in (COMPONENT_CLASS, COMPONENT, DAMAGE_STATE, DAMAGE)
+    s.name: s for s in (COMPONENT_CLASS, COMPONENT, DAMAGE_STATE, DAMAGE, SCENE)
 }
 
 

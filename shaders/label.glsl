@@ -9,13 +9,13 @@
 in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
-in uvec3 in_ids;  // component class, instance id, damage-state label
+in uvec4 in_ids;  // component class, instance id, damage-state label, scene class
 in vec2 in_crack;  // crack half width and offset range, texels (0: none)
 out float v_zcam;
 flat out vec2 v_crack;
 out vec3 v_normal;
 out vec2 v_uv;
-flat out uvec3 v_ids;
+flat out uvec4 v_ids;
 
 void main() {
     vec4 cam = u_view * vec4(in_position, 1.0);
@@ -40,7 +40,7 @@ uniform bool u_inside;        // inside a spall: spall unless rebar (SceneMesh.i
 in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
-flat in uvec3 v_ids;
+flat in uvec4 v_ids;
 flat in vec2 v_crack;
 // one target per label, so that each reads back as a contiguous image
 layout(location = 0) out uint out_class;     // component_class id (R8UI)
@@ -49,6 +49,7 @@ layout(location = 2) out uint out_state;     // damage_state id (R8UI)
 layout(location = 3) out uint out_damage;    // damage id (R8UI)
 layout(location = 4) out float out_depth;    // z along the optical axis, metres (R32F)
 layout(location = 5) out vec4 out_normal;    // world-space unit normal (RGBA32F)
+layout(location = 6) out uint out_scene;     // scene class id (R8UI)
 
 void main() {
     uint damage = 0u;
@@ -69,5 +70,6 @@ void main() {
     out_damage = damage;
     out_depth = v_zcam;
     out_normal = vec4(normalize(v_normal), 1.0);
+    out_scene = v_ids.w;
 }
 #endif

@@ -5,7 +5,8 @@ Files for a frame with stem ``S`` (only for the passes rendered):
 =============================  ==========================================================
 ``S_rgb.png``                  8-bit sRGB image
 ``S_<label>.png``              index PNG of ``component_class``, ``component``,
-                               ``damage_state``, ``damage`` (8-bit) and ``instance`` (16-bit)
+                               ``damage_state``, ``damage``, ``scene`` (8-bit) and
+                               ``instance`` (16-bit)
 ``S_depth_mm.png``             16-bit depth in millimetres: 0 = no surface, 65535 = 65.535 m
                                or farther (saturated); the float file has the full range
 ``S_depth.npy``                float32 depth in metres (z along the optical axis), 0 = none
@@ -28,7 +29,7 @@ import cv2
 import numpy as np
 
 from rastergen.errors import RastergenError
-from rastergen.labels import COMPONENT, COMPONENT_CLASS, DAMAGE, DAMAGE_STATE
+from rastergen.labels import COMPONENT, COMPONENT_CLASS, DAMAGE, DAMAGE_STATE, SCENE
 from rastergen.render.frame import Frame
 
 INDEX_LABELS = {
@@ -36,6 +37,7 @@ INDEX_LABELS = {
     "component": COMPONENT,
     "damage_state": DAMAGE_STATE,
     "damage": DAMAGE,
+    "scene": SCENE,
 }
 DEPTH_SATURATED_MM = 65535
 

@@ -43,7 +43,7 @@ import numpy as np
 
 from rastergen.damage.building import ComponentDamage, atlas_layer
 from rastergen.geometry import Building, Component
-from rastergen.labels import DAMAGE, ComponentClass
+from rastergen.labels import DAMAGE, ComponentClass, SceneClass
 from rastergen.materials import textures as tx
 from rastergen.materials.cracks import crack_map
 from rastergen.materials.relief import rebar_geometry, spall_relief
@@ -341,6 +341,7 @@ def textured_scene(
                     faces=f,
                     material=steel,
                     component_class=int(comp.cls),
+                    scene_class=int(SceneClass.BUILDING),
                     instance_id=comp.instance_id,
                     damage_state=state,
                     damage_map=np.full((1, 1), REBAR, np.uint8),
@@ -358,6 +359,7 @@ def textured_scene(
                 faces=f,
                 material=material,
                 component_class=int(comp.cls),
+                scene_class=int(SceneClass.BUILDING),
                 instance_id=comp.instance_id,
                 damage_state=state,
                 damage_map=damage_map,

@@ -34,13 +34,13 @@ from rastergen.render.shaders import load_program
 from rastergen.scene import Material, Scene, SceneMesh
 from rastergen.scene.sky import sh_irradiance
 
-# one interleaved vertex layout for every program (68 bytes): attribute, format, bytes
+# one interleaved vertex layout for every program (72 bytes): attribute, format, bytes
 _LAYOUT = (
     ("in_position", "3f", 12),
     ("in_normal", "3f", 12),
     ("in_uv", "2f", 8),
     ("in_tangent", "4f", 16),
-    ("in_ids", "3u", 12),
+    ("in_ids", "4u", 16),
     ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
 )
 _GLOSSY_BELOW = 0.3  # materials smoother than this reflect the sky itself (GLOSSY variant)
@@ -225,15 +225,14 @@ class _GpuScene:
                 crack = page.get("crack")
                 uvs = places[s].remap(m.uvs, (textures["base"].width, textures["base"].height))
                 normals = self.page_normals[places[s].page]
-            ids = np.tile(
-                np.array([m.component_class, m.instance_id, m.damage_state], np.uint32), (n, 1)
-            )
-            block = np.zeros((n, 17), np.float32)
+            labels = [m.component_class, m.instance_id, m.damage_state, m.scene_class]
+            ids = np.tile(np.array(labels, np.uint32), (n, 1))
+            block = np.zeros((n, 18), np.float32)
             block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, uvs
             block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
-            block[:, 12:15] = ids.view(np.float32)
+            block[:, 12:16] = ids.view(np.float32)
             if m.crack_map is not None:
-                block[:, 15:17] = m.crack_map.half_width, m.crack_map.range
+                block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
             verts.append(block)
             idx.append((m.faces.astype(np.uint32) + base).ravel())
             if key == last:
@@ -358,6 +357,7 @@ class _Targets:
             "damage": ctx.texture(size, 1, dtype="u1"),
             "depth": ctx.texture(size, 1, dtype="f4"),
             "normals": ctx.texture(size, 4, dtype="f4"),
+            "scene": ctx.texture(size, 1, dtype="u1"),
         }
         for t in self.labels.values():
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)

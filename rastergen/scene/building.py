@@ -10,6 +10,7 @@ import numpy as np
 
 from rastergen.geometry import Building, Component
 from rastergen.labels import ComponentClass as C
+from rastergen.labels import SceneClass
 from rastergen.scene.model import Material, Scene, SceneMesh
 from rastergen.scene.sky import Sky, Sun
 
@@ -49,6 +50,7 @@ def ground_mesh(building: Building, margin: float = 60.0) -> SceneMesh:
         uvs=uv,
         faces=np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
         material=Material("ground", (0.12, 0.12, 0.11, 1.0), 0.95),
+        scene_class=int(SceneClass.GROUND),
         casts_shadow=False,
     )
 
@@ -68,6 +70,7 @@ def component_mesh(
         faces=comp.mesh.faces.astype(np.uint32),
         material=material,
         component_class=int(comp.cls),
+        scene_class=int(SceneClass.BUILDING),
         instance_id=comp.instance_id,
         damage_state=damage_state,
         damage_map=damage_map,

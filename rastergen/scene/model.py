@@ -72,6 +72,7 @@ class SceneMesh:
     # ``damage_map`` says rebar and spall everywhere else
     inside_spall: bool = False
     casts_shadow: bool = True
+    scene_class: int = 0  # SCENE id: the inspected building (1), or what context it is
 
     def bounds(self) -> np.ndarray:
         return np.stack([self.vertices.min(0), self.vertices.max(0)])

@@ -19,6 +19,7 @@ PASSES: tuple[str, ...] = (
     "instance",
     "damage_state",
     "damage",
+    "scene",
 )
 PassName = Literal[PASSES]
 
