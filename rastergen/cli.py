@@ -232,6 +232,26 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_generate(args: argparse.Namespace) -> int:
+    """Generate a dataset: every survey of every building of the config, with exact
+    labels, depth, manifest, split, previews (resumable)."""
+    from rastergen.dataset.generate import generate
+    from rastergen.spec import load_config
+
+    config = load_config(args.config)
+    if config.dataset is None:
+        raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
+    t0 = time.perf_counter()
+    result = generate(config, Path(args.config), Path(args.out), args.resume, args.force)
+    dt = time.perf_counter() - t0
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.timing.items())
+    _say(
+        f"{result.frames} frames in {args.out} ({result.made} made in {dt:.1f} s"
+        f"{f', {result.made / dt:.2f} frames/s' if result.made else ''}; {stages})"
+    )
+    return 0
+
+
 def cmd_damage(args: argparse.Namespace) -> int:
     """Damage of every wall, column and beam: states, Table 4 parameters, crack, spall
     and rebar masks; the damage table and figures (and the masks, with --masks)."""
@@ -347,6 +367,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write every component's masks and depth maps (masks/<component>.npz)",
     )
     p.set_defaults(func=cmd_damage)
+
+    p = sub.add_parser("generate", help=cmd_generate.__doc__, description=cmd_generate.__doc__)
+    p.add_argument("config", help="run config YAML with a 'dataset' section")
+    p.add_argument("--out", required=True, help="dataset folder (created if missing)")
+    p.add_argument(
+        "--resume", action="store_true", help="complete an interrupted run of the same config"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace a dataset of another config in --out"
+    )
+    p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)
     p.set_defaults(func=cmd_presets)

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# The main job on the bundled default config: sets this machine up if needed, then
-#   rastergen building configs/default.yaml --out out/default
-# Other arguments are passed on:  scripts/run.sh configs/buildings/narrow-2.yaml --out out/n2
+# The main job on the bundled quickstart config: sets this machine up if needed, then
+#   rastergen generate configs/quickstart.yaml --out out/quickstart --resume
+# (a second run finds the dataset complete and stops)
+# Other arguments are passed on:  scripts/run.sh configs/quakecity.yaml --out out/qc --resume
 set -euo pipefail
 RASTERGEN_EXTRAS="" source "$(dirname "$0")/bootstrap.sh"
 if [ "$#" -eq 0 ]; then
-    set -- configs/default.yaml --out out/default
+    set -- configs/quickstart.yaml --out out/quickstart --resume
 fi
-exec rastergen building "$@"
+exec rastergen generate "$@"

@@ -1,7 +1,9 @@
 """The raster backend: moderngl on a standalone EGL context (llvmpipe without a GPU).
 
 One ``RasterRenderer`` holds one GL context for its whole life. A scene is uploaded
-once (vertex buffer, textures) and re-rendered from any camera; render targets are
+once (vertex buffer, textures) and re-rendered from any camera; the upload is keyed
+by the scene's meshes tuple, so a scene with the same meshes under another sun or sky
+(``Scene(scene.meshes, sun, sky)``) reuses it; render targets are
 kept per image size and the sun's shadow map per (scene, sun), so a frame costs
 only its passes. Per frame:
 
@@ -151,6 +153,10 @@ class _GpuScene:
         self, ctx: moderngl.Context, scene: Scene, anisotropy: float, pack_pages: bool = True
     ) -> None:
         self.ctx, self.uid, self.anisotropy = ctx, scene.uid, anisotropy
+        # the geometry and textures depend on the meshes only: a scene that keeps the
+        # meshes tuple and changes its sun or sky reuses this upload
+        self.meshes = scene.meshes
+        self._sh: tuple | None = None
         self.textures: list[moderngl.Texture] = []
         self.texture_bytes = 0  # resident bytes of the textures (with mipmaps)
         self.groups: list[_Group] = []
@@ -257,7 +263,6 @@ class _GpuScene:
             base, first = base + n, first + m.faces.size
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
-        self.sh = sh_irradiance(scene.sky, scene.sun).astype(np.float32)
         self.bounds = scene.bounds().astype(np.float64)
         self.caster_bounds = scene.bounds(casters_only=True)
         self.vaos: dict[int, moderngl.VertexArray] = {}
@@ -494,7 +499,7 @@ class RasterRenderer:
         return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
 
     def _upload(self, scene: Scene) -> _GpuScene:
-        if self._scene is None or self._scene.uid != scene.uid:
+        if self._scene is None or self._scene.meshes is not scene.meshes:
             if self._scene is not None:
                 self._scene.release()
             self._scene = None
@@ -654,6 +659,12 @@ class RasterRenderer:
         fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
 
+    def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
+        key = (scene.sky, scene.sun)
+        if gpu._sh is None or gpu._sh[0] != key:
+            gpu._sh = (key, sh_irradiance(scene.sky, scene.sun).astype(np.float32))
+        return gpu._sh[1]
+
     def _pbr_program(self, g: _Group, shadow: bool) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on."""
         mat, tex, cut = g.material, g.textures, g.cut
@@ -683,7 +694,7 @@ class RasterRenderer:
         _set(prog, "u_exposure", float(scene.exposure))
         _set(prog, "u_eye", tuple(cam.center))
         if "u_sh" in prog:
-            prog["u_sh"].write(gpu.sh.tobytes())
+            prog["u_sh"].write(self._sh(gpu, scene).tobytes())
 
     def _set_material(self, prog, g: _Group) -> None:
         mat, tex = g.material, g.textures

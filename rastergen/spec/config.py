@@ -1,7 +1,7 @@
 """Run configs: YAML files, read with the safe loader, validated into typed models.
 
 A run config names one building, either concretely or as a family plus the
-run's seed::
+run's seed (or, for ``rastergen generate``, a list in ``dataset.buildings``)::
 
     seed: 3
     building: corner-1          # a bundled preset, a path, or an inline BuildingSpec
@@ -28,6 +28,7 @@ from rastergen.resources import config_path
 from rastergen.seeding import Seeds
 from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
 from rastergen.spec.damage import DamageOptions
+from rastergen.spec.dataset import DatasetOptions, SceneOptions
 from rastergen.spec.family import BuildingFamily, field_shape
 from rastergen.spec.render import RenderOptions
 from rastergen.spec.structure import GroundMotionSpec, LocalOptions
@@ -55,18 +56,51 @@ class RunConfig(SpecModel):
     render: RenderOptions = RenderOptions()
     structure: StructureOptions = StructureOptions()
     damage: DamageOptions = DamageOptions()
+    scene: SceneOptions = SceneOptions()
+    dataset: DatasetOptions | None = None
 
     @model_validator(mode="after")
     def _one_source(self) -> RunConfig:
-        if (self.building is None) == (self.family is None):
+        listed = self.dataset is not None and self.dataset.buildings is not None
+        if listed:
+            if self.building is not None or self.family is not None:
+                raise FieldProblem(
+                    "building", "give 'dataset.buildings' or one of 'building' and 'family'"
+                )
+            if not self.dataset.buildings:
+                raise FieldProblem("dataset.buildings", "empty; name at least one building")
+        elif (self.building is None) == (self.family is None):
             raise FieldProblem("building", "give exactly one of 'building' and 'family'")
+        if self.dataset is not None:
+            try:
+                self.dataset.check_indices(self.building_count())
+            except FieldProblem as err:
+                raise FieldProblem(f"dataset.{err.path}", err.message) from None
         return self
+
+    def building_count(self) -> int:
+        if self.dataset is not None and self.dataset.buildings is not None:
+            return len(self.dataset.buildings)
+        return 1
+
+    def dataset_building_spec(self, index: int) -> BuildingSpec:
+        """Building ``index`` of the dataset: from ``dataset.buildings``, or the config's
+        own building for index 0."""
+        if self.dataset is not None and self.dataset.buildings is not None:
+            return self.dataset.buildings[index]
+        if index != 0:
+            raise IndexError(index)
+        return self.building_spec()
 
     def building_seeds(self, index: int = 0) -> Seeds:
         return Seeds(self.seed).child("building", index)
 
     def building_spec(self) -> BuildingSpec:
-        """The concrete building: as given, or the family realised with this run's seed."""
+        """The concrete building: as given, or the family realised with this run's seed
+        (the first of ``dataset.buildings`` when the config lists them)."""
+        if self.building is None and self.family is None:
+            assert self.dataset is not None and self.dataset.buildings
+            return self.dataset.buildings[0]
         return self._spec
 
     @cached_property
@@ -132,6 +166,16 @@ def _resolve(data: dict[str, Any], base: Path) -> dict[str, Any]:
     if isinstance(data.get("family"), str):
         ref = _reference(data["family"], "family", base)
         data["family"] = _mapping(read_yaml(ref), ref)
+    dataset = data.get("dataset")
+    if isinstance(dataset, dict) and isinstance(dataset.get("buildings"), list):
+        items = []
+        for item in dataset["buildings"]:
+            if isinstance(item, str):
+                ref = _reference(item, "building", base)
+                loaded = _mapping(read_yaml(ref), ref)
+                item = loaded.get("building", loaded)
+            items.append(item)
+        data["dataset"] = {**dataset, "buildings": items}
     return data
 
 
@@ -188,11 +232,20 @@ def _value(v: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _untagged(loc: tuple) -> tuple:
+    """``loc`` without the tag pydantic inserts after a tagged union (``plan.uav_survey.x``
+    -> ``plan.x``): the user wrote the tag as the ``kind`` field, not as a key."""
+    from rastergen.spec.plans import PLAN_KINDS
+
+    tags = set(PLAN_KINDS)
+    return tuple(p for k, p in enumerate(loc) if not (k and loc[k - 1] == "plan" and p in tags))
+
+
 def format_errors(err: ValidationError, prefix: tuple, model: type[BaseModel]) -> list[str]:
     """One line per problem: ``field.path: value; what is allowed``."""
     lines: list[str] = []
     for e in err.errors():
-        loc = tuple(e["loc"])
+        loc = _untagged(tuple(e["loc"]))
         path = ".".join(str(p) for p in (*prefix, *loc))
         ctx_error = (e.get("ctx") or {}).get("error")
         if isinstance(ctx_error, FieldProblem):

@@ -493,3 +493,16 @@ def test_metallic_roughness_maps_follow_gltf_channels(renderer):
     assert diff(dielectric, plain) <= 2  # G scales the roughness factor; R is ignored
     assert diff(metal, plain_metal) <= 2  # B scales the metallic factor
     assert metal["rgb"][on].mean() < 0.9 * dielectric["rgb"][on].mean()  # and it shows
+
+
+def test_a_new_sun_over_the_same_meshes_reuses_the_upload(scene, small_building, renderer):
+    cam = corner_camera(small_building)
+    before = renderer.render(scene, cam, ["rgb", "instance"])
+    gpu = renderer._scene
+    low = Scene(scene.meshes, Sun((0.6, -0.2, 0.25), (2.0, 1.5, 1.0)), scene.sky)
+    other = renderer.render(low, cam, ["rgb", "instance"])
+    assert renderer._scene is gpu  # geometry and textures not uploaded again
+    assert np.array_equal(other["instance"], before["instance"])
+    assert np.abs(other["rgb"].astype(int) - before["rgb"]).mean() > 5  # new light
+    again = renderer.render(scene, cam, ["rgb"])
+    assert np.array_equal(again["rgb"], before["rgb"])  # shadows and ambient follow the sun

@@ -1,0 +1,119 @@
+"""JSON schemas (draft 2020-12) of a dataset's ``labels.json`` and ``manifest.jsonl``
+lines, for users who load a dataset with their own tools (and for the tests)."""
+
+from __future__ import annotations
+
+_MATRIX3 = {
+    "type": "array",
+    "minItems": 3,
+    "maxItems": 3,
+    "items": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}},
+}
+_VEC3 = {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}}
+
+LABELS_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "rastergen labels.json",
+    "type": "object",
+    "required": ["component_class", "component", "damage_state", "damage", "scene"],
+    "additionalProperties": {
+        "type": "object",
+        "required": ["name", "description", "labels"],
+        "properties": {
+            "name": {"type": "string"},
+            "description": {"type": "string"},
+            "labels": {
+                "type": "array",
+                "minItems": 1,
+                "items": {
+                    "type": "object",
+                    "required": ["id", "name", "color"],
+                    "additionalProperties": False,
+                    "properties": {
+                        "id": {"type": "integer", "minimum": 0},
+                        "name": {"type": "string"},
+                        "color": {
+                            "type": "array",
+                            "minItems": 3,
+                            "maxItems": 3,
+                            "items": {"type": "integer", "minimum": 0, "maximum": 255},
+                        },
+                    },
+                },
+            },
+        },
+    },
+}
+
+MANIFEST_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "rastergen manifest.jsonl line (one frame)",
+    "type": "object",
+    "required": [
+        "frame",
+        "building",
+        "split",
+        "plan",
+        "kind",
+        "waypoint",
+        "pose",
+        "camera",
+        "sun",
+        "seed",
+        "backend",
+        "files",
+    ],
+    "additionalProperties": False,
+    "properties": {
+        "frame": {"type": "string", "pattern": "^b[0-9]{2,}_.+_[0-9]{4,}$"},
+        "building": {"type": "string", "pattern": "^b[0-9]{2,}$"},
+        "split": {"enum": ["train", "test"]},
+        "plan": {"type": "string"},
+        "kind": {"enum": ["uav_survey", "facade_pass", "ground", "waypoints"]},
+        "waypoint": {"type": "integer", "minimum": 0},
+        "pose": {
+            "type": "object",
+            "required": ["x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"],
+            "properties": {
+                k: {"type": "number"} for k in ("x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg")
+            },
+        },
+        "camera": {
+            "type": "object",
+            "required": [
+                "width",
+                "height",
+                "K",
+                "distortion",
+                "R_world_to_camera",
+                "t_world_to_camera",
+                "center_world",
+                "near",
+                "far",
+            ],
+            "properties": {
+                "width": {"type": "integer", "minimum": 1},
+                "height": {"type": "integer", "minimum": 1},
+                "K": _MATRIX3,
+                "R_world_to_camera": _MATRIX3,
+                "t_world_to_camera": _VEC3,
+                "center_world": _VEC3,
+                "distortion": {
+                    "type": "object",
+                    "required": ["k1", "k2", "p1", "p2", "k3"],
+                    "additionalProperties": {"type": "number"},
+                },
+                "near": {"type": "number", "exclusiveMinimum": 0},
+                "far": {"type": "number", "exclusiveMinimum": 0},
+            },
+        },
+        "sun": {"type": "object"},
+        "seed": {"type": "string"},
+        "backend": {"type": "string"},
+        "files": {
+            "type": "object",
+            "required": ["rgb", "component", "damage_state", "damage", "instance", "depth_mm"],
+            "additionalProperties": {"type": "string"},
+        },
+    },
+}
