@@ -4,7 +4,8 @@ Generates the quickstart config's dataset (one damaged building in its city, a U
 survey and ground views, every output written) at 1920x1080 and at 640x360, each into
 a fresh folder, and reports the stages like the paper's Table 10 (global and local
 analysis, damage, materials, scene, cameras, rendering, writing) and the frame rate
-of the frame loop (render + write). In the same run, the reference: the same frames
+of the frame loop (render + write, after the building's textures are uploaded). In
+the same run, the reference: the same frames
 rendered with the same renderer and nothing written. The paper's figure is about
 108 s per fully annotated 1920x1080 frame on two GPUs (Table 10). The FE panel cache
 is used when warm (run it once cold to see the cold analysis time). Not a test.
@@ -35,6 +36,7 @@ STAGES = (
     "materials",
     "scene",
     "cameras",
+    "upload",
     "render",
     "write",
     "frame loop",

@@ -178,13 +178,17 @@ def preview(frame: Frame, height: int = 180) -> np.ndarray:
     from rastergen.dataset.writer import colourise
 
     a = frame.arrays
-    tiles = [a["rgb"][..., ::-1]] if "rgb" in a else []
-    tiles += [
-        colourise(n, a[n]) for n in ("component", "damage_state", "damage", "depth") if n in a
-    ]
-    h, w = tiles[0].shape[:2]
+    h, w = frame.camera.height, frame.camera.width
     size = (max(1, round(w * height / h)), height)
-    return np.concatenate([cv2.resize(t, size, interpolation=cv2.INTER_AREA) for t in tiles], 1)
+    # labels subsampled (nearest) before colourising: a preview never mixes label colours
+    rows = np.linspace(0, h - 1, size[1]).round().astype(int)
+    cols = np.linspace(0, w - 1, size[0]).round().astype(int)
+    tiles = []
+    if "rgb" in a:
+        tiles.append(cv2.resize(a["rgb"][..., ::-1], size, interpolation=cv2.INTER_AREA))
+    names = ("component", "damage_state", "damage", "depth")
+    tiles += [colourise(n, a[n][np.ix_(rows, cols)]) for n in names if n in a]
+    return np.concatenate(tiles, 1)
 
 
 def contact_sheet(out: Path, frames: list[str], bid: str, columns: int = 8) -> Path | None:
@@ -325,7 +329,7 @@ def generate(
     progress: bool = True,
 ) -> GenerateResult:
     """Make (or complete) the dataset of ``config`` in ``out``."""
-    from rastergen.dataset.shard import frame_jobs, prepare_building, render_frame
+    from rastergen.dataset.shard import frame_jobs, prepare_building, render_frame, upload
 
     resolved = config.model_dump(mode="json")
     digest = config_hash(resolved)
@@ -355,6 +359,9 @@ def generate(
                     out / "buildings" / f"{building_id(k)}.json",
                     json.dumps(shard.record, indent=1) + "\n",
                 )
+                t = time.perf_counter()
+                upload(renderer, shard, todo[0], config)
+                timing.add("upload", time.perf_counter() - t)
                 pending = []
                 t_loop = time.perf_counter()
                 for job in todo:

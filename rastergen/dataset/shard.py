@@ -176,6 +176,12 @@ def render_frame(renderer, shard: Shard, job: FrameJob, config):
     return renderer.render(scene, job.view.camera, passes)
 
 
+def upload(renderer, shard: Shard, job: FrameJob, config) -> None:
+    """Upload the shard's meshes and textures (the first frame's cost, timed apart)."""
+    light = shard.lighting[job.survey]
+    renderer.scene_stats(_scene(shard, job.survey, light, config.render.exposure))
+
+
 def _scene(shard: Shard, survey: int, light, exposure: float):
     """The shard's scene under a survey's light; the meshes tuple is shared, so the
     renderer keeps its upload."""
