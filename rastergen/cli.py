@@ -115,6 +115,8 @@ def _render_overrides(args: argparse.Namespace) -> dict:
         render["passes"] = [p.strip() for p in args.passes.split(",") if p.strip()]
     if args.msaa is not None:
         render["msaa"] = args.msaa
+    if args.backend is not None:
+        render["backend"] = args.backend
     if args.sensor is not None:
         camera["sensor"] = None if args.sensor == "none" else args.sensor
     if args.hfov is not None:
@@ -134,7 +136,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from rastergen.cameras.from_spec import camera_from_options
     from rastergen.dataset.writer import write_frame
     from rastergen.geometry import build_building
-    from rastergen.render.raster import RasterRenderer
+    from rastergen.render import renderer_for
     from rastergen.scene import Sky, Sun, scene_from_building
     from rastergen.spec import load_config
 
@@ -161,7 +163,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     scene = type(scene)(scene.meshes, scene.sun, scene.sky, opts.exposure)
     camera = camera_from_options(opts, building.bounds())
     t0 = time.perf_counter()
-    with RasterRenderer(msaa=opts.msaa) as renderer:
+    with renderer_for(opts) as renderer:
         frame = renderer.render(scene, camera, opts.passes)
     t_render = time.perf_counter() - t0
     with Staging(Path(args.out)) as stage:
@@ -238,7 +240,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from rastergen.dataset.generate import generate
     from rastergen.spec import load_config
 
-    config = load_config(args.config)
+    overrides = {"render": {"backend": args.backend}} if args.backend else None
+    config = load_config(args.config, overrides)
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     t0 = time.perf_counter()
@@ -345,6 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--passes", help="comma-separated passes (default: all)")
     p.add_argument("--msaa", type=int, help="RGB multisampling: 1, 2, 4 or 8")
     p.add_argument(
+        "--backend", choices=["raster", "cycles"], help="raster (default) or cycles (Blender)"
+    )
+    p.add_argument(
         "--damaged",
         action="store_true",
         help="analyse and damage the building first (cached FE panels), then render it with "
@@ -376,6 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--force", action="store_true", help="replace a dataset of another config in --out"
+    )
+    p.add_argument(
+        "--backend", choices=["raster", "cycles"], help="override render.backend of the config"
     )
     p.set_defaults(func=cmd_generate)
 

@@ -13,6 +13,13 @@ EXTRAS="${RASTERGEN_EXTRAS:-}"
 # Debian packages: Python with venv, and Mesa's EGL for headless OpenGL (llvmpipe).
 # and BLAS/LAPACK for OpenSeesPy (without them rastergen loads the wheel's own BLAS).
 SYSTEM_PACKAGES=(python3 python3-venv libegl1 libgl1-mesa-dri libgbm1 libblas3 liblapack3)
+# RASTERGEN_CYCLES=1: also the Cycles backend's environment (Blender as a Python module)
+CYCLES="${RASTERGEN_CYCLES:-0}"
+CYCLES_VENV="${RASTERGEN_CYCLES_VENV:-$ROOT/.venv-cycles}"
+CYCLES_PIP=("bpy==4.5.*" "numpy>=1.26,<2")
+if [ "$CYCLES" = "1" ]; then  # the libraries bpy's module links against
+    SYSTEM_PACKAGES+=(libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libsm6 libice6 libxext6 libgl1)
+fi
 
 log() { printf '[rastergen setup] %s\n' "$*" >&2; }
 
@@ -77,9 +84,33 @@ install_package() {
     echo "$want" > "$stamp"
 }
 
+find_python311() {  # bpy 4.5 is built for Python 3.11 only
+    local c
+    for c in python3.11 "$VENV/bin/python" python3; do
+        command -v "$c" >/dev/null 2>&1 || continue
+        "$c" -c 'import sys, venv; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null \
+            && { echo "$c"; return 0; }
+    done
+    return 1
+}
+
+install_cycles() {  # its own environment: bpy 4.5 needs numpy < 2, rastergen has numpy 2
+    [ "$CYCLES" = "1" ] || return 0
+    local stamp="$CYCLES_VENV/.rastergen-cycles" want="${CYCLES_PIP[*]}" py
+    if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then return 0; fi
+    py=$(find_python311) || { log "the Cycles backend needs Python 3.11 (bpy 4.5); none found"; exit 1; }
+    log "creating $CYCLES_VENV for the Cycles backend (bpy 4.5, about 370 MB)"
+    "$py" -m venv "$CYCLES_VENV"
+    "$CYCLES_VENV/bin/python" -m pip install -q --upgrade pip
+    "$CYCLES_VENV/bin/python" -m pip install -q "${CYCLES_PIP[@]}"
+    echo "$want" > "$stamp"
+}
+
 install_system_packages
 make_venv
 install_package
+install_cycles
+if [ "$CYCLES" = "1" ]; then export RASTERGEN_BLENDER_PYTHON="$CYCLES_VENV/bin/python"; fi
 # shellcheck disable=SC1091
 source "$VENV/bin/activate"
 cd "$ROOT"

@@ -344,11 +344,11 @@ def generate(
     _write_meta(out, config, resolved, digest, len(jobs))
     bar = Progress(len(jobs), sum(j.frame in done for j in jobs), progress)
     made = 0
-    from rastergen.render.raster import RasterRenderer
+    from rastergen.render import renderer_for
 
     manifest = open(out / "manifest.jsonl", "a", encoding="utf-8")  # noqa: SIM115
     try:
-        with RasterRenderer(msaa=config.render.msaa) as renderer, ThreadPoolExecutor(1) as io:
+        with renderer_for(config.render) as renderer, ThreadPoolExecutor(1) as io:
             for k in range(config.building_count()):
                 mine = [j for j in jobs if j.building == k]
                 todo = [j for j in mine if j.frame not in done]

@@ -179,7 +179,7 @@ def render_frame(renderer, shard: Shard, job: FrameJob, config):
 def upload(renderer, shard: Shard, job: FrameJob, config) -> None:
     """Upload the shard's meshes and textures (the first frame's cost, timed apart)."""
     light = shard.lighting[job.survey]
-    renderer.scene_stats(_scene(shard, job.survey, light, config.render.exposure))
+    renderer.prepare(_scene(shard, job.survey, light, config.render.exposure))
 
 
 def _scene(shard: Shard, survey: int, light, exposure: float):

@@ -3,4 +3,14 @@
 from rastergen.render.frame import PASSES, Frame, Renderer, RenderError
 from rastergen.render.raster import RasterRenderer
 
-__all__ = ["PASSES", "Frame", "RasterRenderer", "RenderError", "Renderer"]
+__all__ = ["PASSES", "Frame", "RasterRenderer", "RenderError", "Renderer", "renderer_for"]
+
+
+def renderer_for(options):
+    """The backend a ``RenderOptions`` names, ready to render (close it when done)."""
+    if options.backend == "cycles":
+        from rastergen.render.cycles import CyclesRenderer
+
+        c = options.cycles
+        return CyclesRenderer(samples=c.samples, denoise=c.denoise, tile_size=c.tile_size)
+    return RasterRenderer(msaa=options.msaa)

@@ -8,7 +8,7 @@ kept per image size and the sun's shadow map per (scene, sun), so a frame costs
 only its passes. Per frame:
 
 1. label pass (when any label, depth or normal pass is asked): one geometry pass
-   into integer targets (class, instance, damage state, damage), linear depth
+   into integer targets (class, instance, damage state, damage, scene), linear depth
    (R32F) and normals; no multisampling, no blending;
 2. image pass: PBR shading; without MSAA it reuses the label pass's depth buffer
    (depth test LEQUAL, no depth writes, ``invariant gl_Position``), so each pixel is
@@ -505,6 +505,10 @@ class RasterRenderer:
             self._scene = None
             self._scene = _GpuScene(self.ctx, scene, self.anisotropy, self.texture_pages)
         return self._scene
+
+    def prepare(self, scene: Scene) -> None:
+        """Upload ``scene`` now (its textures and mipmaps), not at its first frame."""
+        self.scene_stats(scene)
 
     def scene_stats(self, scene: Scene) -> dict[str, int]:
         """``draws`` (per pass) and resident ``texture_bytes`` of ``scene`` once uploaded."""

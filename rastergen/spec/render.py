@@ -72,7 +72,19 @@ class SunSpec(SpecModel):
         return self
 
 
+class CyclesOptions(SpecModel):
+    """The Cycles backend (``rastergen.render.cycles``): CPU path tracing."""
+
+    samples: int = Field(16, ge=1, le=65536, description="samples per pixel of the image")
+    denoise: bool = Field(False, description="OpenImageDenoise on the image")
+    tile_size: int = Field(2048, ge=8, le=16384, description="render tile side (pixels)")
+
+
 class RenderOptions(SpecModel):
+    backend: Literal["raster", "cycles"] = Field(
+        "raster", description="raster (moderngl, fast) or cycles (Blender, path traced)"
+    )
+    cycles: CyclesOptions = CyclesOptions()
     width: int = Field(640, ge=1, le=16384)
     height: int = Field(360, ge=1, le=16384)
     camera: CameraSpec = CameraSpec()

@@ -1,0 +1,282 @@
+"""The ``cycles`` backend: Blender Cycles (path tracing on the CPU) behind the same
+``Renderer`` interface as the raster backend.
+
+Blender runs as a Python module (``bpy`` 4.5 LTS, the optional extra
+``rastergen[cycles]``). bpy 4.5 is built against numpy 1.x while rastergen's own
+environment has numpy 2, so Blender lives in its own Python 3.11 environment and a
+long-lived worker process (``worker.py``, bpy and numpy only) does the rendering; this
+process translates the ``Scene`` into files once per scene (meshes with their UVs and
+normals, every texture, the sky as an equirectangular radiance image, the sun) and
+sends the worker one camera per frame. The worker's Python is, in order:
+``$RASTERGEN_BLENDER_PYTHON``, ``<repo>/.venv-cycles/bin/python`` (made by
+``scripts/bootstrap.sh`` with ``RASTERGEN_CYCLES=1``), or this interpreter if it can
+import ``bpy``.
+
+What matches the raster backend: the same meshes, UVs, labels and damage textures;
+PBR texture sets as Principled BSDF inputs (base colour x factor, glTF roughness /
+metal channels, tangent-space normal maps); spall holes cut by the same nearest-texel
+test (a transparent mix) with the relief and the rebar cylinders behind; the sun (its
+direction, irradiance, a 0.53 degree disc) and the same analytic sky as an
+environment image; the same intrinsics and pose (sensor fit and lens shift give K
+exactly); linear radiance tone-mapped by the raster backend's exposure, ACES curve
+and sRGB encoding. Labels come from AOVs of a second render with one sample per
+pixel through a 0.01-pixel box filter, so a label pixel is the surface point at the
+pixel centre; depth is z along the optical axis computed from the position AOV.
+Not translated: the crack distance fields (crack pixels are labelled by the raster
+backend only; Cycles shows the damage textures); lens distortion (refused).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from rastergen.cameras import Camera
+from rastergen.errors import EnvironmentProblem
+from rastergen.labels import COMPONENT_CLASS, paper_component_id
+from rastergen.labels import ComponentClass as C
+from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
+from rastergen.scene import Scene
+from rastergen.scene.sky import sky_radiance
+
+_WORKER = Path(__file__).with_name("worker.py")
+_PAPER_LUT = np.array([paper_component_id(c) for c in C], np.uint8)
+assert len(COMPONENT_CLASS.labels) == len(_PAPER_LUT)
+INSTALL_HINT = (
+    "the Cycles backend needs Blender as a Python module (bpy 4.5, Python 3.11, numpy < 2) "
+    "in its own environment: run scripts/bootstrap.sh with RASTERGEN_CYCLES=1 (makes "
+    ".venv-cycles), or pip install 'rastergen[cycles]' into a Python 3.11 environment and "
+    "set RASTERGEN_BLENDER_PYTHON to its python"
+)
+
+
+def blender_python() -> str | None:
+    """The interpreter that runs the worker, or None (see the module docstring)."""
+    env = os.environ.get("RASTERGEN_BLENDER_PYTHON")
+    if env:
+        return env if Path(env).exists() else None
+    local = Path(__file__).resolve().parents[3] / ".venv-cycles" / "bin" / "python"
+    if local.exists():
+        return str(local)
+    try:
+        import importlib.util
+
+        if importlib.util.find_spec("bpy") is not None:
+            return sys.executable
+    except (ImportError, ValueError):
+        pass
+    return None
+
+
+def _tonemap(radiance: np.ndarray, exposure: float) -> np.ndarray:
+    """The raster backend's output transform (``shaders/common/tonemap.glsl``)."""
+    x = np.maximum(radiance * exposure, 0)
+    y = np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0, 1)
+    s = np.where(y <= 0.0031308, 12.92 * y, 1.055 * np.power(y, 1 / 2.4) - 0.055)
+    return np.round(np.clip(s, 0, 1) * 255).astype(np.uint8)
+
+
+def _sky_image(scene: Scene, width: int = 512) -> np.ndarray:
+    """(H, W, 3) float32 equirectangular radiance of the scene's sky, in Blender's
+    environment mapping (u = 0.5 - atan2(y, x) / 2 pi, v = atan2(z, |xy|) / pi + 0.5),
+    row 0 at the top."""
+    h = width // 2
+    u = (np.arange(width) + 0.5) / width
+    v = 1 - (np.arange(h) + 0.5) / h
+    phi = (u - 0.5) * 2 * np.pi
+    theta = (v - 0.5) * np.pi
+    pp, tt = np.meshgrid(phi, theta)
+    dirs = np.stack([np.cos(tt) * np.cos(pp), -np.cos(tt) * np.sin(pp), np.sin(tt)], -1)
+    return sky_radiance(scene.sky, scene.sun, dirs).astype(np.float32)
+
+
+def export_scene(scene: Scene, folder: Path) -> None:
+    """Write ``scene`` for the worker: meshes.npz, textures as PNG, scene.json."""
+    arrays, specs, written = {}, [], {}
+
+    def image(arr: np.ndarray, stem: str) -> str:
+        if id(arr) not in written:
+            name = f"{stem}_{len(written)}.png"
+            img = arr if arr.ndim == 2 else arr[..., :3][..., ::-1]
+            cv2.imwrite(str(folder / name), np.ascontiguousarray(img))
+            written[id(arr)] = name
+        return written[id(arr)]
+
+    for k, m in enumerate(scene.meshes):
+        key = f"m{k}"
+        arrays[f"{key}_v"], arrays[f"{key}_f"] = m.vertices, m.faces
+        arrays[f"{key}_n"], arrays[f"{key}_uv"] = m.normals, m.uvs
+        mat = m.material
+        maps = {}
+        for name, arr in (
+            ("base", mat.base_color_map),
+            ("normal", mat.normal_map),
+            ("mr", mat.metallic_roughness_map),
+        ):
+            if arr is not None:
+                maps[name] = image(arr, name)
+        damage = image(m.damage_map, "damage") if m.damage_map is not None else None
+        cut = bool(m.cut and damage)
+        specs.append(
+            {
+                "key": key,
+                "name": m.name,
+                "material_key": f"{id(mat)}-{damage}-{cut}-{m.inside_spall}",
+                "material": {
+                    "name": mat.name,
+                    "base_color": list(mat.base_color),
+                    "roughness": float(mat.roughness),
+                    "metallic": float(mat.metallic),
+                    "maps": maps,
+                    "damage": damage,
+                    "cut": cut,
+                    "inside_spall": bool(m.inside_spall),
+                },
+                "rg_class": m.component_class,
+                "rg_instance": m.instance_id,
+                "rg_state": m.damage_state,
+                "rg_scene": m.scene_class,
+                "casts_shadow": m.casts_shadow,
+            }
+        )
+    np.savez(folder / "meshes.npz", **arrays)
+    sky = _sky_image(scene)
+    cv2.imwrite(str(folder / "sky.hdr"), np.ascontiguousarray(sky[..., ::-1]))  # Radiance HDR
+    info = {
+        "meshes": specs,
+        "sky": "sky.hdr",
+        "sun_direction": [float(x) for x in scene.sun.unit()],
+        "sun_radiance": [float(x) for x in scene.sun.radiance],
+    }
+    (folder / "scene.json").write_text(json.dumps(info))
+
+
+class CyclesRenderer:
+    """The ``cycles`` backend (see the module docstring). ``samples`` per pixel of the
+    image, ``denoise`` with OpenImageDenoise; labels always one centred sample."""
+
+    backend = "cycles"
+    supported_passes = frozenset(PASSES)
+
+    def __init__(
+        self,
+        samples: int = 16,
+        denoise: bool = False,
+        tile_size: int = 2048,
+        python: str | None = None,
+    ):
+        if samples < 1:
+            raise RenderError(f"samples: {samples}; allowed: >= 1")
+        self.samples, self.denoise, self.tile_size = samples, denoise, tile_size
+        exe = python or blender_python()
+        if exe is None:
+            raise EnvironmentProblem(INSTALL_HINT)
+        self._dir = Path(tempfile.mkdtemp(prefix="rastergen_cycles_"))
+        self._proc = subprocess.Popen(
+            [exe, str(_WORKER)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        self._meshes = None
+
+    def _ask(self, cmd: dict) -> dict:
+        if self._proc is None:
+            raise RenderError("this renderer has been closed")
+        self._proc.stdin.write(json.dumps(cmd) + "\n")
+        self._proc.stdin.flush()
+        line = self._proc.stdout.readline()
+        if not line:
+            raise EnvironmentProblem(f"the Cycles worker exited ({INSTALL_HINT})")
+        reply = json.loads(line)
+        if not reply.get("ok"):
+            raise RenderError(f"Cycles worker: {reply.get('error')}\n{reply.get('trace', '')}")
+        return reply
+
+    def close(self) -> None:
+        if self._proc is not None:
+            with contextlib.suppress(RenderError, EnvironmentProblem, BrokenPipeError):
+                self._ask({"cmd": "quit"})
+            self._proc.wait(timeout=30)
+            self._proc = None
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+    def __enter__(self) -> CyclesRenderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def prepare(self, scene: Scene) -> None:
+        """Translate ``scene`` for Blender now, not at its first frame."""
+        if self._meshes is not scene.meshes:  # translate a scene once
+            folder = self._dir / "scene"
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            export_scene(scene, folder)
+            self._ask({"cmd": "scene", "dir": str(folder)})
+            self._meshes = scene.meshes
+
+    def render(self, scene: Scene, camera: Camera, passes=PASSES) -> Frame:
+        passes = check_passes(passes, self.supported_passes)
+        if camera.distorted:
+            raise RenderError("the Cycles backend renders ideal pinhole cameras only")
+        self.prepare(scene)
+        out = self._dir / "frame.npz"
+        cam = {
+            "width": camera.width,
+            "height": camera.height,
+            "K": camera.K.tolist(),
+            "R": camera.R.tolist(),
+            "center": camera.center.tolist(),
+            "near": camera.near,
+            "far": camera.far,
+        }
+        labels = any(p != "rgb" for p in passes)
+        self._ask(
+            {
+                "cmd": "render",
+                "camera": cam,
+                "out": str(out),
+                "samples": self.samples,
+                "denoise": self.denoise,
+                "tile_size": self.tile_size,
+                "labels": labels,
+            }
+        )
+        with np.load(out) as data:
+            arrays = self._arrays(dict(data), camera, scene)
+        return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
+
+    def _arrays(self, data: dict, camera: Camera, scene: Scene) -> dict:
+        out = {"rgb": _tonemap(data["radiance"], scene.exposure)}
+        if "rg_hit" not in data:
+            return out
+        hit = data["rg_hit"] > 0.5
+
+        def ids(name: str, dtype) -> np.ndarray:
+            return np.where(hit, np.round(data[name]), 0).astype(dtype)
+
+        out["component_class"] = ids("rg_class", np.uint8)
+        out["component"] = np.take(_PAPER_LUT, out["component_class"])
+        out["instance"] = ids("rg_instance", np.uint16)
+        out["damage_state"] = ids("rg_state", np.uint8)
+        out["damage"] = ids("rg_damage", np.uint8)
+        out["scene"] = ids("rg_scene", np.uint8)
+        pos = data["rg_position"].astype(np.float64)
+        z = pos @ camera.R[2] + camera.t[2]
+        out["depth"] = np.where(hit, z, 0).astype(np.float32)
+        n = data["rg_normal"].astype(np.float32)
+        norm = np.linalg.norm(n, axis=-1, keepdims=True)
+        out["normals"] = np.where(hit[..., None], n / np.maximum(norm, 1e-12), 0).astype(np.float32)
+        return out

@@ -1,0 +1,401 @@
+"""The Cycles worker: runs inside a Python that has Blender as a module (``bpy`` 4.5).
+
+It imports nothing of rastergen (bpy 4.5 needs numpy < 2, rastergen's own environment
+has numpy 2), only ``bpy`` and ``numpy``, and speaks JSON lines on stdin/stdout:
+
+``{"cmd": "scene", "dir": D}``
+    build the scene exported into ``D`` by ``rastergen.render.cycles.export``;
+``{"cmd": "render", "camera": {...}, "out": F, "samples": N, "denoise": b, "labels": b}``
+    render: the beauty pass (linear radiance, N samples) and, with ``labels``, a second
+    render with one sample per pixel through a 0.01-pixel box filter (the sample sits
+    at the pixel centre) writing the label AOVs; every pass goes into ``F`` (.npz,
+    image rows top first);
+``{"cmd": "quit"}``.
+
+Each reply is one JSON line: ``{"ok": true, ...}`` or ``{"ok": false, "error": ...}``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import traceback
+
+import bpy
+import mathutils
+import numpy as np
+
+AOVS = (  # name, type: the label passes (object attributes and texel lookups)
+    ("rg_class", "VALUE"),
+    ("rg_instance", "VALUE"),
+    ("rg_state", "VALUE"),
+    ("rg_scene", "VALUE"),
+    ("rg_damage", "VALUE"),
+    ("rg_hit", "VALUE"),
+    ("rg_position", "COLOR"),
+    ("rg_normal", "COLOR"),
+)
+
+
+def _reset() -> None:
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.render.film_transparent = False
+    scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "None"
+    scene.render.use_persistent_data = True
+    layer = scene.view_layers[0]
+    for name, kind in AOVS:
+        aov = layer.aovs.add()
+        aov.name, aov.type = name, kind
+
+
+def _image(path: str, non_color: bool, closest: bool = False):
+    img = bpy.data.images.load(path, check_existing=True)
+    if non_color:
+        img.colorspace_settings.name = "Non-Color"
+    return img
+
+
+def _material(spec: dict, folder: str):
+    mat = bpy.data.materials.new(spec["name"])
+    mat.use_nodes = True
+    nt = mat.node_tree
+    nodes, links = nt.nodes, nt.links
+    bsdf = nodes["Principled BSDF"]
+    base = spec["base_color"]
+    bsdf.inputs["Base Color"].default_value = (*base[:3], 1.0)
+    bsdf.inputs["Roughness"].default_value = spec["roughness"]
+    bsdf.inputs["Metallic"].default_value = spec["metallic"]
+    uv = nodes.new("ShaderNodeUVMap")
+    uv.uv_map = "UV"
+    maps = spec.get("maps", {})
+    if "base" in maps:  # sRGB colour times the factor
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image = _image(os.path.join(folder, maps["base"]), non_color=False)
+        links.new(uv.outputs["UV"], tex.inputs["Vector"])
+        mix = nodes.new("ShaderNodeMix")
+        mix.data_type, mix.blend_type = "RGBA", "MULTIPLY"
+        mix.inputs["Factor"].default_value = 1.0
+        links.new(tex.outputs["Color"], mix.inputs["A"])
+        mix.inputs["B"].default_value = (*base[:3], 1.0)
+        links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
+    if "mr" in maps:  # glTF: G roughness, B metal, times the factors
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image = _image(os.path.join(folder, maps["mr"]), non_color=True)
+        links.new(uv.outputs["UV"], tex.inputs["Vector"])
+        sep = nodes.new("ShaderNodeSeparateColor")
+        links.new(tex.outputs["Color"], sep.inputs["Color"])
+        for channel, socket, factor in (
+            ("Green", "Roughness", spec["roughness"]),
+            ("Blue", "Metallic", spec["metallic"]),
+        ):
+            m = nodes.new("ShaderNodeMath")
+            m.operation = "MULTIPLY"
+            m.inputs[1].default_value = factor
+            links.new(sep.outputs[channel], m.inputs[0])
+            links.new(m.outputs["Value"], bsdf.inputs[socket])
+    if "normal" in maps:  # tangent space, glTF (OpenGL) convention
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image = _image(os.path.join(folder, maps["normal"]), non_color=True)
+        links.new(uv.outputs["UV"], tex.inputs["Vector"])
+        nm = nodes.new("ShaderNodeNormalMap")
+        nm.space, nm.uv_map = "TANGENT", "UV"
+        links.new(tex.outputs["Color"], nm.inputs["Color"])
+        links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
+    keep = _label_aovs(nodes, links, uv, spec, folder)
+    if keep is not None:  # spall and rebar texels are holes: the relief behind shows
+        hole = nodes.new("ShaderNodeBsdfTransparent")
+        mix = nodes.new("ShaderNodeMixShader")
+        one_minus = nodes.new("ShaderNodeMath")
+        one_minus.operation = "SUBTRACT"
+        one_minus.inputs[0].default_value = 1.0
+        links.new(keep, one_minus.inputs[1])
+        links.new(one_minus.outputs["Value"], mix.inputs["Fac"])
+        links.new(bsdf.outputs["BSDF"], mix.inputs[1])
+        links.new(hole.outputs["BSDF"], mix.inputs[2])
+        links.new(mix.outputs["Shader"], nodes["Material Output"].inputs["Surface"])
+    return mat
+
+
+def _label_aovs(nodes, links, uv, spec: dict, folder: str):
+    """AOV outputs of the labels; for a cut mesh every value is weighted by ``keep`` (0
+    in a hole), because the surface behind the hole writes its own (AOVs add up along
+    a camera ray through transparent surfaces). Returns the ``keep`` socket."""
+    keep = None
+    if spec.get("cut") and spec.get("damage"):
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image = _image(os.path.join(folder, spec["damage"]), non_color=True)
+        tex.interpolation, tex.extension = "Closest", "EXTEND"
+        links.new(uv.outputs["UV"], tex.inputs["Vector"])
+        ids = nodes.new("ShaderNodeMath")
+        ids.operation = "MULTIPLY"
+        ids.inputs[1].default_value = 255.0
+        links.new(tex.outputs["Color"], ids.inputs[0])
+        solid = nodes.new("ShaderNodeMath")  # damage < 1.5: neither spall nor rebar
+        solid.operation = "LESS_THAN"
+        solid.inputs[1].default_value = 1.5
+        links.new(ids.outputs["Value"], solid.inputs[0])
+        keep = solid.outputs["Value"]
+
+    def aov(name: str):
+        node = nodes.new("ShaderNodeOutputAOV")
+        node.aov_name = name
+        if keep is None:
+            return node.inputs["Value"], node.inputs["Color"]
+        m = nodes.new("ShaderNodeMath")
+        m.operation = "MULTIPLY"
+        links.new(keep, m.inputs[1])
+        links.new(m.outputs["Value"], node.inputs["Value"])
+        v = nodes.new("ShaderNodeVectorMath")
+        v.operation = "SCALE"
+        links.new(keep, v.inputs["Scale"])
+        links.new(v.outputs["Vector"], node.inputs["Color"])
+        return m.inputs[0], v.inputs[0]
+
+    for name, attr in (
+        ("rg_class", "rg_class"),
+        ("rg_instance", "rg_instance"),
+        ("rg_state", "rg_state"),
+        ("rg_scene", "rg_scene"),
+    ):
+        a = nodes.new("ShaderNodeAttribute")
+        a.attribute_type, a.attribute_name = "OBJECT", attr
+        links.new(a.outputs["Fac"], aov(name)[0])
+    aov("rg_hit")[0].default_value = 1.0
+    geo = nodes.new("ShaderNodeNewGeometry")
+    links.new(geo.outputs["Position"], aov("rg_position")[1])
+    links.new(geo.outputs["True Normal"], aov("rg_normal")[1])
+    damage = aov("rg_damage")[0]
+    if spec.get("damage"):  # DAMAGE id per texel, nearest: the texel under the UV
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image = _image(os.path.join(folder, spec["damage"]), non_color=True)
+        tex.interpolation, tex.extension = "Closest", "EXTEND"
+        links.new(uv.outputs["UV"], tex.inputs["Vector"])
+        scale = nodes.new("ShaderNodeMath")
+        scale.operation = "MULTIPLY"
+        scale.inputs[1].default_value = 255.0
+        links.new(tex.outputs["Color"], scale.inputs[0])  # the red channel (grey image)
+        value = scale.outputs["Value"]
+        if spec.get("inside_spall"):  # a spall's relief: spall unless rebar
+            is_rebar = nodes.new("ShaderNodeMath")
+            is_rebar.operation = "COMPARE"
+            is_rebar.inputs[1].default_value, is_rebar.inputs[2].default_value = 3.0, 0.5
+            links.new(value, is_rebar.inputs[0])
+            plus = nodes.new("ShaderNodeMath")
+            plus.operation = "ADD"
+            plus.inputs[1].default_value = 2.0
+            links.new(is_rebar.outputs["Value"], plus.inputs[0])
+            value = plus.outputs["Value"]
+        links.new(value, damage)
+    return keep
+
+
+def _mesh(spec: dict, data: dict, material) -> None:
+    v = data[f"{spec['key']}_v"].astype(np.float32)
+    f = data[f"{spec['key']}_f"].astype(np.int32)
+    n = data[f"{spec['key']}_n"].astype(np.float32)
+    uv = data[f"{spec['key']}_uv"].astype(np.float32)
+    me = bpy.data.meshes.new(spec["name"])
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", v.ravel())
+    me.loops.add(f.size)
+    me.loops.foreach_set("vertex_index", f.ravel())
+    me.polygons.add(len(f))
+    me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
+    me.update()
+    layer = me.uv_layers.new(name="UV")
+    layer.data.foreach_set("uv", uv[f.ravel()].ravel())
+    me.polygons.foreach_set("use_smooth", np.ones(len(f), bool))
+    me.normals_split_custom_set_from_vertices(n)
+    me.materials.append(material)
+    obj = bpy.data.objects.new(spec["name"], me)
+    for key in ("rg_class", "rg_instance", "rg_state", "rg_scene"):
+        obj[key] = float(spec[key])
+    obj.visible_shadow = bool(spec.get("casts_shadow", True))
+    bpy.context.scene.collection.objects.link(obj)
+
+
+def _world(folder: str, info: dict) -> None:
+    world = bpy.data.worlds.new("sky")
+    bpy.context.scene.world = world
+    world.use_nodes = True
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    img = bpy.data.images.load(os.path.join(folder, info["sky"]))
+    img.colorspace_settings.name = "Linear Rec.709"
+    env = nodes.new("ShaderNodeTexEnvironment")
+    env.image = img
+    links.new(env.outputs["Color"], nodes["Background"].inputs["Color"])
+    nodes["Background"].inputs["Strength"].default_value = 1.0
+    sun = bpy.data.lights.new("sun", "SUN")
+    radiance = np.asarray(info["sun_radiance"], float)
+    sun.energy = float(radiance.max())
+    sun.color = tuple(radiance / max(radiance.max(), 1e-9))
+    sun.angle = np.radians(0.53)
+    obj = bpy.data.objects.new("sun", sun)
+    d = np.asarray(info["sun_direction"], float)
+    d /= np.linalg.norm(d)
+    # a sun light shines along its local -Z: rotate -Z onto -d
+    obj.rotation_mode = "QUATERNION"
+    obj.rotation_quaternion = _quat_from_z(d)
+    bpy.context.scene.collection.objects.link(obj)
+
+
+def _quat_from_z(d: np.ndarray):
+    """Quaternion (w, x, y, z) turning +Z onto ``d``."""
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, d)
+    s = np.linalg.norm(axis)
+    if s < 1e-9:
+        return (1.0, 0.0, 0.0, 0.0) if d[2] > 0 else (0.0, 1.0, 0.0, 0.0)
+    angle = np.arctan2(s, d @ z)
+    axis /= s
+    return (np.cos(angle / 2), *(axis * np.sin(angle / 2)))
+
+
+def load_scene(folder: str) -> None:
+    _reset()
+    with open(os.path.join(folder, "scene.json")) as f:
+        info = json.load(f)
+    data = np.load(os.path.join(folder, "meshes.npz"))
+    mats = {}
+    for spec in info["meshes"]:
+        key = spec["material_key"]
+        if key not in mats:
+            mats[key] = _material(spec["material"], folder)
+        _mesh(spec, data, mats[key])
+    _world(folder, info)
+
+
+def _camera(cam: dict):
+    scene = bpy.context.scene
+    w, h = cam["width"], cam["height"]
+    K = np.asarray(cam["K"], float)
+    R = np.asarray(cam["R"], float)
+    c = np.asarray(cam["center"], float)
+    data = (
+        bpy.data.cameras.new("camera")
+        if "camera" not in bpy.data.cameras
+        else bpy.data.cameras["camera"]
+    )
+    data.sensor_fit = "HORIZONTAL"
+    data.sensor_width = 36.0
+    data.lens = K[0, 0] * data.sensor_width / w
+    # OpenCV: the top-left pixel's centre is (0, 0); Blender's window is centred
+    data.shift_x = (w / 2 - K[0, 2] - 0.5) / w
+    data.shift_y = (K[1, 2] + 0.5 - h / 2) / w
+    data.clip_start, data.clip_end = cam["near"], cam["far"]
+    scene.render.pixel_aspect_x = 1.0
+    scene.render.pixel_aspect_y = K[0, 0] / K[1, 1]
+    obj = bpy.data.objects.get("camera") or bpy.data.objects.new("camera", data)
+    if obj.name not in scene.collection.objects:
+        scene.collection.objects.link(obj)
+    # Blender's camera looks along -Z with +Y up: OpenCV's axes with y and z flipped
+    c2w = np.eye(4)
+    c2w[:3, :3] = R.T @ np.diag([1.0, -1.0, -1.0])
+    c2w[:3, 3] = c
+    obj.matrix_world = mathutils.Matrix(c2w.tolist())
+    scene.camera = obj
+    scene.render.resolution_x, scene.render.resolution_y = w, h
+    scene.render.resolution_percentage = 100
+
+
+def _render(
+    passes: list[tuple[str, str]], samples: int, filter_width: float, denoise: bool, tile: int
+):
+    """Render once; returns {pass: (H, W, 4) float32, row 0 at the top}."""
+    scene = bpy.context.scene
+    scene.cycles.use_auto_tile = True
+    scene.cycles.tile_size = tile
+    scene.cycles.samples = samples
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.filter_width = filter_width
+    scene.cycles.use_denoising = denoise
+    scene.cycles.seed = 0
+    scene.use_nodes = True
+    tree = scene.node_tree
+    for node in list(tree.nodes):
+        tree.nodes.remove(node)
+    layers = tree.nodes.new("CompositorNodeRLayers")
+    out = tree.nodes.new("CompositorNodeOutputFile")
+    folder = tempfile.mkdtemp(prefix="rg_cycles_")
+    out.base_path = folder
+    out.format.file_format = "OPEN_EXR"
+    out.format.color_depth = "32"
+    out.format.exr_codec = "NONE"
+    out.format.color_management = "OVERRIDE"
+    out.format.view_settings.view_transform = "Standard"
+    out.file_slots.clear()
+    for name, socket in passes:
+        out.file_slots.new(name)
+        tree.links.new(layers.outputs[socket], out.inputs[name])
+    scene.frame_current = 1
+    bpy.ops.render.render(write_still=False)
+    result = {}
+    for name, _ in passes:
+        path = os.path.join(folder, f"{name}0001.exr")
+        img = bpy.data.images.load(path)
+        img.colorspace_settings.name = "Non-Color"
+        w, h = img.size
+        px = np.zeros(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+        result[name] = px.reshape(h, w, 4)[::-1].copy()
+        bpy.data.images.remove(img)
+        os.remove(path)
+    os.rmdir(folder)
+    return result
+
+
+def render(cmd: dict) -> dict:
+    _camera(cmd["camera"])
+    tile = int(cmd.get("tile_size", 2048))
+    beauty = _render([("rgb", "Image")], cmd["samples"], 1.5, cmd["denoise"], tile)
+    arrays = {"radiance": beauty["rgb"][..., :3]}
+    if cmd.get("labels", True):
+        names = [(n, n) for n, _ in AOVS]
+        labels = _render(names, 1, 0.01, False, tile)
+        for n, kind in AOVS:
+            arrays[n] = labels[n][..., :3] if kind == "COLOR" else labels[n][..., 0]
+    np.savez(cmd["out"], **arrays)
+    return {"ok": True, "out": cmd["out"]}
+
+
+def main() -> None:
+    # Blender writes progress to stdout: the replies get the original stdout, and
+    # everything else (Python and C) goes to stderr
+    replies = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    for line in sys.stdin:
+        line = line.strip()
+        if not line:
+            continue
+        try:
+            cmd = json.loads(line)
+            if cmd["cmd"] == "quit":
+                reply = {"ok": True}
+            elif cmd["cmd"] == "scene":
+                load_scene(cmd["dir"])
+                reply = {"ok": True}
+            elif cmd["cmd"] == "render":
+                reply = render(cmd)
+            else:
+                reply = {"ok": False, "error": f"unknown command {cmd['cmd']!r}"}
+        except Exception as err:  # the reply carries it to the parent process
+            reply = {
+                "ok": False,
+                "error": f"{type(err).__name__}: {err}",
+                "trace": traceback.format_exc(),
+            }
+        replies.write(json.dumps(reply) + "\n")
+        replies.flush()
+        if line and json.loads(line).get("cmd") == "quit":
+            break
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,142 @@
+"""The Cycles backend against the raster backend on a tiny damaged building."""
+
+import os
+
+import cv2
+import numpy as np
+import pytest
+
+from rastergen.cameras import Camera, look_at
+from rastergen.render.cycles import INSTALL_HINT, CyclesRenderer, blender_python
+
+pytestmark = pytest.mark.gl
+
+
+@pytest.fixture(scope="module")
+def cycles():
+    if blender_python() is None:
+        if os.environ.get("CI"):  # CI installs the extra: its absence is a failure there
+            pytest.fail(INSTALL_HINT)
+        pytest.skip(INSTALL_HINT)
+    with CyclesRenderer(samples=8) as r:
+        yield r
+
+
+@pytest.fixture(scope="module")
+def damaged_scene(tmp_path_factory):
+    from rastergen.damage.building import damage_building
+    from rastergen.geometry import build_building
+    from rastergen.materials.compose import textured_scene
+    from rastergen.seeding import Seeds
+    from rastergen.spec import BuildingSpec
+    from rastergen.spec.damage import DamageOptions
+    from rastergen.spec.structure import LocalOptions
+    from rastergen.structure.components import analyse_walls
+
+    spec = BuildingSpec.model_validate(
+        {
+            "stories": 2,
+            "story_heights": 3.0,
+            "bays_x": 1,
+            "bay_widths_x": 4.0,
+            "bays_y": 1,
+            "bay_widths_y": 3.5,
+            "finish": {"frame_paint": "#b0b4b8"},
+        }
+    )
+    cache = str(tmp_path_factory.mktemp("cache"))
+    types = analyse_walls(spec, LocalOptions(mesh_m=0.3, step_mm=2.0, grid=32, cache_dir=cache))
+    building = build_building(spec, texel_mm=20.0)
+    seeds = Seeds(11).child("building", 0)
+    drifts = {"x": [0.02, 0.012], "y": [0.015, 0.01]}
+    damage = damage_building(
+        building, drifts, types, DamageOptions(rebar_probability=[0, 1, 1, 1]), seeds
+    )
+    return building, textured_scene(building, seeds, damage)
+
+
+def _camera(building, offset, size=(64, 48), hfov=50.0):
+    lo, hi = building.bounds()
+    c = (lo + hi) / 2
+    R, t = look_at(c + np.asarray(offset), c)
+    return Camera.from_fov(*size, hfov, R, t, near=0.5, far=300.0)
+
+
+@pytest.mark.parametrize("offset", [(-9.0, -12.0, 6.0), (11.0, 8.0, 3.0)])
+def test_cycles_agrees_with_the_raster_backend(cycles, renderer, damaged_scene, offset):
+    building, scene = damaged_scene
+    cam = _camera(building, offset)
+    ras = renderer.render(scene, cam)
+    cyc = cycles.render(scene, cam)
+    assert cyc.backend == "cycles" and set(cyc.arrays) == set(ras.arrays)
+    for name in ("component_class", "component", "instance", "damage_state", "scene"):
+        assert (cyc[name] == ras[name]).mean() >= 0.99, name
+    both = (cyc["depth"] > 0) & (ras["depth"] > 0)
+    assert both.mean() > 0.5
+    rel = np.abs(cyc["depth"][both] / ras["depth"][both] - 1)
+    assert np.mean(rel < 0.01) >= 0.99
+    # spall and rebar labels come from the same damage textures (cracks: raster only)
+    spall = ras["damage"] >= 2
+    if spall.any():
+        assert (cyc["damage"][spall] == ras["damage"][spall]).mean() > 0.9
+    # mean colour of each class over its interior pixels (Cycles filters over 1.5 px)
+    for cl in np.unique(ras["component_class"]):
+        mask = (ras["component_class"] == cl).astype(np.uint8)
+        inner = cv2.erode(mask, np.ones((3, 3), np.uint8)).astype(bool)
+        inner &= cyc["component_class"] == cl
+        if inner.sum() >= 40:
+            gap = cyc["rgb"][inner].mean(0) - ras["rgb"][inner].mean(0)
+            assert np.abs(gap).max() <= 12, (int(cl), gap)
+
+
+def test_cycles_reports_its_passes_and_refuses_what_it_cannot(cycles, damaged_scene):
+    from rastergen.render import PASSES
+    from rastergen.render.frame import RenderError
+
+    building, scene = damaged_scene
+    assert cycles.supported_passes == frozenset(PASSES)
+    frame = cycles.render(scene, _camera(building, (-9.0, -12.0, 6.0)), ["rgb"])
+    assert set(frame.arrays) == {"rgb"} and frame.arrays["rgb"].shape == (48, 64, 3)
+    cam = _camera(building, (-9.0, -12.0, 6.0))
+    distorted = Camera(cam.K, 64, 48, cam.R, cam.t, distortion=(-0.2, 0, 0, 0, 0))
+    with pytest.raises(RenderError, match="pinhole"):
+        cycles.render(scene, distorted)
+
+
+def test_a_missing_blender_names_the_extra(monkeypatch, tmp_path):
+    from rastergen.errors import EnvironmentProblem
+
+    monkeypatch.setenv("RASTERGEN_BLENDER_PYTHON", str(tmp_path / "no-python"))
+    assert blender_python() is None
+    with pytest.raises(EnvironmentProblem, match=r"rastergen\[cycles\]"):
+        CyclesRenderer()
+
+
+def test_generate_with_the_cycles_backend_records_it(cycles, tmp_path):
+    import json
+
+    import yaml
+
+    from rastergen.cli import main
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(
+        yaml.safe_dump(
+            {
+                "seed": 2,
+                "building": {"stories": 1, "bays_x": 1, "bays_y": 1},
+                "geometry": {"texel_mm": 50.0},
+                "render": {"width": 48, "height": 32, "cycles": {"samples": 2}},
+                "scene": {"city": {"enabled": False}},
+                "dataset": {
+                    "damaged": False,
+                    "surveys": [{"plan": {"kind": "uav_survey", "rings": 1, "views_per_ring": 2}}],
+                },
+            }
+        )
+    )
+    out = tmp_path / "ds"
+    assert main(["generate", str(cfg), "--out", str(out), "--backend", "cycles"]) == 0
+    lines = [json.loads(x) for x in (out / "manifest.jsonl").read_text().splitlines()]
+    assert len(lines) == 2 and {e["backend"] for e in lines} == {"cycles"}
+    assert all((out / f).is_file() for e in lines for f in e["files"].values())
