@@ -8,7 +8,7 @@ first; the first frames, which upload or translate the scene, are reported apart
 The paper rendered with Cycles on two GPUs: about 108 s per annotated 1920x1080
 frame (Table 10). Not a test; needs the Cycles environment (RASTERGEN_CYCLES=1).
 
-    python tools/bench_cycles.py [--frames 3] [--sizes 640x360,1280x720]
+    python tools/bench_cycles.py [--frames 3] [--sizes 640x360,1920x1080] [--samples 16,64]
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ def _time(renderer, scene, cameras) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=3)
-    parser.add_argument("--sizes", default="640x360,1280x720")
+    parser.add_argument("--sizes", default="640x360,1920x1080")
+    parser.add_argument("--samples", default="16,64", help="Cycles samples per pixel")
     args = parser.parse_args()
     path = ROOT / "configs" / "quickstart.yaml"
     print(f"{'size':<12}{'backend':<22}{'s per frame':>12}{'first frame s':>15}{'vs raster':>11}")
@@ -57,7 +58,7 @@ def main() -> None:
         with RasterRenderer() as r:
             first, raster = _time(r, scene, cams)
         print(f"{size:<12}{'raster (all passes)':<22}{raster:>12.3f}{first:>15.1f}{1:>10.0f}x")
-        for samples in (16, 64):
+        for samples in (int(x) for x in args.samples.split(",")):
             with CyclesRenderer(samples=samples) as c:
                 first, cyc = _time(c, scene, cams)
             name = f"cycles {samples} spp"

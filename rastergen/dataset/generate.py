@@ -254,6 +254,11 @@ def open_dataset(out: Path, digest: str, resume: bool, force: bool) -> dict[str,
                 "or --force to start over"
             ]
         )
+    for name in _LAYOUT:  # files a killed run left half-written under temporary names
+        for tmp in (out / name).rglob(".*.tmp*"):
+            tmp.unlink(missing_ok=True)
+    for tmp in out.glob(".*.tmp*"):
+        tmp.unlink(missing_ok=True)
     return read_manifest(out)
 
 

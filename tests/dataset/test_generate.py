@@ -142,6 +142,8 @@ def test_a_killed_run_resumes_to_the_same_files(tmp_path):
     before = _files(out)
     assert main(["generate", str(cfg), "--out", str(out)]) == 2
     assert _files(out) == before
+    # a file the kill tore mid-write, under its temporary name
+    (out / "images" / ".b00_uav_survey_0009.png.tmp999.png").write_bytes(b"torn")
     assert main(["generate", str(cfg), "--out", str(out), "--resume"]) == 0
     got, want = _files(out), _files(ref)
     assert got.keys() == want.keys()
