@@ -126,20 +126,23 @@ def _label_aovs(nodes, links, uv, spec: dict, folder: str):
     """AOV outputs of the labels; for a cut mesh every value is weighted by ``keep`` (0
     in a hole), because the surface behind the hole writes its own (AOVs add up along
     a camera ray through transparent surfaces). Returns the ``keep`` socket."""
-    keep = None
-    if spec.get("cut") and spec.get("damage"):
+    ids = None  # the DAMAGE id of the texel under the UV (closest: nearest texel)
+    if spec.get("damage"):
         tex = nodes.new("ShaderNodeTexImage")
         tex.image = _image(os.path.join(folder, spec["damage"]), non_color=True)
         tex.interpolation, tex.extension = "Closest", "EXTEND"
         links.new(uv.outputs["UV"], tex.inputs["Vector"])
-        ids = nodes.new("ShaderNodeMath")
-        ids.operation = "MULTIPLY"
-        ids.inputs[1].default_value = 255.0
-        links.new(tex.outputs["Color"], ids.inputs[0])
+        scale = nodes.new("ShaderNodeMath")
+        scale.operation = "MULTIPLY"
+        scale.inputs[1].default_value = 255.0
+        links.new(tex.outputs["Color"], scale.inputs[0])  # the red channel (grey image)
+        ids = scale.outputs["Value"]
+    keep = None
+    if spec.get("cut") and ids is not None:
         solid = nodes.new("ShaderNodeMath")  # damage < 1.5: neither spall nor rebar
         solid.operation = "LESS_THAN"
         solid.inputs[1].default_value = 1.5
-        links.new(ids.outputs["Value"], solid.inputs[0])
+        links.new(ids, solid.inputs[0])
         keep = solid.outputs["Value"]
 
     def aov(name: str):
@@ -171,16 +174,8 @@ def _label_aovs(nodes, links, uv, spec: dict, folder: str):
     links.new(geo.outputs["Position"], aov("rg_position")[1])
     links.new(geo.outputs["True Normal"], aov("rg_normal")[1])
     damage = aov("rg_damage")[0]
-    if spec.get("damage"):  # DAMAGE id per texel, nearest: the texel under the UV
-        tex = nodes.new("ShaderNodeTexImage")
-        tex.image = _image(os.path.join(folder, spec["damage"]), non_color=True)
-        tex.interpolation, tex.extension = "Closest", "EXTEND"
-        links.new(uv.outputs["UV"], tex.inputs["Vector"])
-        scale = nodes.new("ShaderNodeMath")
-        scale.operation = "MULTIPLY"
-        scale.inputs[1].default_value = 255.0
-        links.new(tex.outputs["Color"], scale.inputs[0])  # the red channel (grey image)
-        value = scale.outputs["Value"]
+    if ids is not None:
+        value = ids
         if spec.get("inside_spall"):  # a spall's relief: spall unless rebar
             is_rebar = nodes.new("ShaderNodeMath")
             is_rebar.operation = "COMPARE"
