@@ -75,7 +75,8 @@ def test_cycles_agrees_with_the_raster_backend(cycles, renderer, damaged_scene, 
     assert both.mean() > 0.5
     rel = np.abs(cyc["depth"][both] / ras["depth"][both] - 1)
     assert np.mean(rel < 0.01) >= 0.99
-    # spall and rebar labels come from the same damage textures (cracks: raster only)
+    # damage labels from the same damage textures and crack fields
+    assert (cyc["damage"] == ras["damage"]).mean() >= 0.99
     spall = ras["damage"] >= 2
     if spall.any():
         assert (cyc["damage"][spall] == ras["damage"][spall]).mean() > 0.9
@@ -140,3 +141,29 @@ def test_generate_with_the_cycles_backend_records_it(cycles, tmp_path):
     lines = [json.loads(x) for x in (out / "manifest.jsonl").read_text().splitlines()]
     assert len(lines) == 2 and {e["backend"] for e in lines} == {"cycles"}
     assert all((out / f).is_file() for e in lines for f in e["files"].values())
+
+
+def test_cycles_draws_and_labels_the_cracks_of_the_distance_field(cycles, renderer, damaged_scene):
+    building, scene = damaged_scene
+    wall = next(m for m in scene.meshes if m.crack_map is not None and m.component_class == 4)
+    comp = next(c for c in building.components if c.name == wall.name)
+    p = comp.panel
+    o, u, v = (np.asarray(x, float) for x in (p.origin, p.u, p.v))
+    centre = o + u * p.width / 2 + v * p.height / 2
+    R, t = look_at(centre + np.cross(u, v) * 2.5, centre)
+    cam = Camera.from_fov(160, 120, 60.0, R, t, near=0.3, far=100.0)
+    ras, cyc = renderer.render(scene, cam), cycles.render(scene, cam)
+    crack_r, crack_c = ras["damage"] == 1, cyc["damage"] == 1
+    assert crack_r.sum() > 30
+    assert (crack_r & crack_c).sum() / (crack_r | crack_c).sum() >= 0.95  # same crack pixels
+    assert (ras["damage"] == cyc["damage"]).mean() >= 0.995
+    # darker in the Cycles image too: the same pixels without the crack fields
+    from dataclasses import replace
+
+    from rastergen.scene import Scene
+
+    plain = Scene(tuple(replace(m, crack_map=None) for m in scene.meshes), scene.sun, scene.sky)
+    without = cycles.render(plain, cam, ["rgb"])["rgb"].astype(float).mean(-1)
+    lum = cyc["rgb"].astype(float).mean(-1)
+    assert lum[crack_c].mean() < without[crack_c].mean() - 8
+    assert np.abs(lum[~crack_c] - without[~crack_c]).mean() < 1.0  # and only there

@@ -15,15 +15,17 @@ import ``bpy``.
 What matches the raster backend: the same meshes, UVs, labels and damage textures;
 PBR texture sets as Principled BSDF inputs (base colour x factor, glTF roughness /
 metal channels, tangent-space normal maps); spall holes cut by the same nearest-texel
-test (a transparent mix) with the relief and the rebar cylinders behind; the sun (its
+test (a transparent mix) with the relief and the rebar cylinders behind; the crack
+distance fields evaluated by the same test as ``shaders/common/crack.glsl`` in shader
+nodes (the four corner texels, bilinear offsets, the corner and feet guards), darkening
+and roughening the image and labelling crack; the sun (its
 direction, irradiance, a 0.53 degree disc) and the same analytic sky as an
 environment image; the same intrinsics and pose (sensor fit and lens shift give K
 exactly); linear radiance tone-mapped by the raster backend's exposure, ACES curve
 and sRGB encoding. Labels come from AOVs of a second render with one sample per
 pixel through a 0.01-pixel box filter, so a label pixel is the surface point at the
 pixel centre; depth is z along the optical axis computed from the position AOV.
-Not translated: the crack distance fields (crack pixels are labelled by the raster
-backend only; Cycles shows the damage textures); lens distortion (refused).
+Not translated: lens distortion (refused); the crack's normal tilt.
 """
 
 from __future__ import annotations
@@ -103,13 +105,16 @@ def export_scene(scene: Scene, folder: Path) -> None:
     """Write ``scene`` for the worker: meshes.npz, textures as PNG, scene.json."""
     arrays, specs, written = {}, [], {}
 
-    def image(arr: np.ndarray, stem: str) -> str:
-        if id(arr) not in written:
+    def image(arr: np.ndarray, stem: str, key: object = None) -> str:
+        """The PNG of ``arr`` (written once per ``key``: the source object, kept alive
+        by the scene, so ids cannot be reused)."""
+        key = id(arr if key is None else key)
+        if key not in written:
             name = f"{stem}_{len(written)}.png"
             img = arr if arr.ndim == 2 else arr[..., :3][..., ::-1]
             cv2.imwrite(str(folder / name), np.ascontiguousarray(img))
-            written[id(arr)] = name
-        return written[id(arr)]
+            written[key] = name
+        return written[key]
 
     for k, m in enumerate(scene.meshes):
         key = f"m{k}"
@@ -126,11 +131,23 @@ def export_scene(scene: Scene, folder: Path) -> None:
                 maps[name] = image(arr, name)
         damage = image(m.damage_map, "damage") if m.damage_map is not None else None
         cut = bool(m.cut and damage)
+        crack = None
+        if m.crack_map is not None:  # RG offsets in the PNG's red and green channels
+            rg = m.crack_map.offsets
+            rgb = np.concatenate([rg, np.full((*rg.shape[:2], 1), 128, np.uint8)], -1)
+            crack = {
+                "map": image(rgb, "crack", key=m.crack_map),
+                "size": [int(rg.shape[1]), int(rg.shape[0])],
+                "half_width": float(m.crack_map.half_width),
+                "range": float(m.crack_map.range),
+            }
         specs.append(
             {
                 "key": key,
                 "name": m.name,
-                "material_key": f"{id(mat)}-{damage}-{cut}-{m.inside_spall}",
+                "material_key": "-".join(
+                    str(x) for x in (id(mat), damage, cut, m.inside_spall, crack and crack["map"])
+                ),
                 "material": {
                     "name": mat.name,
                     "base_color": list(mat.base_color),
@@ -140,6 +157,7 @@ def export_scene(scene: Scene, folder: Path) -> None:
                     "damage": damage,
                     "cut": cut,
                     "inside_spall": bool(m.inside_spall),
+                    "crack": crack,
                 },
                 "rg_class": m.component_class,
                 "rg_instance": m.instance_id,

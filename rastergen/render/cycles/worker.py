@@ -107,7 +107,28 @@ def _material(spec: dict, folder: str):
         nm.space, nm.uv_map = "TANGENT", "UV"
         links.new(tex.outputs["Color"], nm.inputs["Color"])
         links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
-    keep = _label_aovs(nodes, links, uv, spec, folder)
+    crack = _crack(nodes, links, uv, spec["crack"], folder) if spec.get("crack") else None
+    if crack is not None:  # the crack's dark, rough opening (CRACK_ALBEDO of pbr.glsl)
+        dark = nodes.new("ShaderNodeMix")
+        dark.data_type, dark.blend_type = "RGBA", "MULTIPLY"
+        links.new(crack, dark.inputs["Factor"])
+        source = bsdf.inputs["Base Color"].links
+        if source:
+            links.new(source[0].from_socket, dark.inputs["A"])
+        else:
+            dark.inputs["A"].default_value = bsdf.inputs["Base Color"].default_value
+        dark.inputs["B"].default_value = (0.12, 0.12, 0.12, 1.0)
+        links.new(dark.outputs["Result"], bsdf.inputs["Base Color"])
+        rough = nodes.new("ShaderNodeMath")
+        rough.operation = "MAXIMUM"
+        source = bsdf.inputs["Roughness"].links
+        if source:
+            links.new(source[0].from_socket, rough.inputs[0])
+        else:
+            rough.inputs[0].default_value = bsdf.inputs["Roughness"].default_value
+        links.new(crack, rough.inputs[1])
+        links.new(rough.outputs["Value"], bsdf.inputs["Roughness"])
+    keep = _label_aovs(nodes, links, uv, spec, folder, crack)
     if keep is not None:  # spall and rebar texels are holes: the relief behind shows
         hole = nodes.new("ShaderNodeBsdfTransparent")
         mix = nodes.new("ShaderNodeMixShader")
@@ -122,7 +143,101 @@ def _material(spec: dict, folder: str):
     return mat
 
 
-def _label_aovs(nodes, links, uv, spec: dict, folder: str):
+def _math(nodes, links, op: str, a, b=None, vector: bool = False):
+    """A Math (or Vector Math) node ``a op b``; a and b: sockets or constants."""
+    node = nodes.new("ShaderNodeVectorMath" if vector else "ShaderNodeMath")
+    node.operation = op
+    for k, x in enumerate((a, b)):
+        if x is None:
+            continue
+        if isinstance(x, bpy.types.NodeSocket):
+            links.new(x, node.inputs[k])
+        else:
+            node.inputs[k].default_value = x
+    scalar = not vector or op in ("LENGTH", "DISTANCE", "DOT_PRODUCT")
+    return node.outputs["Value"] if scalar else node.outputs["Vector"]
+
+
+def _crack(nodes, links, uv, crack: dict, folder: str):
+    """The crack test of ``shaders/common/crack.glsl`` (numpy twin:
+    ``rastergen.materials.cracks.crack_at``) as nodes: 1 in a crack, else 0."""
+    w, h = crack["size"]
+    hw, reach = crack["half_width"], crack["range"]
+    img = _image(os.path.join(folder, crack["map"]), non_color=True)
+
+    def offset(at):  # decoded offset (texels) of the texel nearest ``at`` (a UV socket)
+        tex = nodes.new("ShaderNodeTexImage")
+        tex.image, tex.interpolation, tex.extension = img, "Closest", "EXTEND"
+        links.new(at, tex.inputs["Vector"])
+        sep = nodes.new("ShaderNodeSeparateColor")
+        links.new(tex.outputs["Color"], sep.inputs["Color"])
+        xyz = nodes.new("ShaderNodeCombineXYZ")
+        for channel, axis in (("Red", "X"), ("Green", "Y")):
+            byte = _math(
+                nodes, links, "ROUND", _math(nodes, links, "MULTIPLY", sep.outputs[channel], 255.0)
+            )
+            value = _math(
+                nodes, links, "MULTIPLY", _math(nodes, links, "SUBTRACT", byte, 128.0), reach / 127
+            )
+            links.new(value, xyz.inputs[axis])
+        return xyz.outputs["Vector"]
+
+    size = (float(w), float(h), 1.0)
+    st = _math(
+        nodes,
+        links,
+        "SUBTRACT",
+        _math(nodes, links, "MULTIPLY", uv.outputs["UV"], size, True),
+        (0.5, 0.5, 0.0),
+        True,
+    )
+    i0 = _math(nodes, links, "FLOOR", st, None, True)
+    f = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(_math(nodes, links, "SUBTRACT", st, i0, True), f.inputs["Vector"])
+    corners, feet = {}, []
+    for dx in (0, 1):
+        for dy in (0, 1):
+            centre = _math(nodes, links, "ADD", i0, (dx + 0.5, dy + 0.5, 0.0), True)
+            o = offset(_math(nodes, links, "DIVIDE", centre, size, True))
+            corners[dx, dy] = o
+            feet.append(_math(nodes, links, "ADD", o, (float(dx), float(dy), 0.0), True))
+
+    def lerp(a, b, t):
+        m = nodes.new("ShaderNodeMix")
+        m.data_type = "VECTOR"
+        links.new(t, m.inputs["Factor"])
+        links.new(a, m.inputs[4])
+        links.new(b, m.inputs[5])
+        return m.outputs[1]
+
+    fx, fy = f.outputs["X"], f.outputs["Y"]
+    o = lerp(lerp(corners[0, 0], corners[1, 0], fx), lerp(corners[0, 1], corners[1, 1], fx), fy)
+    d = _math(nodes, links, "LENGTH", o, None, True)
+    lengths = [_math(nodes, links, "LENGTH", c, None, True) for c in corners.values()]
+    nearest = lengths[0]
+    for x in lengths[1:]:
+        nearest = _math(nodes, links, "MINIMUM", nearest, x)
+    hi, lo = feet[0], feet[0]
+    for x in feet[1:]:
+        hi = _math(nodes, links, "MAXIMUM", hi, x, True)
+        lo = _math(nodes, links, "MINIMUM", lo, x, True)
+    spread = _math(
+        nodes, links, "LENGTH", _math(nodes, links, "SUBTRACT", hi, lo, True), None, True
+    )
+    near_texel = _math(nodes, links, "LENGTH", offset(uv.outputs["UV"]), None, True)
+    tests = [
+        _math(nodes, links, "LESS_THAN", d, hw),
+        _math(nodes, links, "LESS_THAN", nearest, hw + 0.75),
+        _math(nodes, links, "LESS_THAN", spread, 1.6),
+        _math(nodes, links, "LESS_THAN", near_texel, hw + 0.75 + 1e-6),
+    ]
+    inside = tests[0]
+    for x in tests[1:]:
+        inside = _math(nodes, links, "MULTIPLY", inside, x)
+    return inside
+
+
+def _label_aovs(nodes, links, uv, spec: dict, folder: str, crack=None):
     """AOV outputs of the labels; for a cut mesh every value is weighted by ``keep`` (0
     in a hole), because the surface behind the hole writes its own (AOVs add up along
     a camera ray through transparent surfaces). Returns the ``keep`` socket."""
@@ -174,6 +289,10 @@ def _label_aovs(nodes, links, uv, spec: dict, folder: str):
     links.new(geo.outputs["Position"], aov("rg_position")[1])
     links.new(geo.outputs["True Normal"], aov("rg_normal")[1])
     damage = aov("rg_damage")[0]
+    if crack is not None:  # crack where the damage texture says nothing
+        none = _math(nodes, links, "LESS_THAN", ids, 0.5) if ids is not None else None
+        add = _math(nodes, links, "MULTIPLY", crack, none if none is not None else 1.0)
+        ids = _math(nodes, links, "ADD", ids, add) if ids is not None else add
     if ids is not None:
         value = ids
         if spec.get("inside_spall"):  # a spall's relief: spall unless rebar
