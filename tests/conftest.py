@@ -68,3 +68,25 @@ def renderer():
     r = RasterRenderer()
     yield r
     r.close()
+
+
+def _ray_uvs(mesh, camera):
+    """(pixel indices hit, (N, 2) UVs there) of ``mesh`` (vertices, faces, uvs) seen by
+    ``camera``: trimesh ray casting through the pixel centres, UVs interpolated by the
+    barycentric coordinates of the hit; the reference for texel lookups in the shaders."""
+    import numpy as np
+    import trimesh
+
+    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    origin, dirs = camera.rays()
+    d = dirs.reshape(-1, 3)
+    tri, ray, loc = tm.ray.intersects_id(
+        np.repeat(origin[None], len(d), 0), d, multiple_hits=False, return_locations=True
+    )
+    bary = trimesh.triangles.points_to_barycentric(tm.triangles[tri], loc)
+    return ray, np.einsum("ij,ijk->ik", bary, mesh.uvs[mesh.faces[tri]].astype(np.float64))
+
+
+@pytest.fixture(scope="session")
+def ray_uvs():
+    return _ray_uvs

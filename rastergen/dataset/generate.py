@@ -39,7 +39,6 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +48,7 @@ import numpy as np
 import yaml
 
 from rastergen import __version__
+from rastergen.dataset.writer import atomic_write, write_png
 from rastergen.errors import ConfigError
 from rastergen.labels import DAMAGE, LABEL_SETS
 from rastergen.render.frame import Frame
@@ -94,26 +94,8 @@ def config_hash(resolved: dict) -> str:
 # -- files --------------------------------------------------------------------------
 
 
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    """``write`` into a temporary sibling, then rename it to ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def _png(path: Path, image: np.ndarray, filt: int = cv2.IMWRITE_PNG_FILTER_NONE) -> None:
-    params = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, filt]
-
-    def write(tmp: Path) -> None:
-        if not cv2.imwrite(str(tmp), image, params):
-            raise OSError(f"could not write {path}")
-
-    _atomic(path, write)
-
-
 def _text(path: Path, text: str) -> None:
-    _atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def _npy(path: Path, array: np.ndarray) -> None:
@@ -121,7 +103,7 @@ def _npy(path: Path, array: np.ndarray) -> None:
         with open(tmp, "wb") as f:
             np.save(f, array)
 
-    _atomic(path, write)
+    atomic_write(path, write)
 
 
 def write_frame_files(frame: Frame, out: Path, fid: str, options) -> dict[str, str]:
@@ -136,25 +118,25 @@ def write_frame_files(frame: Frame, out: Path, fid: str, options) -> dict[str, s
 
     if "rgb" in a:
         p = out / "images" / f"{fid}.png"
-        _png(p, a["rgb"][..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
+        write_png(p, a["rgb"][..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
         files["rgb"] = rel(p)
     for name in INDEX_SETS:
         if name in a:
             p = out / "labels" / name / f"{fid}.png"
-            _png(p, a[name])
+            write_png(p, a[name])
             files[name] = rel(p)
     if "instance" in a:
         p = out / "labels" / "instance" / f"{fid}.png"
-        _png(p, a["instance"].astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP)
+        write_png(p, a["instance"].astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP)
         files["instance"] = rel(p)
     if "damage" in a:
         for name, value in MASKS.items():
             p = out / "labels" / name / f"{fid}.png"
-            _png(p, (a["damage"] == value).astype(np.uint8))
+            write_png(p, (a["damage"] == value).astype(np.uint8))
             files[name] = rel(p)
     if "depth" in a:
         p = out / "depth" / f"{fid}.png"
-        _png(p, depth_to_mm(a["depth"]), cv2.IMWRITE_PNG_FILTER_UP)
+        write_png(p, depth_to_mm(a["depth"]), cv2.IMWRITE_PNG_FILTER_UP)
         files["depth_mm"] = rel(p)
         if options.depth_float:
             p = out / "depth" / f"{fid}.npy"
@@ -166,7 +148,7 @@ def write_frame_files(frame: Frame, out: Path, fid: str, options) -> dict[str, s
         files["normals"] = rel(p)
     if options.previews:
         p = out / "previews" / f"{fid}.jpg"
-        _atomic(
+        atomic_write(
             p, lambda tmp: cv2.imwrite(str(tmp), preview(frame), [cv2.IMWRITE_JPEG_QUALITY, 85])
         )
         files["preview"] = rel(p)
@@ -208,7 +190,7 @@ def contact_sheet(out: Path, frames: list[str], bid: str, columns: int = 8) -> P
         r, c = divmod(k, columns)
         sheet[r * th : (r + 1) * th, c * tw : (c + 1) * tw] = t[:th, :tw]
     p = out / "previews" / f"contact_{bid}.jpg"
-    _atomic(p, lambda tmp: cv2.imwrite(str(tmp), sheet, [cv2.IMWRITE_JPEG_QUALITY, 85]))
+    atomic_write(p, lambda tmp: cv2.imwrite(str(tmp), sheet, [cv2.IMWRITE_JPEG_QUALITY, 85]))
     return p
 
 

@@ -11,7 +11,7 @@ building changes no other shard.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from rastergen.dataset.generate import FrameJob, Timing, building_id
@@ -34,6 +34,7 @@ class Shard:
     plan_seeds: list[str]
     record: dict  # buildings/<b>.json
     split: str
+    scenes: dict = field(default_factory=dict)  # per survey: the meshes under its light
 
 
 def split_of(config, k: int) -> str:
@@ -187,9 +188,6 @@ def _scene(shard: Shard, survey: int, light, exposure: float):
     renderer keeps its upload."""
     from rastergen.scene import Scene
 
-    cache = getattr(shard, "_scenes", None)
-    if cache is None:
-        cache = shard._scenes = {}
-    if survey not in cache:
-        cache[survey] = Scene(shard.meshes, light.sun, light.sky, exposure)
-    return cache[survey]
+    if survey not in shard.scenes:
+        shard.scenes[survey] = Scene(shard.meshes, light.sun, light.sky, exposure)
+    return shard.scenes[survey]

@@ -23,6 +23,8 @@ the same size (``shared/reference/raster-notes.md``).
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -42,10 +44,24 @@ INDEX_LABELS = {
 DEPTH_SATURATED_MM = 65535
 
 
-def _png(path: Path, image: np.ndarray, filt: int) -> None:
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """``write`` into a temporary sibling (a dot name), then rename it to ``path``: a
+    reader never sees a half-written file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def write_png(path: Path, image: np.ndarray, filt: int = cv2.IMWRITE_PNG_FILTER_NONE) -> None:
+    """zlib level 1 with a fixed filter (see the module docstring), atomically."""
     params = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, filt]
-    if not cv2.imwrite(str(path), image, params):
-        raise RastergenError(f"could not write {path}")
+
+    def write(tmp: Path) -> None:
+        if not cv2.imwrite(str(tmp), image, params):
+            raise RastergenError(f"could not write {path}")
+
+    atomic_write(path, write)
 
 
 def depth_to_mm(depth: np.ndarray) -> np.ndarray:
@@ -92,19 +108,21 @@ def write_frame(frame: Frame, folder: Path, stem: str = "frame", previews: bool 
 
     for name, arr in frame.arrays.items():
         if name == "rgb":
-            _png(emit(f"{stem}_rgb.png"), arr[..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
+            write_png(emit(f"{stem}_rgb.png"), arr[..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
         elif name in INDEX_LABELS:
-            _png(emit(f"{stem}_{name}.png"), arr, cv2.IMWRITE_PNG_FILTER_NONE)
+            write_png(emit(f"{stem}_{name}.png"), arr, cv2.IMWRITE_PNG_FILTER_NONE)
         elif name == "instance":
-            _png(emit(f"{stem}_instance.png"), arr.astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP)
+            write_png(
+                emit(f"{stem}_instance.png"), arr.astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP
+            )
         elif name == "depth":
-            _png(emit(f"{stem}_depth_mm.png"), depth_to_mm(arr), cv2.IMWRITE_PNG_FILTER_UP)
+            write_png(emit(f"{stem}_depth_mm.png"), depth_to_mm(arr), cv2.IMWRITE_PNG_FILTER_UP)
             np.save(emit(f"{stem}_depth.npy"), arr.astype(np.float32))
         elif name == "normals":
             np.save(emit(f"{stem}_normals.npy"), arr.astype(np.float32))
         if previews and name != "rgb":
             (folder / "preview").mkdir(exist_ok=True)
-            _png(
+            write_png(
                 emit(f"preview/{stem}_{name}.png"), colourise(name, arr), cv2.IMWRITE_PNG_FILTER_SUB
             )
     camera = {**frame.camera.to_json(), "backend": frame.backend}

@@ -43,7 +43,7 @@ import numpy as np
 
 from rastergen.damage.building import ComponentDamage, atlas_layer
 from rastergen.geometry import Building, Component
-from rastergen.labels import DAMAGE, ComponentClass, SceneClass
+from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
 from rastergen.materials.cracks import crack_map
 from rastergen.materials.relief import rebar_geometry, spall_relief
@@ -62,6 +62,9 @@ COARSEN = {
     C.RAILING: 2,
 }
 CRACK, SPALL, REBAR = (DAMAGE.by_name(n).id for n in ("crack", "spall", "rebar"))
+# one label map for every rebar cylinder, so that they share a texture and a draw
+_REBAR_MAP = np.full((1, 1), REBAR, np.uint8)
+_REBAR_MAP.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -303,7 +306,7 @@ def textured_scene(
     every damaged component carries its state (DS + 1) as its damage-state label
     (components without a damage model: 0)."""
     from rastergen.scene.building import building_scene, component_mesh
-    from rastergen.scene.model import Material, SceneMesh
+    from rastergen.scene.model import Material
 
     look = building_look(building, seeds)
     by_name = {d.name: d for d in damage or []}
@@ -332,39 +335,34 @@ def textured_scene(
         bars = rebar_geometry(building, comp, d) if comp.cls in (C.COLUMN, C.BEAM) else None
         if bars is not None:  # exposed steel as cylinders, labelled rebar all over
             v, n, f = bars
+            uv = np.zeros((len(v), 2), np.float32)
             meshes.append(
-                SceneMesh(
+                replace(
+                    face,
                     name=f"{comp.name}/rebar",
                     vertices=v,
                     normals=n,
-                    uvs=np.zeros((len(v), 2), np.float32),
+                    uvs=uv,
                     faces=f,
                     material=steel,
-                    component_class=int(comp.cls),
-                    scene_class=int(SceneClass.BUILDING),
-                    instance_id=comp.instance_id,
-                    damage_state=state,
-                    damage_map=np.full((1, 1), REBAR, np.uint8),
+                    damage_map=_REBAR_MAP,
+                    crack_map=None,
                 )
             )
         # the spalls are holes in the face, filled from behind by their relief
         meshes.append(replace(face, cut=True))
         v, n, uv, f = relief
+        # all of the relief is inside a spall: seen through the hole at an angle it shows
+        # points whose texel lies outside the spall, still spall
         meshes.append(
-            SceneMesh(
+            replace(
+                face,
                 name=f"{comp.name}/relief",
                 vertices=v,
                 normals=n,
                 uvs=uv,
                 faces=f,
-                material=material,
-                component_class=int(comp.cls),
-                scene_class=int(SceneClass.BUILDING),
-                instance_id=comp.instance_id,
-                damage_state=state,
-                damage_map=damage_map,
-                # all of the relief is inside a spall: seen through the hole at an angle
-                # it shows points whose texel lies outside the spall, still spall
+                crack_map=None,
                 inside_spall=True,
             )
         )

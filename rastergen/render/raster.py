@@ -222,7 +222,8 @@ class _GpuScene:
                 crack = None
                 if m.crack_map is not None:
                     if id(m.crack_map) not in crack_tex:
-                        crack_tex[id(m.crack_map)] = self._crack_texture(_mesh_maps(m)["crack"])
+                        # the vectors keep their (+u, +v) components; rows as GL's
+                        crack_tex[id(m.crack_map)] = self._crack_texture(m.crack_map.offsets[::-1])
                     crack = crack_tex[id(m.crack_map)]
             else:
                 page = self.pages[places[s].page]

@@ -4,7 +4,6 @@
 import cv2
 import numpy as np
 import pytest
-import trimesh
 
 from rastergen.materials.cracks import CORNER_SLACK, crack_at, crack_map, crack_offsets
 from rastergen.scene import CrackMap
@@ -89,7 +88,7 @@ def test_no_crack_appears_between_two_cracks():
 
 @pytest.mark.gl
 @pytest.mark.parametrize("footprint_mm", [0.35, 1.4])
-def test_a_1_mm_crack_at_2_m_is_a_sharp_line_as_wide_as_its_label(renderer, footprint_mm):
+def test_a_1_mm_crack_at_2_m_is_a_sharp_line_as_wide_as_its_label(renderer, ray_uvs, footprint_mm):
     """A wall with 5 mm texels and a 1 mm crack, 2 m away; the pixel footprint of a
     close-up camera (0.35 mm) and of the Phantom 3 at 1080p (about 1.7 mm)."""
     from rastergen.cameras import Camera, look_at
@@ -120,16 +119,9 @@ def test_a_1_mm_crack_at_2_m_is_a_sharp_line_as_wide_as_its_label(renderer, foot
     crack = f["damage"] == 1
     assert (f["instance"] == 1).all() and crack.any()
     # labels = the numpy twin of the shader at ray-cast UVs (bar pixels on the threshold)
-    tm = trimesh.Trimesh(m.vertices, m.faces, process=False)
-    origin, dirs = cam.rays()
-    d = dirs.reshape(-1, 3)
-    tri, ray, loc = tm.ray.intersects_id(
-        np.repeat(origin[None], len(d), 0), d, multiple_hits=False, return_locations=True
-    )
-    bary = trimesh.triangles.points_to_barycentric(tm.triangles[tri], loc)
-    uvs = np.einsum("ij,ijk->ik", bary, m.uvs[m.faces[tri]].astype(np.float64))
-    expect = np.zeros(len(d), bool)
-    dist = np.full(len(d), np.inf)
+    ray, uvs = ray_uvs(m, cam)
+    expect = np.zeros(size * size, bool)
+    dist = np.full(size * size, np.inf)
     expect[ray], dist[ray] = crack_at(cmap, uvs)
     sure = np.abs(dist - cmap.half_width) > 0.01
     assert (crack.reshape(-1) == expect)[sure].all()

@@ -222,7 +222,7 @@ def test_rgb_shows_sun_shadow_and_sky(renderer, scene, small_building):
     assert sky.any() and (frame["rgb"][sky][:, 2] > frame["rgb"][sky][:, 0]).all()  # blue
 
 
-def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer):
+def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer, ray_uvs):
     b = MeshBuilder(0.01)
     b.box("", (-1.0, 5.0, 0.0), (1.0, 5.2, 2.0))
     m, _, atlas = b.build()
@@ -238,19 +238,12 @@ def test_damage_labels_are_sampled_nearest_from_the_label_texture(renderer):
     scene = Scene((mesh,))
     frame = renderer.render(scene, cam, ["damage", "damage_state", "instance"])
     # reference: ray-cast each pixel, interpolate the UV, look the texel up
-    tm = trimesh.Trimesh(m.vertices, m.faces, process=False)
-    origin, dirs = cam.rays()
-    d = dirs.reshape(-1, 3)
-    tri, ray, loc = tm.ray.intersects_id(
-        np.repeat(origin[None], len(d), 0), d, multiple_hits=False, return_locations=True
-    )
-    bary = trimesh.triangles.points_to_barycentric(tm.triangles[tri], loc)
-    uv = np.einsum("ij,ijk->ik", bary, m.uvs[m.faces[tri]].astype(np.float64))
+    ray, uv = ray_uvs(m, cam)
     tx = np.clip(np.floor(uv * atlas).astype(int), 0, np.array(atlas) - 1)
-    expect = np.zeros(len(d), np.uint8)
+    expect = np.zeros(W * H, np.uint8)
     expect[ray] = dmg[tx[:, 1], tx[:, 0]]
     got = frame["damage"].reshape(-1)
-    inside = np.zeros(len(d), bool)
+    inside = np.zeros(W * H, bool)
     inside[ray] = True
     assert set(np.unique(got[inside])) == {0, 1, 2}
     assert (got[inside] == expect[inside]).mean() >= 0.98  # texel-edge pixels may differ
