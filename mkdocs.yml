@@ -1,0 +1,31 @@
+site_name: rastergen
+site_description: >-
+  Synthetic inspection testbeds of earthquake-damaged RC buildings: physics-based
+  damage, headless raster rendering, exact labels.
+docs_dir: docs
+strict: true
+theme:
+  name: material
+  font: false        # no web fonts fetched from outside: the system fonts
+  features:
+    - navigation.sections
+    - toc.follow
+markdown_extensions:
+  - toc:
+      permalink: true
+  - tables
+  - fenced_code
+nav:
+  - Getting started: index.md
+  - Configs: configs.md
+  - Structural analysis: structure.md
+  - Damage model: damage.md
+  - Materials: materials.md
+  - Rendering: rendering.md
+  - The Cycles backend: cycles.md
+  - Dataset generation: dataset.md
+  - Benchmarks: benchmarks.md
+  - Development: development.md
+validation:
+  links:
+    anchors: warn    # with strict: a link to a missing heading fails the build
