@@ -7,6 +7,8 @@ RASTERGEN_EXTRAS="test,docs" RASTERGEN_CYCLES="${RASTERGEN_CYCLES:-1}" source "$
 echo "== ruff" >&2
 ruff check rastergen tools tests
 ruff format --check rastergen tools tests
+echo "== mypy" >&2
+mypy
 echo "== mkdocs" >&2
 # not --quiet: it hides the warnings that --strict turns into a failure (mkdocs 1.6)
 site="$(mktemp -d)"

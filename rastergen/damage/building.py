@@ -41,6 +41,7 @@ from rastergen.damage.members import (
 from rastergen.geometry import Building, Component
 from rastergen.labels import ComponentClass
 from rastergen.seeding import Seeds
+from rastergen.spec.building import Facade
 from rastergen.spec.damage import DamageOptions
 from rastergen.structure.components import WallType
 
@@ -94,7 +95,7 @@ class ComponentDamage:
         }
 
 
-def wall_drift(peak_drift: dict[str, list[float]], facade: str, story: int) -> float:
+def wall_drift(peak_drift: dict[str, list[float]], facade: Facade, story: int) -> float:
     direction = "x" if facade in ("south", "north") else "y"
     return float(peak_drift[direction][story - 1])
 
@@ -153,11 +154,13 @@ def damage_walls(
 
     def one(comp: Component) -> ComponentDamage:
         wall_type = type_of[comp.name]
+        assert comp.facade is not None, comp.name  # every wall lies in a facade
         drift = wall_drift(peak_drift, comp.facade, comp.story)
         rng, params = _draw(seeds, opts, comp, drift)
         chart = comp.charts[_principal_first(comp)[0]]
         shape = chart_shape(chart, comp.texel_mm / 1000)
-        fields = tuple(resample(f, shape) for f in wall_type.fields.at_drift(drift))
+        d_plus, d_minus, eps_p = wall_type.fields.at_drift(drift)
+        fields = (resample(d_plus, shape), resample(d_minus, shape), resample(eps_p, shape))
         blur = blur_sigma(BLUR_PER_ELEMENT * wall_type.panel.mesh_m * 1000, comp.texel_mm)
         valid = material(shape, comp.texel_mm / 1000, wall_type.panel.opening)
         masks = sheet_masks(

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr
 
-from rastergen.spec.damage import DamageOptions, Fragility
+from rastergen.spec.damage import DamageOptions, Fragility, Lognormal
 
 
 def exceedance(fragility: Fragility, drift: float | np.ndarray) -> np.ndarray:
@@ -60,7 +60,7 @@ def sample_parameters(
         raise ValueError(f"damage state {state}; allowed: 0..3")
     t = opts.parameters
 
-    def draw(dist) -> float:
+    def draw(dist: Lognormal) -> float:
         return float(dist.median[state] * np.exp(dist.dispersion[state] * rng.standard_normal()))
 
     width, length = draw(t.crack_width_mm), draw(t.crack_length_ratio)

@@ -224,7 +224,7 @@ def smooth(field: np.ndarray, sigma: float) -> np.ndarray:
     variance (``n`` texels wide with ``3 (n^2 - 1) / 12 = sigma^2``), whose cost does not
     grow with the width and whose result is smooth (a piecewise-quadratic kernel, with
     continuous slope) and within a few per cent of the Gaussian."""
-    f = field.astype(np.float32)
+    f: np.ndarray = field.astype(np.float32)
     if sigma <= 3.0:
         return cv2.GaussianBlur(f, (0, 0), sigma)
     n = max(3, round(float(np.sqrt(4 * sigma**2 + 1))) | 1)  # odd: centred
@@ -271,11 +271,11 @@ def _crack_edges(
     top = max(max(float(np.abs(gx).max()), float(np.abs(gy).max())) for gx, gy in grads)
     if top <= 0:
         return [np.zeros(p.shape, bool) for p in plastics]
-    k = _GRAD_UNITS / top
+    scale = _GRAD_UNITS / top
     edges = [
         cv2.Canny(
-            np.round(gx * k).astype(np.int16),
-            np.round(gy * k).astype(np.int16),
+            np.round(gx * scale).astype(np.int16),
+            np.round(gy * scale).astype(np.int16),
             CANNY_LOW * _GRAD_UNITS,
             CANNY_HIGH * _GRAD_UNITS,
             L2gradient=True,
@@ -296,7 +296,7 @@ def crack_sheets(
     blur_sigma: float,
     radius: float,
     valid: list[np.ndarray] | None = None,
-    lines: list | None = None,
+    lines: list[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
     """Cracks over the sheets (faces) of one component: ``Nc`` blobs of ``radius``
     texels, centred on the dilated edges of all sheets, cut the edges of the sheet they
@@ -337,19 +337,23 @@ def spall_mask(
     params: DamageParameters,
     rng: np.random.Generator,
     max_tries: int = 24,
-    blobs: list | None = None,
+    blobs: list[tuple[np.ndarray, float]] | None = None,
 ) -> np.ndarray:
     """(H, W) bool spalled texels; ``blobs``, if given, collects each ``(S_b, threshold)``
     (S_b as a full-image mask) so that a caller can check the construction."""
     radius = spall_radius(params, compression.shape)
-    found: list | None = [] if blobs is not None else None
+    found: list[SpallBlob] | None = None if blobs is None else []
     spall = spall_sheets([compression], [plastic], params, rng, radius, max_tries, found)[0]
-    if blobs is not None:
+    if blobs is not None and found is not None:
         for _, patch, (r0, c0), threshold in found:
             full = np.zeros(compression.shape, bool)
             full[r0 : r0 + patch.shape[0], c0 : c0 + patch.shape[1]] = patch
             blobs.append((full, threshold))
     return spall
+
+
+#: one blob of ``spall_sheets``: (sheet, S_b crop (h, w) bool, its corner (row, col), threshold)
+SpallBlob = tuple[int, np.ndarray, tuple[int, int], float]
 
 
 def spall_sheets(
@@ -359,7 +363,7 @@ def spall_sheets(
     rng: np.random.Generator,
     radius: float,
     max_tries: int = 24,
-    blobs: list | None = None,
+    blobs: list[SpallBlob] | None = None,
     valid: list[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
     """Spalls over the sheets of one component (Figure 9): blobs ``S_b`` centred by the
@@ -412,7 +416,7 @@ def fbm_noise(
     h, w = shape
     scale = min(1.0, work / max(h, w))
     wh = (max(2, round(w * scale)), max(2, round(h * scale)))
-    total = np.zeros((wh[1], wh[0]), np.float32)
+    total: np.ndarray = np.zeros((wh[1], wh[0]), np.float32)
     amp, norm = 1.0, 0.0
     for o in range(octaves):
         cells = base_cells * 2**o

@@ -67,7 +67,9 @@ class MemberField:
             self.origin + delta, self.u, self.v, self.rect, self.drifts, self.data, self.mesh_m
         )
 
-    def on_chart(self, chart: Chart, shape: tuple[int, int], texel_m: float, drift: float):
+    def on_chart(
+        self, chart: Chart, shape: tuple[int, int], texel_m: float, drift: float
+    ) -> np.ndarray:
         """(3, H, W) float32: the fields at ``drift`` sampled at the texel centres of
         ``chart`` (``shape`` texels, row 0 at the chart's top)."""
         fields = fields_at_drift(self.drifts, (self.data,), drift)[0]
@@ -166,6 +168,7 @@ def member_drift(peak_drift: dict[str, list[float]], comp: Component) -> float:
     its story's two drifts."""
     s = comp.story - 1
     if comp.cls == C.BEAM:
+        assert comp.axis is not None, comp.name  # a beam runs along "x" or "y"
         return float(peak_drift[comp.axis][s])
     return float(max(peak_drift["x"][s], peak_drift["y"][s]))
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -29,7 +30,7 @@ from rastergen.spec.damage import DamageOptions
 from rastergen.structure.components import WallType
 
 
-def _plt():
+def _plt() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -88,6 +89,7 @@ def write_masks(damage: list[ComponentDamage], building: Building, folder: Path)
             damage_state=np.int8(d.params.state),
             texel_mm=np.float32(comp.texel_mm),
             **{k: atlas_layer(comp, d, k) for k in MASK_LAYERS},
+            allow_pickle=False,  # plain arrays only; named, so the type checker keeps ** off it
         )
         paths.append(path)
     return paths

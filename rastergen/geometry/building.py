@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -29,6 +30,8 @@ from rastergen.geometry.mesh import (
     MeshBuilder,
     MeshData,
     PanelFrame,
+    Rect,
+    Vector,
     cross3,
     rect_minus_hole,
 )
@@ -36,6 +39,16 @@ from rastergen.labels import ComponentClass
 from rastergen.spec.building import FACADES, Balcony, BuildingSpec, Facade, Opening
 
 C = ComponentClass
+
+
+class _Place(TypedDict):
+    """Where a component sits: the ``Component`` fields besides its class and name."""
+
+    story: int
+    grid: tuple[int, int]
+    axis: str | None
+    facade: Facade | None
+    bay: int | None
 
 
 @dataclass(frozen=True)
@@ -168,7 +181,16 @@ class _Assembler:
         self.layout = _Layout(spec)
         self.components: list[Component] = []
 
-    def add(self, builder: MeshBuilder, facing=None, **identity) -> Component:
+    def add(
+        self,
+        builder: MeshBuilder,
+        facing: Vector | None = None,
+        *,
+        cls: ComponentClass,
+        name: str,
+        parent: int | None = None,
+        **place: Unpack[_Place],
+    ) -> Component:
         """Build the mesh and record the component; its panel frame is its first chart,
         or the first chart whose outward normal is ``facing``."""
         mesh, charts, atlas = builder.build()
@@ -183,7 +205,10 @@ class _Assembler:
             atlas_size=atlas,
             texel_mm=self.texel_mm,
             panel=panel,
-            **identity,
+            cls=cls,
+            name=name,
+            parent=parent,
+            **place,
         )
         self.components.append(comp)
         return comp
@@ -300,7 +325,7 @@ class _Assembler:
         hole = _opening_rect(opening, width)
         b = self.builder()
         b.extrude("", base, u, v, rect_minus_hole((0.0, 0.0, width, height), hole), t)
-        ident = {
+        ident: _Place = {
             "story": story,
             "grid": _grid_of(facade, bay, s),
             "axis": _axis_of(facade),
@@ -311,7 +336,16 @@ class _Assembler:
         if hole is not None:
             self.opening(opening, hole, base, u, v, wall, ident)
 
-    def opening(self, op: Opening, hole, base, u, v, wall: Component, ident: dict) -> None:
+    def opening(
+        self,
+        op: Opening,
+        hole: Rect,
+        base: np.ndarray,
+        u: np.ndarray,
+        v: np.ndarray,
+        wall: Component,
+        ident: _Place,
+    ) -> None:
         s, n = self.spec, cross3(u, v)
         t, w = s.infill.thickness, s.windows
         tag = wall.name.removeprefix("wall/")
@@ -353,7 +387,7 @@ class _Assembler:
         face = lay.face_offset(facade)
         ztop = lay.z[story - 1]
         u, v = np.asarray(_U[facade], float), _Z
-        ident = {
+        ident: _Place = {
             "story": story,
             "grid": _grid_of(facade, bay, self.spec),
             "axis": _axis_of(facade),
@@ -412,7 +446,14 @@ class _Assembler:
             )
 
 
-def _railing(b: MeshBuilder, front_left, u, v, length: float, bal: Balcony) -> None:
+def _railing(
+    b: MeshBuilder,
+    front_left: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    length: float,
+    bal: Balcony,
+) -> None:
     """Railing along the balcony's front edge and both sides, on top of the slab.
 
     ``front_left`` is the outer front corner at the left end (seen from outside);
@@ -430,12 +471,12 @@ def _railing(b: MeshBuilder, front_left, u, v, length: float, bal: Balcony) -> N
     t, bar = r.thickness, r.bar_size
     rail_z = (r.height - t, r.height)
     # top rails: front, left side, right side
-    for a, d in (
+    for a_span, d_span in (
         ((0.0, length), (0.0, t)),
         ((0.0, t), (t, depth)),
         ((length - t, length), (t, depth)),
     ):
-        _facade_box(b, front_left, u, v, inward, a, d, rail_z)
+        _facade_box(b, front_left, u, v, inward, a_span, d_span, rail_z)
     # bars under the rails, centred on the rail line
     c = (t - bar) / 2
     for a in _bar_positions(length - t, r.bar_spacing):
@@ -461,7 +502,16 @@ def _bar_positions(span: float, spacing: float) -> list[float]:
     return [span * i / n for i in range(n + 1)]
 
 
-def _facade_box(b: MeshBuilder, corner, u, v, inward, a, d, h) -> None:
+def _facade_box(
+    b: MeshBuilder,
+    corner: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    inward: np.ndarray,
+    a: tuple[float, float],
+    d: tuple[float, float],
+    h: tuple[float, float],
+) -> None:
     """A box spanning ``a`` along u, ``d`` along ``inward`` and ``h`` along v from ``corner``."""
     lo = corner + a[0] * u + d[0] * inward + h[0] * v
     hi = corner + a[1] * u + d[1] * inward + h[1] * v

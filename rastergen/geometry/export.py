@@ -24,7 +24,7 @@ Z_UP_TO_Y_UP = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
 
 
 def _materials() -> dict[ComponentClass, PBRMaterial]:
-    mats = {}
+    mats: dict[ComponentClass, PBRMaterial] = {}
     for cls in ComponentClass:
         if cls == ComponentClass.NONE:
             continue

@@ -18,6 +18,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections import defaultdict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,9 +26,11 @@ import numpy as np
 from rastergen.tolerances import ATLAS_GUTTER_TEXELS
 
 Rect = tuple[float, float, float, float]  # a0, b0, a1, b1 in a face's local coordinates (m)
+#: a 3-vector or point: a (3,) float array or three numbers
+Vector = np.ndarray | Sequence[float]
 
 
-def cross3(a, b) -> np.ndarray:
+def cross3(a: Vector, b: Vector) -> np.ndarray:
     """Cross product of two 3-vectors (``np.cross`` costs ~30x more for single vectors)."""
     return np.array(
         [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]], float
@@ -99,7 +102,7 @@ class MeshBuilder:
     faces: list[_Face] = field(default_factory=list)
     body: int = -1  # index of the extrusion being added; each is one closed solid
 
-    def add_face(self, name: str, base, u, v, rects: list[Rect]) -> None:
+    def add_face(self, name: str, base: Vector, u: Vector, v: Vector, rects: list[Rect]) -> None:
         rects = [r for r in rects if r[2] - r[0] > 1e-12 and r[3] - r[1] > 1e-12]
         if rects:
             self.faces.append(
@@ -113,7 +116,9 @@ class MeshBuilder:
                 )
             )
 
-    def extrude(self, name: str, base, u, v, rects: list[Rect], depth: float) -> None:
+    def extrude(
+        self, name: str, base: Vector, u: Vector, v: Vector, rects: list[Rect], depth: float
+    ) -> None:
         """The solid ``{base + a u + b v - c n}`` over the rects, ``0 <= c <= depth``, n = u x v.
 
         Faces are split on the grid of all rect corners so that every edge is shared by
@@ -144,7 +149,7 @@ class MeshBuilder:
                 ]
                 self.add_face(f"{name}side{k}", base + line * v, u, -sign * n, rects_side)
 
-    def box(self, name: str, lo, hi) -> None:
+    def box(self, name: str, lo: Vector, hi: Vector) -> None:
         """An axis-aligned box; its front face looks along -y, u = +x, v = +z."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         size = hi - lo
@@ -157,13 +162,14 @@ class MeshBuilder:
             (texel_count(w, self.texel_m), texel_count(h, self.texel_m)) for _, _, (w, h) in local
         ]
         offsets, atlas = pack_charts(sizes)
-        charts, per_rect = [], []  # per rect: chart index, body, a0, b0, a1, b1
+        charts: list[Chart] = []
+        per_rect: list[tuple[float, ...]] = []  # per rect: chart index, body, a0, b0, a1, b1
         for ci, (face, (origin, rects, size), off) in enumerate(
             zip(self.faces, local, offsets, strict=True)
         ):
             charts.append(Chart(face.name, tuple(origin), tuple(face.u), tuple(face.v), size, off))
             per_rect.extend((ci, face.body, *r) for r in rects)
-        rect = np.asarray(per_rect, float)
+        rect = np.asarray(per_rect, np.float64)
         chart_of = rect[:, 0].astype(np.int32)
         origin = np.asarray([c.origin for c in charts])[chart_of]
         u = np.asarray([c.u for c in charts])[chart_of]
@@ -261,7 +267,9 @@ def _cut(lo: float, hi: float, cuts: list[float]) -> list[tuple[float, float]]:
     return list(itertools.pairwise(points))
 
 
-def _subtract(keep: list[tuple[float, float]], remove: list[tuple[float, float]]):
+def _subtract(
+    keep: list[tuple[float, float]], remove: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
     pieces = sorted(keep)
     for r0, r1 in sorted(remove):
         nxt = []

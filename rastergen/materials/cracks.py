@@ -64,9 +64,11 @@ def centre_line(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
 
     def mean(k: int) -> np.ndarray:
-        box = {"ksize": (k, k), "normalize": False, "borderType": cv2.BORDER_CONSTANT}
-        count = np.maximum(cv2.boxFilter(s, -1, **box), 1.0)
-        sums = [cv2.boxFilter(s * c, -1, **box) for c in (xx, yy)]
+        def box(x: np.ndarray) -> np.ndarray:
+            return cv2.boxFilter(x, -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
+
+        count = np.maximum(box(s), 1.0)
+        sums = [box(s * c) for c in (xx, yy)]
         return np.stack(sums, -1) / count[..., None]
 
     # a window centred on a chain end sees the chain on one side only: ends keep their
@@ -138,7 +140,12 @@ def decode(stored: np.ndarray, reach: float) -> np.ndarray:
 FAR = 255  # stored value of "no crack near": both axes at + range
 
 
-def crack_map(sheets: list[tuple[np.ndarray, tuple[int, int]]], atlas_size, width_mm, texel_mm):
+def crack_map(
+    sheets: list[tuple[np.ndarray, tuple[int, int]]],
+    atlas_size: tuple[int, int],
+    width_mm: float,
+    texel_mm: float,
+) -> CrackMap | None:
     """The ``CrackMap`` of a component from its sheets' crack lines in atlas orientation
     (row = v texel) and their atlas offsets; None without cracks."""
     if not any(m.any() for m, _ in sheets):

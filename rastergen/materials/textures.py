@@ -25,6 +25,7 @@ the layer's nominal surface, negative into it). Layers:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -112,7 +113,7 @@ def crop(s: Surface, window: tuple[slice, slice]) -> Surface:
     return Surface(sub.shape, s.texel_mm, sub, s.b_mm[window], s.z_m[window], s.chart[window])
 
 
-def value_noise(shape: tuple[int, int], cell_texels: float, rng: np.random.Generator):
+def value_noise(shape: tuple[int, int], cell_texels: float, rng: np.random.Generator) -> np.ndarray:
     """(H, W) float32 about in [0, 1] (bicubic overshoots a little): a random lattice of
     ``cell_texels`` spacing."""
     h, w = shape
@@ -154,7 +155,7 @@ def hex_linear(colour: str) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
-def _layer(base, rough, metal, height) -> Layer:
+def _layer(base: np.ndarray, rough: np.ndarray, metal: np.ndarray, height: np.ndarray) -> Layer:
     return Layer(
         np.clip(base, 0, 1).astype(np.float32),
         np.clip(rough, 0, 1).astype(np.float32),
@@ -163,7 +164,9 @@ def _layer(base, rough, metal, height) -> Layer:
     )
 
 
-def concrete(s: Surface, colour: np.ndarray, rng: np.random.Generator, board_mm=180.0) -> Layer:
+def concrete(
+    s: Surface, colour: np.ndarray, rng: np.random.Generator, board_mm: float = 180.0
+) -> Layer:
     t = s.texel_mm
     tone = 0.10 * fbm(s.shape, t, 400.0, rng) + 0.05 * fbm(s.shape, t, 40.0, rng)
     # pores: sparse pits a few mm across
@@ -231,7 +234,7 @@ def dirt(
     layer: Layer,
     rng: np.random.Generator,
     ground_z: float = 0.0,
-    streaks: list[tuple[int, float, float, float]] = (),
+    streaks: Sequence[tuple[int, float, float, float]] = (),
 ) -> Layer:
     """Grime rising from the ground and rain streaks below openings; ``streaks`` holds
     (chart index, a0 mm, a1 mm, sill b mm) of each opening's sill on its chart."""

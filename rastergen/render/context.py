@@ -43,7 +43,8 @@ class HeapTrimmer:
 def create_context() -> moderngl.Context:
     """A standalone OpenGL 3.3+ core context on EGL, or a message naming what is missing."""
     try:
-        ctx = moderngl.create_standalone_context(backend="egl", require=330)
+        # moderngl-stubs type each ``**settings`` value as a dict; glcontext takes strings
+        ctx = moderngl.create_standalone_context(backend="egl", require=330)  # type: ignore[arg-type]
     except Exception as err:  # glcontext raises plain Exceptions with loader messages
         raise EnvironmentProblem(
             "could not start a headless OpenGL context on EGL "

@@ -13,7 +13,7 @@ from rastergen.cameras.from_spec import camera_from_options
 from rastergen.geometry import Building
 from rastergen.labels import COMPONENT_CLASS
 from rastergen.render.context import create_context
-from rastergen.render.shaders import load_program
+from rastergen.render.shaders import load_program, uniform
 from rastergen.spec.render import RenderOptions
 
 _GROUND_RGB = (0.55, 0.56, 0.52)
@@ -69,11 +69,11 @@ def render_preview(building: Building, width: int = 960, height: int = 720) -> n
             depth_attachment=ctx.depth_renderbuffer((width, height), samples=samples),
         )
         resolved = ctx.framebuffer(color_attachments=[ctx.renderbuffer((width, height), 4)])
-        prog["u_view_proj"].write(
+        uniform(prog, "u_view_proj").write(
             (cam.gl_projection() @ cam.view_matrix()).T.astype("f4").tobytes()
         )
         sun = np.array([-0.4, -0.6, 0.7])
-        prog["u_sun_dir"].value = tuple(sun / np.linalg.norm(sun))
+        uniform(prog, "u_sun_dir").value = tuple(sun / np.linalg.norm(sun))
         msaa.use()
         ctx.enable(ctx.DEPTH_TEST)
         msaa.clear(*_SKY_RGB, 1.0)

@@ -90,10 +90,22 @@ def load_program(
     ctx: moderngl.Context, name: str, root: Path | None = None, defines: tuple[str, ...] = ()
 ) -> moderngl.Program:
     """Compile and link the program in ``shaders/<name>``; errors name file and line."""
-    sources, files = {}, []
+    sources: dict[str, str] = {}
+    files: list[str] = []
     for stage in _STAGES:
         sources[stage], files = stage_source(name, stage, root, defines)
     try:
-        return ctx.program(**sources)
+        return ctx.program(
+            vertex_shader=sources["vertex_shader"], fragment_shader=sources["fragment_shader"]
+        )
     except moderngl.Error as err:
         raise ShaderError(f"shader {name} failed to compile:\n{_rename(str(err), files)}") from None
+
+
+def uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
+    """The uniform ``name`` of ``prog`` (``KeyError`` if the compiler dropped it, as for
+    ``prog[name]``); a member of another kind (a block, an attribute) is an error."""
+    member = prog[name]
+    if not isinstance(member, moderngl.Uniform):
+        raise ShaderError(f"{name}: a {type(member).__name__} of the program, not a uniform")
+    return member

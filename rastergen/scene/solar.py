@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -146,14 +147,14 @@ def daylight_at(azimuth_deg: float, elevation_deg: float, overcast: bool) -> tup
             f"elevation_deg: the sun is {elevation_deg:.2f} deg, below the horizon; "
             "frames are daytime, choose another time"
         )
-    direction = tuple(float(v) for v in sun_direction(azimuth_deg, elevation_deg))
+    direction = _vec3(sun_direction(azimuth_deg, elevation_deg))
     trans = _transmittance(elevation_deg)
     radiance = _SUN_TOP * trans
     scale = _sky_scale(elevation_deg)
     if overcast:
         radiance = radiance * OVERCAST_SUN
         sky = Sky(
-            zenith=tuple(float(v) * scale for v in OVERCAST_ZENITH),
+            zenith=_vec3(float(v) * scale for v in OVERCAST_ZENITH),
             horizon=OVERCAST_HORIZON,
             overcast=True,
         )
@@ -163,11 +164,17 @@ def daylight_at(azimuth_deg: float, elevation_deg: float, overcast: bool) -> tup
         warm = (trans / _transmittance(REFERENCE_ELEVATION_DEG)) ** 0.25
         horizon = np.clip(np.asarray(default.horizon) * warm / warm.mean(), 0.0, 1.0)
         sky = Sky(
-            zenith=tuple(float(v) * scale for v in default.zenith),
-            horizon=tuple(float(v) for v in horizon),
+            zenith=_vec3(float(v) * scale for v in default.zenith),
+            horizon=_vec3(horizon),
             overcast=False,
         )
-    return Sun(direction=direction, radiance=tuple(float(v) for v in radiance)), sky
+    return Sun(direction=direction, radiance=_vec3(radiance)), sky
+
+
+def _vec3(values: Iterable[float]) -> tuple[float, float, float]:
+    """Three numbers (an RGB colour, a direction) as plain floats."""
+    x, y, z = (float(v) for v in values)
+    return x, y, z
 
 
 def daylight(

@@ -7,6 +7,7 @@ overhead cables, the curbs parked cars. Lengths are metres; colours are sRGB '#r
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Annotated
 
 from pydantic import Field, model_validator
@@ -101,7 +102,7 @@ class CitySpec(SpecModel):
 
     @model_validator(mode="after")
     def _check_ranges(self) -> CitySpec:
-        ranges = {
+        ranges: dict[str, tuple[Sequence[float], float, float]] = {
             "neighbour_gap": (self.neighbour_gap, 0.0, 20.0),
             "neighbour_stories": (self.neighbour_stories, 1, 40),
             "neighbour_story_height": (self.neighbour_story_height, 2.0, 6.0),

@@ -61,13 +61,13 @@ class RunConfig(SpecModel):
 
     @model_validator(mode="after")
     def _one_source(self) -> RunConfig:
-        listed = self.dataset is not None and self.dataset.buildings is not None
-        if listed:
+        listed = None if self.dataset is None else self.dataset.buildings
+        if listed is not None:
             if self.building is not None or self.family is not None:
                 raise FieldProblem(
                     "building", "give 'dataset.buildings' or one of 'building' and 'family'"
                 )
-            if not self.dataset.buildings:
+            if not listed:
                 raise FieldProblem("dataset.buildings", "empty; name at least one building")
         elif (self.building is None) == (self.family is None):
             raise FieldProblem("building", "give exactly one of 'building' and 'family'")

@@ -64,7 +64,7 @@ class Uniform(_Dist):
         return self
 
     def one(self, rng: np.random.Generator) -> float:
-        return self._round(rng.uniform(*self.uniform), self.step)
+        return self._round(rng.uniform(self.uniform[0], self.uniform[1]), self.step)
 
 
 class Normal(_Dist):
@@ -81,9 +81,9 @@ class Normal(_Dist):
         return self
 
     def one(self, rng: np.random.Generator) -> float:
-        x = rng.normal(*self.normal)
+        x = rng.normal(self.normal[0], self.normal[1])
         if self.clip is not None:
-            x = float(np.clip(x, *self.clip))
+            x = float(np.clip(x, self.clip[0], self.clip[1]))
         return self._round(x, self.step)
 
 
@@ -116,14 +116,19 @@ class Choice(_Dist):
         return self.choice[int(rng.choice(len(self.choice), p=p))]
 
 
-_DIST_OF = {"uniform": Uniform, "normal": Normal, "integers": Integers, "choice": Choice}
+_DIST_OF: dict[str, type[_Dist]] = {
+    "uniform": Uniform,
+    "normal": Normal,
+    "integers": Integers,
+    "choice": Choice,
+}
 
 
 def _is_dist(node: Any) -> bool:
     return isinstance(node, dict) and any(k in node for k in _KINDS)
 
 
-def _parse_dist(node: dict, path: str) -> _Dist:
+def _parse_dist(node: dict[str, Any], path: str) -> _Dist:
     kinds = [k for k in _KINDS if k in node]
     if len(kinds) > 1:
         raise FieldProblem(path, f"names several distributions {kinds}; give one")
@@ -181,6 +186,8 @@ def _check_value(value: Any, kind: str, cls: type[BaseModel] | None, path: str) 
         if isinstance(dist, Choice) and kind != "leaf":
             for k, option in enumerate(dist.choice):
                 _check_value(option, kind, cls, f"{path}.choice.{k}")
+    elif cls is None:  # a leaf: pydantic checks it when the sample is validated
+        return
     elif kind == "model" and isinstance(value, dict):
         _check_tree(value, cls, path)
     elif kind == "models" and isinstance(value, list):

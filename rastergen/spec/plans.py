@@ -229,11 +229,15 @@ PlanSpec = Annotated[
 PLAN_KINDS = ("uav_survey", "facade_pass", "ground", "waypoints")
 
 
+def _default_plans() -> list[PlanSpec]:
+    return [UavSurvey()]
+
+
 class FlightPlanSpec(SpecModel):
     """The flight plans of a run: each gives its own views, named by the plan."""
 
     plans: list[PlanSpec] = Field(
-        default_factory=lambda: [UavSurvey()], min_length=1, description="plans, in order"
+        default_factory=_default_plans, min_length=1, description="plans, in order"
     )
 
     @model_validator(mode="after")

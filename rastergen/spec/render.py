@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, get_args
 
 from pydantic import Field, model_validator
 
 from rastergen.spec.building import FieldProblem, SpecModel
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-#: every pass a backend can be asked for (documented in ``rastergen.render.frame``)
-PASSES: tuple[str, ...] = (
+#: the name of a pass a backend can be asked for (documented in ``rastergen.render.frame``)
+PassName = Literal[
     "rgb",
     "depth",
     "normals",
@@ -20,8 +20,9 @@ PASSES: tuple[str, ...] = (
     "damage_state",
     "damage",
     "scene",
-)
-PassName = Literal[PASSES]
+]
+#: every pass, in order: the values of ``PassName`` (one list for the checker and the code)
+PASSES: tuple[PassName, ...] = get_args(PassName)
 
 
 class LookAt(SpecModel):

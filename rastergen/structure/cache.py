@@ -58,6 +58,7 @@ def _save(path: Path, r: PanelFields) -> None:
             plastic_strain=r.plastic_strain,
             meta=np.array(json.dumps(meta)),
             **{f"member_{k}": v for k, v in r.members.items()},
+            allow_pickle=False,  # plain arrays only; named, so the type checker keeps ** off it
         )
     tmp.replace(path)
 

@@ -13,6 +13,7 @@ import json
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -61,11 +62,14 @@ def analyse_walls(spec: BuildingSpec, opts: LocalOptions) -> list[WallType]:
         return list(pool.map(run, sorted(types.items())))
 
 
-def write_wall_types(types: list[WallType], folder: Path) -> tuple[dict, list[Path]]:
+def write_wall_types(
+    types: list[WallType], folder: Path
+) -> tuple[dict[str, dict[str, Any]], list[Path]]:
     """``fields/<key>.npz`` and ``fields/<key>.png`` per type; returns the JSON summary."""
     out = folder / "fields"
     out.mkdir(parents=True, exist_ok=True)
-    written, summary = [], {"types": {}, "walls": {}}
+    written: list[Path] = []
+    summary: dict[str, dict[str, Any]] = {"types": {}, "walls": {}}
     for t in types:
         f = t.fields
         npz = out / f"{t.key}.npz"
@@ -76,6 +80,7 @@ def write_wall_types(types: list[WallType], folder: Path) -> tuple[dict, list[Pa
             compression_damage=f.compression_damage,
             plastic_strain=f.plastic_strain,
             **{f"member_{k}": v for k, v in f.members.items()},
+            allow_pickle=False,  # plain arrays only; named, so the type checker keeps ** off it
         )
         written += [npz, _plot(t, out / f"{t.key}.png")]
         p = t.panel

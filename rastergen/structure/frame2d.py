@@ -19,6 +19,7 @@ infill struts, gravity and time-history analysis build on the same geometry.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
@@ -134,7 +135,7 @@ def node_tag(i: int, s: int) -> int:
     return 1000 * (s + 1) + i + 1
 
 
-def new_frame_domain(ops, m: FrameModel) -> None:
+def new_frame_domain(ops: ModuleType, m: FrameModel) -> None:
     """A fresh 2D domain with the frame's nodes, bases fixed (shared by every model)."""
     ops.wipe()
     ops.model("basic", "-ndm", 2, "-ndf", 3)
@@ -145,7 +146,7 @@ def new_frame_domain(ops, m: FrameModel) -> None:
                 ops.fix(node_tag(i, s), 1, 1, 1)
 
 
-def build_elastic_frame(ops, m: FrameModel) -> None:
+def build_elastic_frame(ops: ModuleType, m: FrameModel) -> None:
     new_frame_domain(ops, m)
     n_lines, stories = len(m.lines), len(m.levels) - 1
     ops.geomTransf("Linear", 1)
@@ -183,7 +184,7 @@ def build_elastic_frame(ops, m: FrameModel) -> None:
                 ops.equalDOF(node_tag(0, s), node_tag(i, s), 1)
 
 
-def _push(ops, m: FrameModel, stories: int) -> np.ndarray:
+def _push(ops: ModuleType, m: FrameModel, stories: int) -> np.ndarray:
     """Uniform unit load at every floor: story stiffness = story shear / story drift."""
     ops.timeSeries("Linear", 1)
     ops.pattern("Plain", 1, 1)

@@ -11,6 +11,7 @@ the test suite requires them to agree within 10 % (the issue's condition for usi
 
 from __future__ import annotations
 
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
@@ -49,7 +50,7 @@ def _both(spec: BuildingSpec, direction: str) -> tuple[np.ndarray, np.ndarray]:
     return np.diff(np.r_[0, u3]) / h, np.diff(np.r_[0, u2]) / h
 
 
-def _static(ops) -> None:
+def _static(ops: ModuleType) -> None:
     ops.constraints("Transformation")
     ops.numberer("RCM")
     ops.system("UmfPack")
@@ -61,14 +62,14 @@ def _static(ops) -> None:
         raise RuntimeError("elastic static analysis failed")
 
 
-def _run_3d(ops, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.ndarray:
+def _run_3d(ops: ModuleType, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.ndarray:
     ops.wipe()
     ops.model("basic", "-ndm", 3, "-ndf", 6)
     x, y, z = spec.x_lines, spec.y_lines, spec.levels
     E = concrete_modulus_pa(spec.concrete.fc_mpa)
     G = E / 2.4
 
-    def tag(i, j, s):
+    def tag(i: int, j: int, s: int) -> int:
         return 1 + i + j * len(x) + s * len(x) * len(y)
 
     for s, zs in enumerate(z):
@@ -129,7 +130,7 @@ def _run_3d(ops, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.n
     return u
 
 
-def _run_2d(ops, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.ndarray:
+def _run_2d(ops: ModuleType, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.ndarray:
     from rastergen.structure.frame2d import build_elastic_frame, node_tag
 
     model = frame_model(spec, direction)  # type: ignore[arg-type]

@@ -91,13 +91,14 @@ def read_at2(path: str | Path) -> GroundMotion:
         raise ConfigError(
             [f"{path}:3: expected acceleration in units of g, got {lines[2].strip()!r}"]
         )
-    npts = dt = None
+    npts: int | None = None
+    dt: float | None = None
     for pattern in _NPTS_DT:
         m = pattern.search(lines[3])
         if m:
             npts, dt = int(m.group(1)), float(m.group(2))
             break
-    if npts is None:
+    if npts is None or dt is None:  # both are found together
         raise ConfigError([f"{path}:4: expected 'NPTS= n, DT= s SEC', got {lines[3].strip()!r}"])
     if not (dt > 0 and npts > 1):
         raise ConfigError([f"{path}:4: NPTS {npts} and DT {dt} must be positive"])

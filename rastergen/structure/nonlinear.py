@@ -29,11 +29,12 @@ results up to the last converged step.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Literal
 
 import numpy as np
 
-from rastergen.spec.building import BuildingSpec
+from rastergen.spec.building import BuildingSpec, Facade
 from rastergen.structure.frame2d import FrameModel, G, frame_model, new_frame_domain, node_tag
 from rastergen.structure.ground_motion import GroundMotion
 from rastergen.structure.opensees_env import load_opensees
@@ -80,7 +81,7 @@ class TimeHistory:
 
 def strut_areas(spec: BuildingSpec, direction: Literal["x", "y"]) -> tuple[Strut, ...]:
     """Equivalent struts of the infilled perimeter frames along ``direction``."""
-    facades = ("south", "north") if direction == "x" else ("west", "east")
+    facades: tuple[Facade, Facade] = ("south", "north") if direction == "x" else ("west", "east")
     col_depth = spec.column.width_x if direction == "x" else spec.column.width_y
     col_width = spec.column.width_y if direction == "x" else spec.column.width_x
     e_fe = 4700 * np.sqrt(spec.concrete.fc_mpa)
@@ -154,7 +155,7 @@ def run_time_history(
 _CONF, _COVER, _STEEL, _MASONRY = 1, 2, 3, 4
 
 
-def _materials(ops, m: NonlinearModel) -> None:
+def _materials(ops: ModuleType, m: NonlinearModel) -> None:
     mpa = 1e6
     ops.uniaxialMaterial(
         "Concrete01", _CONF, -m.fc_mpa * mpa, -m.eps_c0, -m.fcu_mpa * mpa, -m.eps_cu
@@ -168,7 +169,7 @@ def _materials(ops, m: NonlinearModel) -> None:
 
 
 def _fiber_section(
-    ops, tag: int, depth: float, width: float, m: NonlinearModel, scale: int
+    ops: ModuleType, tag: int, depth: float, width: float, m: NonlinearModel, scale: int
 ) -> None:
     """Fibre section, y along the depth; areas times ``scale`` (lumped frame lines)."""
     r = reinforce(depth, width, m.cover, m.fc_mpa, m.fy_mpa)
@@ -184,7 +185,7 @@ def _fiber_section(
     ops.layer("straight", _STEEL, 3, bar, -y + c, z - c, -y + c, -z + c)
 
 
-def _build(ops, m: NonlinearModel) -> None:
+def _build(ops: ModuleType, m: NonlinearModel) -> None:
     f = m.frame
     new_frame_domain(ops, f)
     n_lines, stories = len(f.lines), len(f.levels) - 1
@@ -219,7 +220,7 @@ def _build(ops, m: NonlinearModel) -> None:
         e += 2
 
 
-def _analysis(ops, kind: str) -> None:
+def _analysis(ops: ModuleType, kind: str) -> None:
     ops.wipeAnalysis()
     ops.constraints("Transformation")
     ops.numberer("RCM")
@@ -234,7 +235,7 @@ def _analysis(ops, kind: str) -> None:
         ops.analysis("Transient")
 
 
-def _gravity(ops, m: NonlinearModel) -> None:
+def _gravity(ops: ModuleType, m: NonlinearModel) -> None:
     f = m.frame
     n_lines = len(f.lines)
     ops.timeSeries("Linear", 1)
@@ -248,7 +249,7 @@ def _gravity(ops, m: NonlinearModel) -> None:
     ops.loadConst("-time", 0.0)
 
 
-def _step(ops, dt: float) -> bool:
+def _step(ops: ModuleType, dt: float) -> bool:
     for algo in (("Newton",), ("KrylovNewton",), ("NewtonLineSearch", 0.8)):
         ops.algorithm(*algo)
         if ops.analyze(1, dt) == 0:

@@ -33,9 +33,12 @@ infill (the wall's panel frame).
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
+import numpy.typing as npt
 
 from rastergen.spec.building import BuildingSpec, Facade
 from rastergen.structure.opensees_env import load_opensees
@@ -112,10 +115,13 @@ class PanelFields:
     def at_drift(self, drift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(d+, d-, eps_p) over the infill at any drift (``fields_at_drift``)."""
         stack = (self.tension_damage, self.compression_damage, self.plastic_strain)
-        return fields_at_drift(self.drifts, stack, drift)
+        d_plus, d_minus, eps_p = fields_at_drift(self.drifts, stack, drift)
+        return d_plus, d_minus, eps_p
 
 
-def fields_at_drift(levels, stack, drift: float) -> tuple[np.ndarray, ...]:
+def fields_at_drift(
+    levels: npt.ArrayLike, stack: Sequence[np.ndarray], drift: float
+) -> tuple[np.ndarray, ...]:
     """Fields recorded at drift ``levels`` (each of ``stack``: (levels, ...)) at any drift:
     linear between the analysed levels, from zero below the first, held beyond the last."""
     levels = np.asarray(levels)
@@ -182,7 +188,7 @@ def analyse_panel(
         return _empty(grid, f"{type(err).__name__}: {err}")
 
 
-def _empty(grid, message: str) -> PanelFields:
+def _empty(grid: tuple[int, int], message: str) -> PanelFields:
     z = np.zeros((0, grid[1], grid[0]), np.float32)
     return PanelFields((), z, z, z, converged=False, message=message)
 
@@ -210,7 +216,17 @@ def _solid_cells(p: PanelSpec, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
     return solid
 
 
-def _uniaxial_laws(E, ft, gf_t, fc, eps_c0, fcu, eps_cu, gf_c, lch):
+def _uniaxial_laws(
+    E: float,
+    ft: float,
+    gf_t: float,
+    fc: float,
+    eps_c0: float,
+    fcu: float,
+    eps_cu: float,
+    gf_c: float,
+    lch: float,
+) -> tuple[list[float], ...]:
     """ASDConcrete3D backbone points (positive magnitudes), crack-band regularised."""
     eps_cr = ft / E
     eps_tu = eps_cr + 2.0 * gf_t / (ft * lch)
@@ -221,7 +237,7 @@ def _uniaxial_laws(E, ft, gf_t, fc, eps_c0, fcu, eps_cu, gf_c, lch):
     ce = [0.0, eps_a, eps_c0, eps_u, eps_u * 3]
     cs = [0.0, 0.4 * fc, fc, fcu, 0.2 * fc]
 
-    def damage(eps, sig):
+    def damage(eps: list[float], sig: list[float]) -> list[float]:
         return [
             0.0 if e <= 0 else float(np.clip(1 - s / (E * e), 0, 0.99))
             for e, s in zip(eps, sig, strict=False)
@@ -372,7 +388,7 @@ def _run_panel(p: PanelSpec, grid: tuple[int, int]) -> PanelFields:
             else np.zeros((0, 3, g[1], g[0]), np.float32)
         )
 
-    def stack(q):
+    def stack(q: int) -> np.ndarray:
         return np.stack([m[q] for m in maps]) if maps else np.zeros((0, ny, nx), np.float32)
 
     ops.wipe()
@@ -389,7 +405,7 @@ def _run_panel(p: PanelSpec, grid: tuple[int, int]) -> PanelFields:
     )
 
 
-def _static_step(ops, dlam: float) -> bool:
+def _static_step(ops: ModuleType, dlam: float) -> bool:
     for algo in ("Newton", "KrylovNewton"):
         ops.algorithm(algo)
         if ops.analyze(1) == 0:
@@ -404,7 +420,7 @@ def _static_step(ops, dlam: float) -> bool:
     return False
 
 
-def _element_fields(ops, n: int) -> np.ndarray:
+def _element_fields(ops: ModuleType, n: int) -> np.ndarray:
     """(n, 3): mean d+, d-, tensile plastic strain over the 4 Gauss points."""
     out = np.zeros((n, 3))
     for e in range(1, n + 1):
@@ -417,7 +433,14 @@ def _element_fields(ops, n: int) -> np.ndarray:
     return out
 
 
-def _resample(f: np.ndarray, cells, xa, xb, rect, grid) -> tuple[np.ndarray, ...]:
+def _resample(
+    f: np.ndarray,
+    cells: np.ndarray,
+    xa: np.ndarray,
+    xb: np.ndarray,
+    rect: tuple[float, float, float, float],
+    grid: tuple[int, int],
+) -> tuple[np.ndarray, ...]:
     """Element values onto a (ny, nx) grid of ``rect`` = (a0, a1, b0, b1) in the panel
     frame, row 0 at the top (b = b1), sampled at cell centres; openings give 0."""
     nx, ny = grid

@@ -12,6 +12,7 @@ import json
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from rastergen.spec.building import BuildingSpec
 from rastergen.structure.frame2d import analyse_elastic
 from rastergen.structure.ground_motion import GroundMotion, response_spectrum
 from rastergen.structure.nonlinear import TimeHistory, nonlinear_model, run_time_history
+
+if TYPE_CHECKING:  # matplotlib is imported only when plotting
+    from matplotlib.figure import Figure
 
 
 @dataclass(frozen=True)
@@ -40,8 +44,19 @@ class GlobalResponse:
     def peak_drift(self) -> dict[str, list[float]]:
         return {d.direction: d.history.peak_drift.tolist() for d in (self.x, self.y)}
 
-    def to_json(self) -> dict:
-        out = {
+    def to_json(self) -> dict[str, Any]:
+        directions = {
+            d.direction: {
+                "periods_s": d.periods.tolist(),
+                "bare_frame_periods_s": d.bare_periods.tolist(),
+                "bare_frame_mode_shapes": d.mode_shapes.tolist(),
+                "peak_interstory_drift_ratio": d.history.peak_drift.tolist(),
+                "converged": d.history.converged,
+                "message": d.history.message,
+            }
+            for d in (self.x, self.y)
+        }
+        return {
             "building": self.building,
             "ground_motion": {
                 "name": self.motion.name,
@@ -50,18 +65,8 @@ class GlobalResponse:
                 "pga_g": self.motion.pga,
                 "duration_s": self.motion.duration,
             },
-            "directions": {},
+            "directions": directions,
         }
-        for d in (self.x, self.y):
-            out["directions"][d.direction] = {
-                "periods_s": d.periods.tolist(),
-                "bare_frame_periods_s": d.bare_periods.tolist(),
-                "bare_frame_mode_shapes": d.mode_shapes.tolist(),
-                "peak_interstory_drift_ratio": d.history.peak_drift.tolist(),
-                "converged": d.history.converged,
-                "message": d.history.message,
-            }
-        return out
 
 
 def global_response(
@@ -93,6 +98,7 @@ def write_response(resp: GlobalResponse, folder: Path) -> list[Path]:
         dt=resp.motion.dt,
         **{f"time_{d.direction}": d.history.time for d in (resp.x, resp.y)},
         **{f"drift_{d.direction}": d.history.drift for d in (resp.x, resp.y)},
+        allow_pickle=False,  # plain arrays only; named, so the type checker keeps ** off it
     )
     written += _plots(resp, folder)
     return written
@@ -136,7 +142,7 @@ def _plots(resp: GlobalResponse, folder: Path) -> list[Path]:
     return paths
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     import matplotlib.pyplot as plt
