@@ -12,10 +12,15 @@ gives the pixel of a world point).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rastergen.errors import RastergenError
+
+#: OpenCV's lens distortion coefficients (k1, k2, p1, p2, k3)
+Distortion = tuple[float, float, float, float, float]
 
 
 class CameraError(RastergenError, ValueError):
@@ -33,7 +38,7 @@ class Camera:
     t: np.ndarray  # (3,) float64, world -> camera translation
     near: float = 0.1
     far: float = 1000.0
-    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    distortion: Distortion = (0.0, 0.0, 0.0, 0.0, 0.0)
     name: str = field(default="pinhole", compare=False)
 
     def __post_init__(self) -> None:
@@ -49,18 +54,15 @@ class Camera:
         width: int,
         height: int,
         hfov_deg: float,
-        R,
-        t,
-        near=0.1,
-        far=1000.0,
-        distortion=(0.0, 0.0, 0.0, 0.0, 0.0),
+        R: np.ndarray,
+        t: np.ndarray,
+        near: float = 0.1,
+        far: float = 1000.0,
+        distortion: Distortion = (0.0, 0.0, 0.0, 0.0, 0.0),
     ) -> Camera:
         """A camera with square pixels, principal point at the centre, horizontal FOV."""
-        if not 0 < hfov_deg < 180:
-            raise CameraError(f"hfov_deg: {hfov_deg}; allowed: 0 < hfov_deg < 180")
-        fx = (width / 2) / np.tan(np.radians(hfov_deg) / 2)
-        K = np.array([[fx, 0, (width - 1) / 2], [0, fx, (height - 1) / 2], [0, 0, 1.0]])
-        return cls(K, width, height, R, t, near, far, tuple(distortion))
+        K = fov_intrinsics(width, height, hfov_deg)
+        return cls(K, width, height, R, t, near, far, distortion)
 
     @property
     def center(self) -> np.ndarray:
@@ -112,7 +114,7 @@ class Camera:
         d = d_cam @ self.R  # R^T applied to row vectors
         return self.center, d / np.linalg.norm(d, axis=-1, keepdims=True)
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {
             "name": self.name,
             "width": self.width,
@@ -135,6 +137,15 @@ class Camera:
         }
 
 
+def fov_intrinsics(width: int, height: int, hfov_deg: float) -> np.ndarray:
+    """(3, 3) float64 K of a pinhole with horizontal field of view ``hfov_deg`` for a
+    ``width`` x ``height`` image: square pixels, principal point at the centre."""
+    if not 0 < hfov_deg < 180:
+        raise CameraError(f"hfov_deg: {hfov_deg}; allowed: 0 < hfov_deg < 180")
+    fx = (width / 2) / np.tan(np.radians(hfov_deg) / 2)
+    return np.array([[fx, 0, (width - 1) / 2], [0, fx, (height - 1) / 2], [0, 0, 1.0]])
+
+
 def _validate(cam: Camera) -> None:
     if not (isinstance(cam.width, int | np.integer) and isinstance(cam.height, int | np.integer)):
         raise CameraError(f"image size: {cam.width}x{cam.height}; allowed: integers")
@@ -155,17 +166,19 @@ def _validate(cam: Camera) -> None:
         raise CameraError("t and distortion must be finite")
 
 
-def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
-    """World -> camera (R, t) for a camera at ``eye`` looking at ``target``."""
-    eye, target, up = (np.asarray(x, float) for x in (eye, target, up))
-    z = target - eye
+def look_at(
+    eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)
+) -> tuple[np.ndarray, np.ndarray]:
+    """World -> camera (R, t) for a camera at ``eye`` (3,) looking at ``target`` (3,)."""
+    e, g, u = (np.asarray(x, float) for x in (eye, target, up))
+    z = g - e
     if np.linalg.norm(z) < 1e-12:
         raise CameraError("look_at: eye and target coincide")
     z /= np.linalg.norm(z)
-    x = np.cross(z, up)
+    x = np.cross(z, u)
     if np.linalg.norm(x) < 1e-9:
         raise CameraError("look_at: viewing direction is parallel to 'up'")
     x /= np.linalg.norm(x)
     y = np.cross(z, x)  # down in the image
     R = np.stack([x, y, z])
-    return R, -R @ eye
+    return R, -R @ e

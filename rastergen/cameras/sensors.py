@@ -1,11 +1,11 @@
 """Cameras of real sensors: the two the paper used for its real images (section 4.2).
 
-A preset gives the sensor size and lens focal length; ``camera_from_sensor`` makes
-the pinhole camera for an image of any size taken with it. The image is the
-largest centred crop of the sensor with the requested aspect ratio (a 16:9 video
-frame from a 4:3 sensor uses its full width), square pixels, principal point at
-the centre. Lens distortion is zero unless given: the presets' lenses have not
-been calibrated here, so their coefficients would be guesses.
+A preset gives the sensor size and lens focal length; ``sensor_intrinsics`` makes
+the pinhole K and ``camera_from_sensor`` the camera for an image of any size taken
+with it. The image is the largest centred crop of the sensor with the requested
+aspect ratio (a 16:9 video frame from a 4:3 sensor uses its full width), square
+pixels, principal point at the centre. Lens distortion is zero unless given: the
+presets' lenses have not been calibrated here, so their coefficients would be guesses.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rastergen.cameras.pinhole import Camera, CameraError
+from rastergen.cameras.pinhole import Camera, CameraError, Distortion
 
 
 @dataclass(frozen=True)
@@ -51,17 +51,11 @@ SENSORS: dict[str, Sensor] = {
 }
 
 
-def camera_from_sensor(
-    name: str,
-    width: int,
-    height: int,
-    R,
-    t,
-    focal_mm: float | None = None,
-    near: float = 0.1,
-    far: float = 1000.0,
-    distortion=(0.0, 0.0, 0.0, 0.0, 0.0),
-) -> Camera:
+def sensor_intrinsics(
+    name: str, width: int, height: int, focal_mm: float | None = None
+) -> np.ndarray:
+    """(3, 3) float64 K of preset ``name`` at ``focal_mm`` (None: its default) for a
+    ``width`` x ``height`` image (module docstring: crop, square pixels, centre)."""
     if name not in SENSORS:
         raise CameraError(f"camera preset: {name!r}; allowed: {', '.join(SENSORS)}")
     s = SENSORS[name]
@@ -73,5 +67,20 @@ def camera_from_sensor(
         raise CameraError(f"image size: {width}x{height}; allowed: >= 1 pixel per side")
     pitch = min(s.sensor_mm[0] / width, s.sensor_mm[1] / height)  # mm per pixel, crop fits
     fpx = f / pitch
-    K = np.array([[fpx, 0, (width - 1) / 2], [0, fpx, (height - 1) / 2], [0, 0, 1.0]])
-    return Camera(K, width, height, R, t, near, far, tuple(distortion), name=name)
+    return np.array([[fpx, 0, (width - 1) / 2], [0, fpx, (height - 1) / 2], [0, 0, 1.0]])
+
+
+def camera_from_sensor(
+    name: str,
+    width: int,
+    height: int,
+    R: np.ndarray,
+    t: np.ndarray,
+    focal_mm: float | None = None,
+    near: float = 0.1,
+    far: float = 1000.0,
+    distortion: Distortion = (0.0, 0.0, 0.0, 0.0, 0.0),
+) -> Camera:
+    """The camera of preset ``name`` with pose R, t (world -> camera)."""
+    K = sensor_intrinsics(name, width, height, focal_mm)
+    return Camera(K, width, height, R, t, near, far, distortion, name=name)

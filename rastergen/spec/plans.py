@@ -24,11 +24,19 @@ about the optical axis, positive right side down. Facades follow
 ``rastergen.spec.building``: ``south``/``east``/``north``/``west`` are the faces of
 the building's bounding box at min y, max x, max y, min x.
 
+Standoff rule (one formula, ``standoff_rule``): a plan keeps every view at least
+``least`` metres from the building's bounding box, the distance its standoff field
+sets less the most its seeded jitter can bring a view nearer, and ``least`` must be
+at least ``min_standoff_m``. The plan models check it on validation;
+``rastergen.cameras.checks`` checks the same rule for plans built without validation,
+and every generated view against ``least``.
+
 ``FlightPlanSpec`` holds a run's list of plans and checks that names are unique.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
@@ -48,11 +56,41 @@ Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 FacadeList = Annotated[list[Facade], Field(min_length=1, max_length=4)]
 
 
-def _check_standoff(value: float, minimum: float, field: str = "standoff_m") -> None:
-    if value < minimum:
-        raise FieldProblem(
-            field, f"{value} m; allowed: >= min_standoff_m ({minimum} m) from the building"
-        )
+@dataclass(frozen=True)
+class StandoffRule:
+    """The standoff rule of one plan (module docstring): ``least >= minimum``."""
+
+    field: str  # the field that sets the distance: standoff_m or street_offset_m
+    value: float  # that field's value (m)
+    minimum: float  # min_standoff_m (m)
+    jitter_field: str = ""  # the field of the jitter towards the building; "" when none
+    jitter: float = 0.0  # the most that jitter brings a view nearer (m)
+
+    @property
+    def least(self) -> float:
+        """Least distance (m) of any view from the building's bounding box."""
+        return self.value - self.jitter
+
+    @property
+    def formula(self) -> str:
+        """How ``least`` follows from the fields, for messages."""
+        return f"{self.field} - {self.jitter_field}" if self.jitter_field else self.field
+
+    def problem(self) -> str | None:
+        """None where the rule holds, else the value and what is allowed (after the field)."""
+        if self.least >= self.minimum:
+            return None
+        value = f"{self.value} m"
+        if self.jitter_field:
+            value += f" less {self.jitter_field} {self.jitter} m = {self.least:.6g} m"
+        return f"{value}; allowed: >= min_standoff_m ({self.minimum} m) from the building"
+
+
+def _check_standoff(plan: UavSurvey | FacadePass | GroundViews) -> None:
+    rule = standoff_rule(plan)
+    problem = None if rule is None else rule.problem()
+    if rule is not None and problem is not None:
+        raise FieldProblem(rule.field, problem)
 
 
 def _check_unique(items: list[str], field: str) -> None:
@@ -101,7 +139,7 @@ class UavSurvey(SpecModel):
 
     @model_validator(mode="after")
     def _checks(self) -> UavSurvey:
-        _check_standoff(self.standoff_m, self.min_standoff_m)
+        _check_standoff(self)
         return self
 
 
@@ -140,7 +178,7 @@ class FacadePass(SpecModel):
 
     @model_validator(mode="after")
     def _checks(self) -> FacadePass:
-        _check_standoff(self.standoff_m, self.min_standoff_m)
+        _check_standoff(self)
         _check_unique(list(self.facades), "facades")
         if self.z_max_m is not None and self.z_max_m <= self.z_min_m:
             raise FieldProblem("z_max_m", f"{self.z_max_m} <= z_min_m {self.z_min_m}")
@@ -188,9 +226,7 @@ class GroundViews(SpecModel):
         lo, hi = self.pitch_deg
         if not -89 <= lo <= hi <= 89:
             raise FieldProblem("pitch_deg", f"{self.pitch_deg}; allowed: -89 <= lo <= hi <= 89")
-        _check_standoff(
-            self.street_offset_m - self.across_jitter_m, self.min_standoff_m, "street_offset_m"
-        )
+        _check_standoff(self)
         return self
 
 
@@ -227,6 +263,21 @@ PlanSpec = Annotated[
     UavSurvey | FacadePass | GroundViews | WaypointsPlan, Field(discriminator="kind")
 ]
 PLAN_KINDS = ("uav_survey", "facade_pass", "ground", "waypoints")
+
+
+def standoff_rule(plan: PlanSpec) -> StandoffRule | None:
+    """The standoff rule of ``plan``; None for imported waypoints (they have none)."""
+    if isinstance(plan, GroundViews):
+        return StandoffRule(
+            "street_offset_m",
+            plan.street_offset_m,
+            plan.min_standoff_m,
+            "across_jitter_m",
+            plan.across_jitter_m,
+        )
+    if isinstance(plan, UavSurvey | FacadePass):
+        return StandoffRule("standoff_m", plan.standoff_m, plan.min_standoff_m)
+    return None
 
 
 def _default_plans() -> list[PlanSpec]:

@@ -1,7 +1,8 @@
-"""Flight plans: coverage, standoff, overlap, ground views, waypoint files and errors.
+"""Flight plans: coverage, standoff, overlap, ground views, obstacles, the plan spec.
 
 References are computed here from first principles (ray-box slabs, rays through the
 image's corner pixel edges cut with the facade plane), not with the module's helpers.
+Waypoint files are tested in test_waypoints.py, the checks in test_checks.py.
 """
 
 from __future__ import annotations
@@ -14,14 +15,8 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
-from rastergen.cameras.plans import (
-    PlanError,
-    View,
-    plan_views,
-    read_qgc_plan,
-    write_waypoints_csv,
-)
-from rastergen.spec.plans import FlightPlanSpec, PlanSpec, UavSurvey
+from rastergen.cameras.plans import PlanError, View, plan_views
+from rastergen.spec.plans import FlightPlanSpec, PlanSpec
 from rastergen.spec.render import CameraSpec
 
 BOUNDS = np.array([[0.0, 0.0, 0.0], [12.0, 7.6, 9.2]])
@@ -84,16 +79,6 @@ def test_survey_explicit_altitudes_and_json_waypoints():
     assert sorted({v.waypoint["z"] for v in views}) == [2.0, 12.0]
     json.dumps([v.waypoint for v in views])
     assert all(type(x) is float for v in views for x in v.waypoint.values())
-
-
-def test_standoff_below_minimum_rejected():
-    with pytest.raises(ValidationError, match=r"standoff_m: 1\.5 m; allowed: >= min_standoff_m"):
-        PLAN.validate_python({"kind": "uav_survey", "standoff_m": 1.5})
-    with pytest.raises(ValidationError, match="standoff_m"):
-        PLAN.validate_python({"kind": "facade_pass", "standoff_m": 3.0, "min_standoff_m": 4.0})
-    unchecked = UavSurvey.model_construct(**{**UavSurvey().model_dump(), "standoff_m": 0.5})
-    with pytest.raises(PlanError, match=r"plan 'uav_survey'.*standoff_m: 0\.5"):
-        plan_views(unchecked, BOUNDS, PINHOLE, W, HT, np.random.default_rng(0))
 
 
 def test_plan_names_unique():
@@ -192,166 +177,7 @@ def test_same_seed_same_views():
         assert [v.waypoint for v in a] != [v.waypoint for v in c]
 
 
-# -- waypoint files -------------------------------------------------------------
-
-
-def test_csv_round_trip(tmp_path):
-    views = (
-        views_of({"kind": "uav_survey", "views_per_ring": 5})
-        + views_of({"kind": "ground", "views": 6})
-        + views_of({"kind": "facade_pass", "facades": ["east"], "overlap": 0.2})
-    )
-    path = write_waypoints_csv(views, tmp_path / "all.csv")
-    back = views_of({"kind": "waypoints", "path": "all.csv"}, base_dir=tmp_path)
-    assert len(back) == len(views)
-    for a, b in zip(views, back, strict=True):
-        np.testing.assert_allclose(b.camera.center, a.camera.center, atol=1e-6)
-        np.testing.assert_allclose(b.camera.R, a.camera.R, atol=1e-6)
-        np.testing.assert_allclose(b.camera.K, a.camera.K)
-    assert path.read_text().splitlines()[0] == "x,y,z,yaw,pitch,roll"
-
-
-def test_csv_columns_any_order_roll_optional_and_origin(tmp_path):
-    (tmp_path / "w.csv").write_text("pitch,yaw,x,y,z\n-90,0,6,3,20\n\n0,90,6,-5,3\n")
-    views = views_of(
-        {"kind": "waypoints", "path": "w.csv", "origin": [1.0, 0.0, 0.5]}, base_dir=tmp_path
-    )
-    np.testing.assert_allclose(views[0].camera.center, [7, 3, 20.5])
-    np.testing.assert_allclose(views[0].camera.R[2], [0, 0, -1], atol=1e-12)
-    np.testing.assert_allclose(views[0].camera.R[1], [-1, 0, 0], atol=1e-12)  # image up = +x
-    np.testing.assert_allclose(views[1].camera.R[2], [0, 1, 0], atol=1e-12)
-
-
-def qgc_item(command: int, params: list, frame: int = 3) -> dict:
-    return {
-        "type": "SimpleItem",
-        "command": command,
-        "params": params,
-        "frame": frame,
-        "autoContinue": True,
-    }
-
-
-def test_qgc_plan_imports_local_coordinates_and_yaw(tmp_path):
-    lat0, lon0, alt0 = 46.5, 7.25, 510.0
-    per_deg_lat = 6378137.0 * math.pi / 180
-    per_deg_lon = per_deg_lat * math.cos(math.radians(lat0))
-    # east 20 m, south 10 m; then north 30 m and west 5 m
-    p1 = (lat0 - 10 / per_deg_lat, lon0 + 20 / per_deg_lon)
-    p2 = (lat0 + 30 / per_deg_lat, lon0 - 5 / per_deg_lon)
-    mission = {
-        "fileType": "Plan",
-        "version": 1,
-        "groundStation": "QGroundControl",
-        "geoFence": {},
-        "rallyPoints": {},
-        "mission": {
-            "version": 2,
-            "firmwareType": 12,
-            "vehicleType": 2,
-            "cruiseSpeed": 15,
-            "hoverSpeed": 5,
-            "plannedHomePosition": [lat0, lon0, alt0],
-            "items": [
-                qgc_item(22, [0, 0, 0, None, lat0, lon0, 10]),  # takeoff: not a view
-                qgc_item(16, [0, 0, 0, 30.0, *p1, 12.0]),  # heading 30 deg east of north
-                qgc_item(205, [-25.0, 0, 0, 0, 0, 0, 2]),
-                qgc_item(16, [0, 0, 0, None, *p2, alt0 + 15.0], frame=0),
-            ],
-        },
-    }
-    (tmp_path / "m.plan").write_text(json.dumps(mission))
-    wps = read_qgc_plan(tmp_path / "m.plan", default_pitch_deg=-5.0)
-    assert len(wps) == 2
-    assert (wps[0]["x"], wps[0]["y"], wps[0]["z"]) == pytest.approx((20, -10, 12), abs=1e-6)
-    assert wps[0]["yaw_deg"] == pytest.approx(60.0)  # 30 deg clockwise from north
-    assert wps[0]["pitch_deg"] == pytest.approx(-25.0)  # from the following gimbal item
-    assert (wps[1]["x"], wps[1]["y"], wps[1]["z"]) == pytest.approx((-5, 30, 15), abs=1e-6)
-    assert wps[1]["pitch_deg"] == pytest.approx(-25.0)  # the gimbal keeps its pitch
-    assert wps[1]["yaw_deg"] == pytest.approx(60.0)  # last, no heading: as the one before
-    views = views_of(
-        {"kind": "waypoints", "path": "m.plan", "origin": [6.0, 3.8, 0.0]}, base_dir=tmp_path
-    )
-    np.testing.assert_allclose(views[0].camera.center, [26, -6.2, 12], atol=1e-6)
-    yaw, pitch = math.radians(60), math.radians(-25)
-    np.testing.assert_allclose(
-        views[0].camera.R[2],
-        [math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)],
-        atol=1e-9,
-    )
-
-
-def test_qgc_without_gimbal_uses_default_and_heading_towards_next(tmp_path):
-    mission = {
-        "mission": {
-            "plannedHomePosition": [10.0, 20.0, 0.0],
-            "items": [
-                qgc_item(16, [0, 0, 0, None, 10.0, 20.0, 30.0]),
-                qgc_item(16, [0, 0, 0, None, 10.001, 20.0, 30.0]),
-            ],
-        }
-    }
-    (tmp_path / "n.plan").write_text(json.dumps(mission))
-    wps = read_qgc_plan(tmp_path / "n.plan", default_pitch_deg=-45.0)
-    assert [w["pitch_deg"] for w in wps] == [-45.0, -45.0]
-    assert wps[0]["yaw_deg"] == pytest.approx(90.0)  # north, towards the next waypoint
-
-
-# -- errors ---------------------------------------------------------------------
-
-
-def test_camera_inside_building_or_obstacle_or_below_ground_rejected(tmp_path):
-    (tmp_path / "in.csv").write_text("x,y,z,yaw,pitch\n30,3,5,180,0\n6,3,5,0,0\n")
-    with pytest.raises(PlanError, match=r"view 1 \(in\.csv line 3\).*inside the building"):
-        views_of({"kind": "waypoints", "path": "in.csv"}, base_dir=tmp_path)
-    box = np.array([[[25.0, 0.0, 0.0], [35.0, 6.0, 8.0]]])
-    with pytest.raises(PlanError, match="inside obstacle 0"):
-        views_of({"kind": "waypoints", "path": "in.csv"}, base_dir=tmp_path, obstacles=box)
-    (tmp_path / "low.csv").write_text("x,y,z,yaw,pitch\n30,3,0.1,180,0\n")
-    with pytest.raises(PlanError, match=r"z = 0\.100 m; allowed: >= 0\.3 m"):
-        views_of({"kind": "waypoints", "path": "low.csv"}, base_dir=tmp_path)
-    with pytest.raises(PlanError, match=r"uav_survey.*z = 0\.000 m"):
-        views_of({"kind": "uav_survey", "lowest_fraction": 0.0})
-
-
-@pytest.mark.parametrize(
-    ("text", "match"),
-    [
-        ("x,y,z,yaw\n1,2,3,4\n", r"line 1: header .*missing column\(s\) \['pitch'\]"),
-        ("x,y,z,yaw,pitch,speed\n1,2,3,4,5,6\n", r"unknown column\(s\) \['speed'\]"),
-        ("x,y,z,yaw,pitch\n30,2,3,4,5\n30,2,abc,4,5\n", r"line 3: column 'z': 'abc'"),
-        ("x,y,z,yaw,pitch\n30,2,3,4\n", "line 2: 4 fields; the header has 5"),
-        ("x,y,z,yaw,pitch\n30,2,nan,0,0\n", "allowed: a finite number"),
-        ("x,y,z,yaw,pitch\n", "no views"),
-        ("", "empty file"),
-    ],
-)
-def test_malformed_csv_names_the_problem(tmp_path, text, match):
-    (tmp_path / "bad.csv").write_text(text)
-    with pytest.raises(PlanError, match=match) as err:
-        views_of({"kind": "waypoints", "path": "bad.csv", "name": "survey1"}, base_dir=tmp_path)
-    assert "plan 'survey1'" in str(err.value)
-    assert err.value.exit_code == 2
-
-
-def test_missing_or_malformed_waypoint_files(tmp_path):
-    with pytest.raises(PlanError, match=r"nowhere\.csv: waypoint file not found"):
-        views_of({"kind": "waypoints", "path": "nowhere.csv"}, base_dir=tmp_path)
-    (tmp_path / "bad.plan").write_text('{"mission": {')
-    with pytest.raises(PlanError, match="line 1: malformed JSON"):
-        views_of({"kind": "waypoints", "path": "bad.plan"}, base_dir=tmp_path)
-    mission = {
-        "mission": {
-            "plannedHomePosition": [10.0, 20.0, 0.0],
-            "items": [qgc_item(16, [0, 0, 0, 0, None, 20.0, 30.0])],
-        }
-    }
-    (tmp_path / "null.plan").write_text(json.dumps(mission))
-    with pytest.raises(PlanError, match=r"mission\.items\[0\]: params\[4\.\.6\]"):
-        views_of({"kind": "waypoints", "path": "null.plan"}, base_dir=tmp_path)
-    (tmp_path / "nohome.plan").write_text(json.dumps({"mission": {"items": []}}))
-    with pytest.raises(PlanError, match="plannedHomePosition"):
-        views_of({"kind": "waypoints", "path": "nohome.plan"}, base_dir=tmp_path)
+# -- the plan spec --------------------------------------------------------------
 
 
 def test_spec_rejects_bad_fields():

@@ -152,7 +152,7 @@ def test_a_killed_run_resumes_to_the_same_files(tmp_path):
 
 
 def test_waypoints_exported_from_a_survey_fly_the_same_poses(tmp_path):
-    from rastergen.cameras.plans import read_waypoints_csv
+    from rastergen.cameras.waypoints import read_waypoints_csv
 
     out = tmp_path / "a"
     assert main(["generate", str(_config(tmp_path)), "--out", str(out)]) == 0

@@ -1,0 +1,269 @@
+"""Waypoint files: CSV (``x,y,z,yaw,pitch[,roll]``) and QGroundControl ``.plan`` missions.
+
+Readers return poses (``rastergen.cameras.poses.Pose``) in file order, each with
+where it came from (file and line, or mission item) for error messages; formats and
+angle conventions are documented in ``rastergen.spec.plans.WaypointsPlan``.
+``write_waypoints_csv`` writes views back as a CSV that a ``waypoints`` plan reads
+to the same cameras. A malformed file raises ``PlanError`` naming the file, the line
+or item, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TypeAlias
+
+from rastergen.cameras.poses import PlanError, Pose, View, angles_from_rotation, waypoint
+from rastergen.spec.plans import WaypointsPlan
+
+#: WGS84 equatorial radius (m) for the equirectangular lat/lon -> metres approximation.
+EARTH_RADIUS_M = 6378137.0
+CSV_COLUMNS = ("x", "y", "z", "yaw", "pitch", "roll")
+_REQUIRED = ("x", "y", "z", "yaw", "pitch")
+_NAV_WAYPOINT = 16
+_GIMBAL_COMMANDS = (205, 1000)  # MAV_CMD_DO_MOUNT_CONTROL, DO_GIMBAL_MANAGER_PITCHYAW
+_FRAMES_RELATIVE = (3, 6, 10, 11)  # relative to home (terrain frames taken as relative)
+_FRAMES_ABSOLUTE = (0, 5)  # above mean sea level
+
+#: a value parsed from JSON
+Json: TypeAlias = "dict[str, Json] | list[Json] | str | int | float | bool | None"
+#: a mission item, a JSON object
+Item: TypeAlias = "dict[str, Json]"
+
+
+# -- CSV ------------------------------------------------------------------------
+
+
+def _number(text: str) -> float | None:
+    try:
+        v = float(text)
+    except ValueError:
+        return None
+    return v if math.isfinite(v) else None
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise PlanError(f"{path}: waypoint file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise PlanError(f"{path}: cannot read the waypoint file: {err}") from None
+
+
+def _csv_header(path: Path, head_no: int, head: str) -> list[str]:
+    header = [c.strip().lower() for c in next(csv.reader([head]))]
+    unknown = [c for c in header if c not in CSV_COLUMNS]
+    missing = [c for c in _REQUIRED if c not in header]
+    if unknown or missing or len(set(header)) != len(header):
+        problem = f"missing column(s) {missing}" if missing else f"unknown column(s) {unknown}"
+        if not (unknown or missing):
+            problem = "a column appears twice"
+        raise PlanError(
+            f"{path}: line {head_no}: header {header}: {problem}; "
+            f"allowed: {', '.join(_REQUIRED)} and optionally roll, each once"
+        )
+    return header
+
+
+def _csv_pose(path: Path, n: int, header: list[str], line: str) -> Pose:
+    row = next(csv.reader([line]))
+    if len(row) != len(header):
+        raise PlanError(f"{path}: line {n}: {len(row)} fields; the header has {len(header)}")
+    values: dict[str, float] = {}
+    for col, cell in zip(header, row, strict=True):
+        v = _number(cell)
+        if v is None:
+            raise PlanError(
+                f"{path}: line {n}: column {col!r}: {cell.strip()!r}; allowed: a finite number"
+            )
+        values[col] = v
+    x, y, z, yaw, pitch = (values[c] for c in _REQUIRED)
+    return (x, y, z, yaw, pitch, values.get("roll", 0.0))
+
+
+def read_csv(path: Path) -> tuple[list[Pose], list[str]]:
+    """Poses of a CSV waypoint file and where each came from (``name line n``)."""
+    lines = [(n, line) for n, line in enumerate(_read_text(path).splitlines(), 1) if line.strip()]
+    if not lines:
+        raise PlanError(f"{path}: empty file; expected a header line {','.join(_REQUIRED)}[,roll]")
+    header = _csv_header(path, *lines[0])
+    poses = [_csv_pose(path, n, header, line) for n, line in lines[1:]]
+    return poses, [f"{path.name} line {n}" for n, _ in lines[1:]]
+
+
+def read_waypoints_csv(path: str | Path) -> list[dict[str, float]]:
+    """Poses of a CSV waypoint file (header ``x,y,z,yaw,pitch[,roll]``), in file order."""
+    return [waypoint(p) for p in read_csv(Path(path))[0]]
+
+
+def write_waypoints_csv(views: Sequence[View], path: str | Path) -> Path:
+    """Write the views' poses as a waypoint CSV (``x,y,z,yaw,pitch,roll``) that a
+    ``waypoints`` plan reads back to the same cameras; returns the path."""
+    path = Path(path)
+    lines = [",".join(CSV_COLUMNS)]
+    for v in views:
+        centre = v.camera.center
+        angles = angles_from_rotation(v.camera.R)
+        lines.append(",".join(repr(float(c)) for c in (*centre, *angles)))
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+# -- QGroundControl .plan -------------------------------------------------------
+
+
+@dataclass
+class _Row:
+    """A NAV_WAYPOINT in local metres; yaw None: no heading in the file."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float | None
+    pitch: float
+
+
+def _flatten(items: Json, loc: str) -> Iterator[tuple[str, Item]]:
+    if not isinstance(items, list):
+        raise PlanError(f"{loc}: expected a list of mission items, got {type(items).__name__}")
+    for i, item in enumerate(items):
+        here = f"{loc}[{i}]"
+        if not isinstance(item, dict):
+            raise PlanError(f"{here}: expected a mission item (JSON object)")
+        if item.get("type") == "ComplexItem":  # survey / corridor: its generated items
+            style = item.get("TransectStyleComplexItem") or {}
+            inner = style.get("Items") if isinstance(style, dict) else None
+            if inner is None:
+                raise PlanError(f"{here}: complex item without TransectStyleComplexItem.Items")
+            yield from _flatten(inner, f"{here}.TransectStyleComplexItem.Items")
+        else:
+            yield here, item
+
+
+def _params(item: Item, here: str, indices: Sequence[int]) -> list[float | None]:
+    params = item.get("params")
+    if not isinstance(params, list) or len(params) < 7:
+        raise PlanError(f"{here}: params: {params!r}; allowed: a list of 7 numbers")
+    out: list[float | None] = []
+    for k in indices:
+        v = params[k]
+        if v is None:
+            out.append(None)
+        elif isinstance(v, int | float) and not isinstance(v, bool):
+            out.append(float(v) if math.isfinite(v) else None)
+        else:
+            raise PlanError(f"{here}: params[{k}]: {v!r}; allowed: a number")
+    return out
+
+
+def _home(mission: Item, path: Path) -> tuple[float, float, float]:
+    home = mission.get("plannedHomePosition")
+    first = home[:3] if isinstance(home, list) else []
+    numbers = [v for v in first if isinstance(v, int | float) and math.isfinite(v)]
+    if len(numbers) < 3:
+        raise PlanError(
+            f"{path}: mission.plannedHomePosition: {home!r}; allowed: [lat, lon, alt] numbers"
+        )
+    return float(numbers[0]), float(numbers[1]), float(numbers[2])
+
+
+def _mission(path: Path) -> Item:
+    try:
+        data = json.loads(_read_text(path))
+    except json.JSONDecodeError as err:
+        raise PlanError(f"{path}: line {err.lineno}: malformed JSON: {err.msg}") from None
+    mission = data.get("mission") if isinstance(data, dict) else None
+    if not isinstance(mission, dict):
+        raise PlanError(f"{path}: no 'mission' object; expected a QGroundControl .plan file")
+    return mission
+
+
+def _nav_row(item: Item, here: str, home: tuple[float, float, float], pitch: float) -> _Row:
+    lat0, lon0, alt0 = home
+    heading, lat, lon, alt = _params(item, here, [3, 4, 5, 6])
+    if lat is None or lon is None or alt is None:
+        raise PlanError(f"{here}: params[4..6] (lat, lon, alt): null; allowed: numbers")
+    frame = item.get("frame", 3)
+    if frame in _FRAMES_ABSOLUTE:
+        alt -= alt0
+    elif frame not in _FRAMES_RELATIVE:
+        allowed = _FRAMES_RELATIVE + _FRAMES_ABSOLUTE
+        raise PlanError(f"{here}: frame: {frame!r}; allowed: {allowed}")
+    x = EARTH_RADIUS_M * math.cos(math.radians(lat0)) * math.radians(lon - lon0)
+    y = EARTH_RADIUS_M * math.radians(lat - lat0)
+    yaw = None if heading is None else 90.0 - heading
+    return _Row(x, y, alt, yaw, pitch)
+
+
+def read_qgc(path: Path, default_pitch_deg: float) -> tuple[list[Pose], list[str]]:
+    """Poses of a QGroundControl ``.plan`` mission and where each came from (item path)."""
+    mission = _mission(path)
+    home = _home(mission, path)
+    rows: list[_Row] = []
+    where: list[str] = []
+    pitch = default_pitch_deg
+    for here, item in _flatten(mission.get("items"), f"{path.name}: mission.items"):
+        command = item.get("command")
+        if command in _GIMBAL_COMMANDS:
+            (p,) = _params(item, here, [0])
+            if p is None:
+                raise PlanError(f"{here}: params[0] (gimbal pitch): null; allowed: a number")
+            pitch = p
+            if rows:
+                rows[-1].pitch = p
+        elif command == _NAV_WAYPOINT:
+            rows.append(_nav_row(item, here, home, pitch))
+            where.append(here)
+    return _fill_yaw(rows), where
+
+
+def _fill_yaw(rows: list[_Row]) -> list[Pose]:
+    """Waypoints without a heading look towards the next one (the last: as the one before)."""
+    poses: list[Pose] = []
+    previous = 90.0  # a lone waypoint without heading looks north
+    for i, row in enumerate(rows):
+        yaw = row.yaw
+        if yaw is None:
+            yaw = previous
+            if i + 1 < len(rows):
+                dx, dy = rows[i + 1].x - row.x, rows[i + 1].y - row.y
+                if math.hypot(dx, dy) > 1e-6:
+                    yaw = math.degrees(math.atan2(dy, dx))
+        yaw = (yaw + 180.0) % 360.0 - 180.0
+        previous = yaw
+        poses.append((row.x, row.y, row.z, yaw, row.pitch, 0.0))
+    return poses
+
+
+def read_qgc_plan(path: str | Path, default_pitch_deg: float = 0.0) -> list[dict[str, float]]:
+    """Poses of a QGroundControl ``.plan`` mission (local metres around the home position)."""
+    return [waypoint(p) for p in read_qgc(Path(path), default_pitch_deg)[0]]
+
+
+# -- a waypoints plan -----------------------------------------------------------
+
+
+def plan_poses(plan: WaypointsPlan, base_dir: Path | None) -> tuple[list[Pose], list[str]]:
+    """The poses of a ``waypoints`` plan (its file, ``base_dir`` or the working directory
+    for a relative path, shifted by ``origin``) and where each came from."""
+    path = Path(plan.path).expanduser()
+    if not path.is_absolute():
+        path = (base_dir or Path.cwd()) / path
+    fmt = plan.format
+    if fmt == "auto":
+        fmt = "qgc" if path.suffix.lower() == ".plan" else "csv"
+    try:
+        if fmt == "qgc":
+            poses, where = read_qgc(path, plan.default_pitch_deg)
+        else:
+            poses, where = read_csv(path)
+    except PlanError as err:
+        raise PlanError(f"plan {plan.name!r} (waypoints): path: {err}") from None
+    ox, oy, oz = plan.origin
+    return [(p[0] + ox, p[1] + oy, p[2] + oz, p[3], p[4], p[5]) for p in poses], where
