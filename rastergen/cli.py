@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -19,7 +18,8 @@ from pathlib import Path
 
 import yaml
 
-from rastergen import __version__
+from rastergen import __version__, progress
+from rastergen.dataset.staging import Staging
 from rastergen.errors import ConfigError, RastergenError
 from rastergen.resources import config_path
 
@@ -28,47 +28,16 @@ def _say(msg: str) -> None:
     sys.stderr.write(msg + "\n")
 
 
-class Staging:
-    """Write files into a temporary sibling folder; ``commit`` moves them into ``out``."""
-
-    def __init__(self, out: Path) -> None:
-        self.out = out
-        self.dir = out.parent / f".{out.name}.partial"
-
-    def __enter__(self) -> Staging:
-        if self.out.exists() and not self.out.is_dir():
-            raise ConfigError([f"--out: {self.out} exists and is not a folder"])
-        self.out.parent.mkdir(parents=True, exist_ok=True)
-        shutil.rmtree(self.dir, ignore_errors=True)
-        self.dir.mkdir()
-        return self
-
-    def path(self, name: str) -> Path:
-        return self.dir / name
-
-    def commit(self) -> list[Path]:
-        self.out.mkdir(parents=True, exist_ok=True)
-        written = []
-        for f in sorted(self.dir.iterdir()):
-            target = self.out / f.name
-            f.replace(target)
-            written.append(target)
-        return written
-
-    def __exit__(self, *exc) -> None:
-        shutil.rmtree(self.dir, ignore_errors=True)
-
-
 def cmd_building(args: argparse.Namespace) -> int:
     """Build the configured building and export it (glb, summary, preview)."""
-    from rastergen.geometry import build_building
+    from rastergen import pipeline
     from rastergen.geometry.export import export_glb, summary
-    from rastergen.spec import load_config
 
+    stage = Staging(Path(args.out), "building")  # refuses a folder it may not replace
     t0 = time.perf_counter()
-    config = load_config(args.config)
-    spec = config.building_spec()
-    building = build_building(spec, texel_mm=config.geometry.texel_mm)
+    config = pipeline.load_config(args.config)
+    building = pipeline.build(config)
+    spec = building.spec
     t_build = time.perf_counter() - t0
     resolved = {
         "seed": config.seed,
@@ -76,7 +45,7 @@ def cmd_building(args: argparse.Namespace) -> int:
         "geometry": config.geometry.model_dump(mode="json"),
     }
     info = summary(building, config.seed, config.building_seeds().label)
-    with Staging(Path(args.out)) as stage:
+    with stage:
         stage.path("building.glb").write_bytes(export_glb(building))
         stage.path("building.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
         if not args.no_preview:
@@ -133,87 +102,62 @@ def _render_overrides(args: argparse.Namespace) -> dict:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """Render the configured building from one camera: RGB, every label, depth, camera."""
+    from rastergen import pipeline
     from rastergen.cameras.from_spec import camera_from_options
+    from rastergen.core.sky import Sky, Sun
     from rastergen.dataset.writer import write_frame
-    from rastergen.geometry import build_building
     from rastergen.render import renderer_for
-    from rastergen.scene import Sky, Sun, scene_from_building
-    from rastergen.spec import load_config
 
-    config = load_config(args.config, _render_overrides(args))
+    stage = Staging(Path(args.out), "render")  # refuses a folder it may not replace
+    config = pipeline.load_config(args.config, _render_overrides(args))
     opts = config.render
-    sun = Sun(tuple(opts.sun.direction), tuple(opts.sun.radiance))
-    sky = Sky(overcast=opts.overcast)
-    if args.damaged:
-        from rastergen.damage.building import damage_building
-        from rastergen.materials.compose import textured_scene
-        from rastergen.structure.components import analyse_walls
-
-        spec = config.building_spec()
-        _, response = _structural_response(config, args.config)
-        walls = analyse_walls(spec, config.structure.local)
-        # textures at the damage masks' resolution: the building's atlas at that density
-        building = build_building(spec, texel_mm=config.damage.texel_mm)
-        seeds = config.building_seeds()
-        damage = damage_building(building, response.peak_drift(), walls, config.damage, seeds)
-        scene = textured_scene(building, seeds, damage, sun=sun, sky=sky)
-    else:
-        building = build_building(config.building_spec(), texel_mm=config.geometry.texel_mm)
-        scene = scene_from_building(building, sun=sun, sky=sky)
-    scene = type(scene)(scene.meshes, scene.sun, scene.sky, opts.exposure)
-    camera = camera_from_options(opts, building.bounds())
+    run = pipeline.BuildingRun(config, damaged=args.damaged, base_dir=Path(args.config).parent)
+    d, r = opts.sun.direction, opts.sun.radiance
+    sun = Sun((d[0], d[1], d[2]), (r[0], r[1], r[2]))
+    scene = pipeline.scene(
+        run.meshes, None, run.building, sun, Sky(overcast=opts.overcast), opts.exposure
+    )
+    camera = camera_from_options(opts, run.building.bounds())
     t0 = time.perf_counter()
     with renderer_for(opts) as renderer:
         frame = renderer.render(scene, camera, opts.passes)
     t_render = time.perf_counter() - t0
-    with Staging(Path(args.out)) as stage:
+    with stage:
         write_frame(frame, stage.dir, stem="frame")
         written = stage.commit()
     _say(
-        f"{building.spec.name}: {camera.width}x{camera.height} from "
+        f"{run.building.spec.name}: {camera.width}x{camera.height} from "
         f"{[round(float(x), 2) for x in camera.center]} in {t_render * 1000:.0f} ms "
         f"(context start included), {len(written)} files in {args.out}"
     )
     return 0
 
 
-def _structural_response(config, config_path: str):
-    """The configured ground motion and the building's global response to it."""
-    from rastergen.structure.ground_motion import motion_from_spec
-    from rastergen.structure.response import global_response
-
-    motion = motion_from_spec(
-        config.structure.ground_motion,
-        config.building_seeds().child("ground_motion"),
-        base_dir=Path(config_path).parent,
-    )
-    response = global_response(config.building_spec(), motion, config.structure.global_timeout_s)
-    return motion, response
-
-
 def cmd_analyze(args: argparse.Namespace) -> int:
     """Structural analysis: global time history (periods, drifts) and the local wall
     panels' damage fields at the damage-state drifts, with plots."""
-    from rastergen.spec import load_config
-    from rastergen.structure.components import analyse_walls, write_wall_types
+    from rastergen import pipeline
+    from rastergen.structure.components import write_wall_types
     from rastergen.structure.response import write_response
 
-    config = load_config(args.config)
-    spec = config.building_spec()
+    stage = Staging(Path(args.out), "analyze")  # refuses a folder it may not replace
+    config = pipeline.load_config(args.config)
     t0 = time.perf_counter()
-    motion, response = _structural_response(config, args.config)
-    local = config.structure.local
-    walls = analyse_walls(spec, local) if local.enabled and not args.no_local else []
-    with Staging(Path(args.out)) as stage:
+    building = pipeline.build(config)
+    analysis = pipeline.analyse(
+        config, building, base_dir=Path(args.config).parent, local=not args.no_local
+    )
+    response, walls, motion = analysis.global_, analysis.walls, analysis.motion
+    with stage:
         write_response(response, stage.dir)
         if walls:
-            write_wall_types(walls, stage.dir)
+            write_wall_types(list(walls), stage.dir)
         written = stage.commit()
     drifts = {
         d: ", ".join(f"{100 * v:.3f}" for v in vals) for d, vals in response.peak_drift().items()
     }
     _say(
-        f"{spec.name} under {motion.name} at PGA {motion.pga:.3f} g "
+        f"{building.spec.name} under {motion.name} at PGA {motion.pga:.3f} g "
         f"({time.perf_counter() - t0:.1f} s): T1 x {response.x.periods[0]:.3f} s, "
         f"y {response.y.periods[0]:.3f} s; peak drift % x [{drifts['x']}], y [{drifts['y']}]"
     )
@@ -237,8 +181,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     """Generate a dataset: every survey of every building of the config, with exact
     labels, depth, manifest, split, previews (resumable)."""
-    from rastergen.dataset.generate import generate
-    from rastergen.spec import load_config
+    from rastergen.generate import generate
+    from rastergen.pipeline import load_config
 
     overrides = {"render": {"backend": args.backend}} if args.backend else None
     config = load_config(args.config, overrides)
@@ -258,28 +202,23 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_damage(args: argparse.Namespace) -> int:
     """Damage of every wall, column and beam: states, Table 4 parameters, crack, spall
     and rebar masks; the damage table and figures (and the masks, with --masks)."""
-    from rastergen.damage.building import damage_building, state_counts
+    from rastergen import pipeline
+    from rastergen.damage.building import state_counts
     from rastergen.damage.report import write_masks, write_report
-    from rastergen.geometry import build_building
-    from rastergen.spec import load_config
-    from rastergen.structure.components import analyse_walls
 
-    config = load_config(args.config)
-    spec = config.building_spec()
-    seeds = config.building_seeds()
-    _, response = _structural_response(config, args.config)
-    walls = analyse_walls(spec, config.structure.local)
-    building = build_building(spec, texel_mm=config.damage.texel_mm)
-    damage = damage_building(building, response.peak_drift(), walls, config.damage, seeds)
-    with Staging(Path(args.out)) as stage:
-        write_report(damage, config.damage, stage.dir, building, walls)
+    stage = Staging(Path(args.out), "damage")  # refuses a folder it may not replace
+    config = pipeline.load_config(args.config)
+    run = pipeline.BuildingRun(config, base_dir=Path(args.config).parent)
+    damage, building = run.damage, run.building
+    with stage:
+        write_report(damage, config.damage, stage.dir, building, list(run.response.walls))
         if args.masks:
             write_masks(damage, building, stage.dir / "masks")
         written = stage.commit()
     by_class: dict[str, list[int]] = {}
     for d in damage:
         by_class.setdefault(d.cls, []).append(d.params.state)
-    _say(f"{spec.name}: DS0-DS3 = {state_counts(damage).tolist()}")
+    _say(f"{building.spec.name}: DS0-DS3 = {state_counts(damage).tolist()}")
     for cls, states in by_class.items():
         _say(f"  {cls}: {len(states)}, DS0-DS3 = {[states.count(k) for k in range(4)]}")
     for path in written:
@@ -313,6 +252,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Synthetic inspection testbeds of earthquake-damaged RC buildings.",
     )
     parser.add_argument("--version", action="version", version=f"rastergen {__version__}")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="debug messages, including the output of the OpenSees worker processes",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("building", help=cmd_building.__doc__, description=cmd_building.__doc__)
@@ -395,6 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    progress.configure_logging(args.verbose)
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)

@@ -19,6 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Label:
@@ -189,3 +191,17 @@ LABEL_SETS: dict[str, LabelSet] = {
 def paper_component_id(cls: ComponentClass) -> int:
     """The ``component`` (paper key) label id of a fine component class."""
     return COMPONENT.by_name(PAPER_COMPONENT_OF[cls]).id
+
+
+def _paper_component_lut() -> np.ndarray:
+    lut = np.array([paper_component_id(c) for c in ComponentClass], np.uint8)
+    ids = [lab.id for lab in COMPONENT_CLASS.labels]
+    if [int(c) for c in ComponentClass] != ids:  # the table is indexed by class id
+        raise ValueError("ComponentClass and the component_class label set disagree")
+    lut.flags.writeable = False
+    return lut
+
+
+#: ``component`` (paper key) label id by ``component_class`` id, (len(ComponentClass),)
+#: uint8, read-only: ``np.take(PAPER_COMPONENT_LUT, classes)`` maps a class image.
+PAPER_COMPONENT_LUT: np.ndarray = _paper_component_lut()

@@ -7,6 +7,8 @@ RASTERGEN_EXTRAS="test,docs" RASTERGEN_CYCLES="${RASTERGEN_CYCLES:-1}" source "$
 echo "== ruff" >&2
 ruff check rastergen tools tests
 ruff format --check rastergen tools tests
+echo "== import-linter (layers)" >&2
+lint-imports --no-cache
 echo "== mypy" >&2
 mypy
 echo "== mkdocs" >&2

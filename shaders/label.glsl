@@ -3,6 +3,8 @@
 // A label pixel is the label of the surface point seen at the pixel centre.
 // Variant CRACK: the mesh has a crack distance field (common/crack.glsl); a point in
 // a crack is labelled crack where the damage texture says nothing.
+// DAMAGE_* (label ids) and LOC_* (output locations, the order of the raster backend's
+// label targets) are #defines that the loader generates from rastergen.constants.
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
@@ -43,25 +45,25 @@ in vec2 v_uv;
 flat in uvec4 v_ids;
 flat in vec2 v_crack;
 // one target per label, so that each reads back as a contiguous image
-layout(location = 0) out uint out_class;     // component_class id (R8UI)
-layout(location = 1) out uint out_instance;  // instance id (R16UI)
-layout(location = 2) out uint out_state;     // damage_state id (R8UI)
-layout(location = 3) out uint out_damage;    // damage id (R8UI)
-layout(location = 4) out float out_depth;    // z along the optical axis, metres (R32F)
-layout(location = 5) out vec4 out_normal;    // world-space unit normal (RGBA32F)
-layout(location = 6) out uint out_scene;     // scene class id (R8UI)
+layout(location = LOC_COMPONENT_CLASS) out uint out_class;  // component_class id (R8UI)
+layout(location = LOC_INSTANCE) out uint out_instance;      // instance id (R16UI)
+layout(location = LOC_DAMAGE_STATE) out uint out_state;     // damage_state id (R8UI)
+layout(location = LOC_DAMAGE) out uint out_damage;          // damage id (R8UI)
+layout(location = LOC_DEPTH) out float out_depth;    // z along the optical axis, m (R32F)
+layout(location = LOC_NORMALS) out vec4 out_normal;  // world-space unit normal (RGBA32F)
+layout(location = LOC_SCENE) out uint out_scene;            // scene class id (R8UI)
 
 void main() {
-    uint damage = 0u;
+    uint damage = DAMAGE_NONE;
     if (u_has_damage) {
         damage = damage_at(u_damage, v_uv);  // nearest by construction
         if (u_cut && cut_here(u_damage, v_uv)) discard;
-        if (u_inside && damage != 3u) damage = 2u;
+        if (u_inside && damage != DAMAGE_REBAR) damage = DAMAGE_SPALL;
     }
 #if defined(CRACK)
-    if (damage == 0u && v_crack.x > 0.0) {
+    if (damage == DAMAGE_NONE && v_crack.x > 0.0) {
         vec4 field = crack_field(v_uv, v_crack, v_crack.x + CORNER_SLACK);
-        if (crack_inside(field, v_crack)) damage = 1u;
+        if (crack_inside(field, v_crack)) damage = DAMAGE_CRACK;
     }
 #endif
     out_class = v_ids.x;

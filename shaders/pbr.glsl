@@ -4,10 +4,12 @@
 //
 // Compiled in variants (defines set by the renderer per material): BASE_MAP and
 // SURFACE_MAP (textures; NORMAL_MAP: the surface map carries normals), GLOSSY
-// (roughness < 0.3: reflect the sky itself), SHADOW, CUT (spall and rebar texels are
-// holes, as in the label pass) and CRACK (cracks from a distance field, drawn with
-// their coverage of the pixel). On llvmpipe both sides of a branch cost time, so
-// features are compiled in or out rather than switched by uniforms.
+// (roughness < GLOSSY_BELOW: reflect the sky itself), SHADOW, CUT (spall and rebar
+// texels are holes, as in the label pass) and CRACK (cracks from a distance field,
+// drawn with their coverage of the pixel). On llvmpipe both sides of a branch cost
+// time, so features are compiled in or out rather than switched by uniforms.
+// GLOSSY_BELOW, CRACK_ALBEDO, CRACK_TILT and CORNER_SLACK are #defines that the loader
+// generates from rastergen.constants.
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
@@ -47,8 +49,6 @@ uniform sampler2D u_damage;  // base map: damage class in its alpha
 #endif
 #if defined(CRACK)
 #include "common/crack.glsl"
-const float CRACK_ALBEDO = 0.12;  // a crack's opening, seen from outside: a dark cavity
-const float CRACK_TILT = 0.8;    // slope of its lips towards the centre line
 #endif
 uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
@@ -149,7 +149,7 @@ void main() {
     vec3 env_spec = irradiance;
 #if defined(GLOSSY)
     vec3 r = reflect(-v, n);
-    env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / 0.3);
+    env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
 #endif
     color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
     out_color = vec4(tonemap(color), 1.0);

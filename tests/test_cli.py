@@ -45,6 +45,7 @@ def test_building_writes_glb_summary_and_preview(tmp_path):
     assert out.returncode == 0, out.stderr
     folder = tmp_path / "b"
     assert sorted(p.name for p in folder.iterdir()) == [
+        ".rastergen-output.json",  # which command wrote the folder (it may replace it)
         "building.glb",
         "building.yaml",
         "preview.png",
@@ -293,3 +294,222 @@ def test_render_damaged_shows_the_damage_labels(tmp_path):
     assert damage is not None and states is not None
     assert set(np.unique(damage)) <= {0, 1, 2, 3}
     assert (states > 1).any()  # components above DS0 carry their state
+
+
+def test_opensees_worker_output_only_in_the_verbose_log(tmp_path):
+    cfg = tmp_path / "a.yaml"
+    short = TINY_ANALYSIS.replace("duration_s: 5.0", "duration_s: 2.0")
+    cfg.write_text(short.replace("CACHE", str(tmp_path / "cache")))
+    quiet = run("analyze", str(cfg), "--out", str(tmp_path / "q"), "--no-local")
+    assert quiet.returncode == 0, quiet.stderr
+    assert "Terminating" not in quiet.stdout + quiet.stderr
+    assert "global analysis: 2/2 direction" in quiet.stderr  # progress as log lines
+    loud = run("--verbose", "analyze", str(cfg), "--out", str(tmp_path / "v"), "--no-local")
+    assert loud.returncode == 0, loud.stderr
+    assert "Process 0 Terminating" in loud.stderr
+    chatter = [s for s in loud.stderr.splitlines() if "Terminating" in s]
+    assert all(s.startswith("rastergen: [rastergen.structure.worker] ") for s in chatter)
+
+
+# Re-running a command into its own output folder, and refusing any other folder
+
+TINY_ALL = (
+    TINY_ANALYSIS.replace("duration_s: 5.0", "duration_s: 2.0")
+    + """
+geometry: {texel_mm: 50.0}
+damage: {texel_mm: 20}
+render: {width: 48, height: 32, camera: {far: 2000.0}}
+scene: {city: {enabled: false}}
+dataset:
+  damaged: false
+  surveys: [{plan: {kind: uav_survey, rings: 1, views_per_ring: 2}}]
+"""
+)
+COMMANDS = ["building", "render", "analyze", "damage", "generate"]
+# each command with all its files, and with fewer: which of the first's files the second keeps
+VARIANTS = {
+    "building": (["--preview-size", "32x24"], ["--no-preview"], lambda k: k != "preview.png"),
+    "render": (
+        [],
+        ["--passes", "rgb,depth"],
+        lambda k: (
+            k == "preview"
+            or k.startswith(("frame_rgb", "frame_depth", "frame_camera"))
+            or k.startswith("preview/frame_depth")
+        ),
+    ),
+    "analyze": ([], ["--no-local"], lambda k: k != "components.json" and k[:6] != "fields"),
+    "damage": (["--masks"], [], lambda k: not k.startswith("masks")),
+}
+VOLATILE = {"summary.json", "timing.json"}  # hold run times
+MARKER = ".rastergen-output.json"
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One small config for every command; FE panels cached across this module's tests."""
+    folder = tmp_path_factory.mktemp("tiny")
+    cfg = folder / "tiny.yaml"
+    cfg.write_text(TINY_ALL.replace("CACHE", str(folder / "cache")))
+    return cfg
+
+
+def _main(command: str, config: Path, out: Path, *flags: str) -> int:
+    from rastergen.cli import main
+
+    return main([command, str(config), "--out", str(out), *flags])
+
+
+def _snapshot(folder: Path) -> dict[str, bytes | None]:
+    """Every entry under ``folder``, hidden ones included: path -> bytes (None: folder)."""
+    return {
+        p.relative_to(folder).as_posix(): (p.read_bytes() if p.is_file() else None)
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+def _comparable(name: str, data: bytes | None) -> object:
+    """A file's bytes, without what differs between two runs of the same command."""
+    if Path(name).name in VOLATILE:
+        return None
+    if name == "components.json" and data is not None:  # says which panels were cached
+        info = json.loads(data)
+        for t in info["types"].values():
+            t.pop("cached", None)
+            t.pop("seconds", None)
+        return info
+    return data
+
+
+def _same_output(a: dict[str, bytes | None], b: dict[str, bytes | None]) -> None:
+    assert sorted(a) == sorted(b)
+    assert [k for k in a if _comparable(k, a[k]) != _comparable(k, b[k])] == []
+
+
+def _hidden(parent: Path) -> list[str]:
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith("."))
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        pytest.param("building", marks=pytest.mark.gl),
+        pytest.param("render", marks=pytest.mark.gl),
+        "analyze",
+        "damage",
+    ],
+)
+def test_a_second_run_replaces_the_first_runs_output_whole(
+    tmp_path: Path, tiny: Path, command: str
+) -> None:
+    full, fewer, kept = VARIANTS[command]
+    out = tmp_path / "out"
+
+    def run_into_out(flags: list[str]) -> dict[str, bytes | None]:
+        assert _main(command, tiny, out, *flags) == 0
+        made = _snapshot(out)
+        listed = json.loads(made.pop(MARKER) or b"")["entries"]
+        assert listed == sorted(made)  # the marker lists exactly what is there
+        assert _hidden(tmp_path) == []
+        return made
+
+    first = run_into_out(full)
+    _same_output(run_into_out(full), first)  # the same run again (the issue's case)
+    fewer_files = run_into_out(fewer)
+    _same_output(fewer_files, {k: v for k, v in first.items() if kept(k)})
+    assert len(fewer_files) < len(first)
+    _same_output(run_into_out(full), first)  # and back
+
+
+@pytest.mark.gl
+def test_generate_twice_refuses_then_resumes_then_forces(
+    tmp_path: Path, tiny: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "ds"
+    assert _main("generate", tiny, out) == 0
+    made = _snapshot(out)
+    capsys.readouterr()
+    assert _main("generate", tiny, out) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "--resume" in err and "Traceback" not in err
+    assert _snapshot(out) == made
+    assert _main("generate", tiny, out, "--resume") == 0
+    _same_output(_snapshot(out), made)
+    assert _main("generate", tiny, out, "--force") == 0
+    _same_output(_snapshot(out), made)
+    assert _hidden(tmp_path) == []
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_a_folder_with_a_users_files_is_refused_and_left_byte_for_byte(
+    tmp_path: Path, tiny: Path, command: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    (out / "sub").mkdir(parents=True)
+    (out / "notes.txt").write_text("mine")
+    (out / "sub" / "x.bin").write_bytes(bytes(range(256)))
+    made = _snapshot(out)
+    assert _main(command, tiny, out) == 2
+    err = capsys.readouterr().err
+    assert str(out) in err and "Traceback" not in err
+    assert _snapshot(out) == made and _hidden(tmp_path) == []
+
+
+@pytest.fixture(scope="module")
+def outputs(tmp_path_factory: pytest.TempPathFactory, tiny: Path) -> dict[str, Path]:
+    """One output folder of every command (small variants)."""
+    folder = tmp_path_factory.mktemp("outputs")
+    flags = {"building": ["--no-preview"], "render": ["--passes", "depth"]}
+    for command in COMMANDS:
+        assert _main(command, tiny, folder / command, *flags.get(command, [])) == 0
+    return {command: folder / command for command in COMMANDS}
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize(
+    ("owner", "intruder"), [(a, b) for a in COMMANDS for b in COMMANDS if a != b]
+)
+def test_a_command_refuses_another_commands_folder(
+    tmp_path: Path,
+    tiny: Path,
+    outputs: dict[str, Path],
+    owner: str,
+    intruder: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import shutil
+
+    out = tmp_path / "out"
+    shutil.copytree(outputs[owner], out)
+    made = _snapshot(out)
+    capsys.readouterr()
+    assert _main(intruder, tiny, out) == 2
+    err = capsys.readouterr().err
+    if intruder == "generate":
+        needle = "holds no rastergen dataset"
+    elif owner == "generate":
+        needle = "holds a dataset of 'rastergen generate'"
+    else:
+        needle = f"holds the output of 'rastergen {owner}'"
+    assert str(out) in err and needle in err and "Traceback" not in err
+    assert _snapshot(out) == made and _hidden(tmp_path) == []
+
+
+@pytest.mark.gl
+def test_rerunning_render_as_in_the_issue(tmp_path: Path) -> None:
+    """The issue's report: the same render twice (its preview/ folder exists both times)."""
+    for _ in range(2):
+        out = run(
+            "render",
+            str(REPO / "configs" / "quickstart.yaml"),
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--out",
+            "R",
+            cwd=tmp_path,
+        )
+        assert out.returncode == 0 and "Traceback" not in out.stderr, out.stderr
+    assert (tmp_path / "R" / MARKER).is_file() and (tmp_path / "R" / "preview").is_dir()
+    assert _hidden(tmp_path) == []

@@ -18,8 +18,8 @@ import statistics
 import time
 from pathlib import Path
 
-from rastergen.dataset.generate import Timing
-from rastergen.dataset.shard import _scene, frame_jobs, prepare_building
+from rastergen.generate import frame_jobs
+from rastergen.pipeline import BuildingRun
 from rastergen.render import RasterRenderer
 from rastergen.render.cycles import CyclesRenderer
 from rastergen.spec import load_config
@@ -50,10 +50,9 @@ def main() -> None:
     for size in args.sizes.split(","):
         w, h = (int(x) for x in size.split("x"))
         config = load_config(path, {"render": {"width": w, "height": h}})
-        jobs, layouts = frame_jobs(config, path.parent)
-        shard = prepare_building(config, 0, layouts[0], path.parent, Timing())
-        job = jobs[0]
-        scene = _scene(shard, job.survey, shard.lighting[job.survey], config.render.exposure)
+        run = BuildingRun(config, 0, base_dir=path.parent)
+        jobs = frame_jobs([run])
+        scene = run.survey_scene(jobs[0].survey)
         cams = [j.view.camera for j in jobs[: args.frames + 1]]
         with RasterRenderer() as r:
             first, raster = _time(r, scene, cams)

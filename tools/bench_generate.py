@@ -22,8 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from rastergen.dataset.generate import generate
-from rastergen.dataset.shard import frame_jobs, prepare_building, render_frame
+from rastergen.generate import frame_jobs, generate, render_passes
+from rastergen.pipeline import BuildingRun
 from rastergen.render.raster import RasterRenderer
 from rastergen.spec import load_config
 
@@ -45,15 +45,13 @@ STAGES = (
 
 def _render_only(config, config_path: Path) -> tuple[int, float]:
     """Frames and seconds to render every frame of building 0 without writing."""
-    from rastergen.dataset.generate import Timing
-
-    jobs, layouts = frame_jobs(config, config_path.parent)
-    shard = prepare_building(config, 0, layouts[0], config_path.parent, Timing())
+    run = BuildingRun(config, 0, config.dataset.damaged, config_path.parent)
+    jobs, passes = frame_jobs([run]), render_passes(config)
     with RasterRenderer(msaa=config.render.msaa) as r:
-        render_frame(r, shard, jobs[0], config)  # upload outside the timing
+        r.prepare(run.survey_scene(jobs[0].survey))  # upload outside the timing
         t = time.perf_counter()
         for job in jobs:
-            render_frame(r, shard, job, config)
+            r.render(run.survey_scene(job.survey), job.view.camera, passes)
         return len(jobs), time.perf_counter() - t
 
 

@@ -79,7 +79,7 @@ class Camera:
         m[:3, :3], m[:3, 3] = self.R, self.t
         return m
 
-    def gl_projection(self) -> np.ndarray:
+    def gl_projection(self, reversed_z: bool = False) -> np.ndarray:
         """(4, 4) OpenCV camera coordinates -> GL clip space for this K and image size.
 
         GL window row r is image row r (window y = v + 0.5 for pixel row v), so a
@@ -87,14 +87,28 @@ class Camera:
         the top, with no flip. That mirror reverses triangle winding: faces that are
         counter-clockwise seen from outside are clockwise in window space, so the
         front face is ``cw``.
+
+        ``reversed_z``: for a [0, 1] clip depth range (``glClipControl`` with
+        ``GL_ZERO_TO_ONE``), the near plane at depth 1 and the far plane at 0 (depth
+        test ``>``). Into a float depth buffer this keeps 24 bits of relative precision
+        at every distance (depth = near / z after the division by w), where the standard
+        mapping loses it with distance (about 1.5 mm at 50 m with near 0.1 m in 24-bit
+        depth): the raster backend's label and image passes use it, so that surfaces a
+        fraction of a millimetre apart keep their order and surfaces meeting at a seam
+        practically never tie in the depth test.
         """
         (fx, _, cx), (_, fy, cy) = self.K[0], self.K[1]
         w, h, n, f = self.width, self.height, self.near, self.far
+        depth = (
+            [-n / (f - n), f * n / (f - n)]
+            if reversed_z
+            else [(f + n) / (f - n), -2 * f * n / (f - n)]
+        )
         return np.array(
             [
                 [2 * fx / w, 0, 2 * (cx + 0.5) / w - 1, 0],
                 [0, 2 * fy / h, 2 * (cy + 0.5) / h - 1, 0],
-                [0, 0, (f + n) / (f - n), -2 * f * n / (f - n)],
+                [0, 0, *depth],
                 [0, 0, 1, 0],
             ]
         )

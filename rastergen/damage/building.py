@@ -23,11 +23,13 @@ The principal sheet (the panel frame's chart) comes first.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
+from rastergen import progress as progress_
 from rastergen.damage.fragility import DamageParameters, sample_parameters, sample_state
 from rastergen.damage.masks import Masks, blur_sigma, resample, sheet_masks
 from rastergen.damage.members import (
@@ -120,14 +122,27 @@ def material(
     return valid
 
 
-def _parallel(fn, items: list, workers: int) -> list:
-    """``fn`` over ``items`` on ``workers`` threads, results in order. The mask work is
-    OpenCV and numpy on large arrays, which release the GIL; every component has its own
-    random stream, so the result does not depend on the schedule."""
+def _parallel(
+    fn: Callable[[Component], ComponentDamage],
+    items: list[Component],
+    workers: int,
+    bar: progress_.Task | None = None,
+) -> list[ComponentDamage]:
+    """``fn`` over ``items`` on ``workers`` threads, results in order, each one counted
+    on ``bar``. The mask work is OpenCV and numpy on large arrays, which release the GIL;
+    every component has its own random stream, so the result does not depend on the
+    schedule."""
+
+    def counted(x: Component) -> ComponentDamage:
+        out = fn(x)
+        if bar is not None:
+            bar.update()
+        return out
+
     if workers <= 1 or len(items) <= 1:
-        return [fn(x) for x in items]
+        return [counted(x) for x in items]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(fn, items))
+        return list(pool.map(counted, items))
 
 
 def _draw(
@@ -146,8 +161,10 @@ def damage_walls(
     opts: DamageOptions,
     seeds: Seeds,
     workers: int = 2,
+    bar: progress_.Task | None = None,
 ) -> list[ComponentDamage]:
-    """Damage of every wall of ``building`` (see module docstring)."""
+    """Damage of every wall of ``building`` (see module docstring), each one counted on
+    ``bar``."""
     type_of = {w: t for t in wall_types for w in t.walls}
     brick_mm = building.spec.infill.brick.width * 1000
     depth_mm = min(brick_mm, building.spec.infill.thickness * 500)
@@ -169,7 +186,7 @@ def damage_walls(
         sheet = Sheet(chart.name, chart.offset, masks)
         return ComponentDamage(comp.name, comp.cls.key, comp.story, drift, params, (sheet,))
 
-    return _parallel(one, building.of_class(C.WALL), workers)
+    return _parallel(one, building.of_class(C.WALL), workers, bar)
 
 
 def damage_members(
@@ -179,8 +196,10 @@ def damage_members(
     opts: DamageOptions,
     seeds: Seeds,
     workers: int = 2,
+    bar: progress_.Task | None = None,
 ) -> list[ComponentDamage]:
-    """Damage of every column and beam of ``building`` (see module docstring)."""
+    """Damage of every column and beam of ``building`` (see module docstring), each one
+    counted on ``bar``."""
     fields_of = member_fields(building, wall_types)
     cover_mm = building.spec.cover * 1000
 
@@ -211,7 +230,7 @@ def damage_members(
         sheets = tuple(Sheet(c.name, c.offset, m) for c, m in zip(charts, masks, strict=True))
         return ComponentDamage(comp.name, comp.cls.key, comp.story, drift, params, sheets)
 
-    return _parallel(one, building.of_class(C.COLUMN) + building.of_class(C.BEAM), workers)
+    return _parallel(one, building.of_class(C.COLUMN) + building.of_class(C.BEAM), workers, bar)
 
 
 def damage_building(
@@ -221,11 +240,13 @@ def damage_building(
     opts: DamageOptions,
     seeds: Seeds,
     workers: int = 2,
+    progress: bool | None = None,
 ) -> list[ComponentDamage]:
-    """Walls, then columns and beams."""
-    return damage_walls(building, peak_drift, wall_types, opts, seeds, workers) + damage_members(
-        building, peak_drift, wall_types, opts, seeds, workers
-    )
+    """Walls, then columns and beams; ``progress``: see ``rastergen.progress``."""
+    n = sum(len(building.of_class(c)) for c in (C.WALL, C.COLUMN, C.BEAM))
+    with progress_.task(f"{building.spec.name}: damage", n, "component", enabled=progress) as bar:
+        walls = damage_walls(building, peak_drift, wall_types, opts, seeds, workers, bar)
+        return walls + damage_members(building, peak_drift, wall_types, opts, seeds, workers, bar)
 
 
 def atlas_layer(comp: Component, damage: ComponentDamage, layer: str) -> np.ndarray:

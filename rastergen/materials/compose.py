@@ -41,13 +41,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rastergen import progress as progress_
+from rastergen.core.colour import linear_to_srgb8
+from rastergen.core.scene import CrackMap, Material, SceneMesh
 from rastergen.damage.building import ComponentDamage, atlas_layer
-from rastergen.geometry import Building, Component
+from rastergen.geometry import Building, Component, component_mesh
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
 from rastergen.materials.cracks import crack_map
 from rastergen.materials.relief import rebar_geometry, spall_relief
-from rastergen.scene.model import CrackMap
 from rastergen.seeding import Seeds
 
 C = ComponentClass
@@ -139,20 +141,6 @@ class ComponentTextures:
             "metallic_roughness_map": mr[::-1].copy(),
             "damage_map": self.damage[::-1].copy(),
         }
-
-
-_SRGB_LUT = np.round(
-    255
-    * np.where(
-        (x := np.linspace(0, 1, 4096)) <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055
-    )
-).astype(np.uint8)
-
-
-def linear_to_srgb8(rgb: np.ndarray) -> np.ndarray:
-    """Linear [0, 1] to 8-bit sRGB through a 4096-entry table (within one 8-bit step of
-    the exact transfer function)."""
-    return _SRGB_LUT[np.clip(np.round(rgb * 4095), 0, 4095).astype(np.int32)]
 
 
 def normals_from_height(
@@ -291,32 +279,33 @@ def component_textures(
     return ComponentTextures(layer, normal, labels, cracks)
 
 
-def textured_scene(
+def textured_meshes(
     building: Building,
     seeds: Seeds,
     damage: list[ComponentDamage] | None = None,
-    ground: bool = True,
-    sun=None,
-    sky=None,
     workers: int = 2,
-):
-    """A ``Scene`` of ``building`` with procedural layered materials on every component,
-    its damage drawn from ``damage`` and the damage labels from the same masks; spalls
+    progress: bool | None = None,
+) -> list[SceneMesh]:
+    """The scene meshes of ``building`` with procedural layered materials on every
+    component, its damage drawn from ``damage`` and the damage labels from the same masks; spalls
     are holes in their face filled by a relief mesh (``rastergen.materials.relief``);
     every damaged component carries its state (DS + 1) as its damage-state label
-    (components without a damage model: 0)."""
-    from rastergen.scene.building import building_scene, component_mesh
-    from rastergen.scene.model import Material
-
+    (components without a damage model: 0). ``progress``: see ``rastergen.progress``."""
     look = building_look(building, seeds)
     by_name = {d.name: d for d in damage or []}
 
-    def maps(comp: Component) -> tuple[dict[str, np.ndarray], CrackMap | None]:
-        t = component_textures(building, comp, look, seeds, by_name.get(comp.name))
-        return t.scene_maps(), t.crack
+    with progress_.task(
+        f"{building.spec.name}: textures", len(building.components), "component", enabled=progress
+    ) as bar:
 
-    with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
-        textures = list(pool.map(maps, building.components))
+        def maps(comp: Component) -> tuple[dict[str, np.ndarray], CrackMap | None]:
+            t = component_textures(building, comp, look, seeds, by_name.get(comp.name))
+            out = t.scene_maps(), t.crack
+            bar.update()
+            return out
+
+        with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
+            textures = list(pool.map(maps, building.components))
     steel = Material("rebar", (0.19, 0.075, 0.03, 1.0), 0.6, 0.6)  # rusted, partly bare
     meshes = []
     for comp, (tex, cracks) in zip(building.components, textures, strict=True):
@@ -366,4 +355,4 @@ def textured_scene(
                 inside_spall=True,
             )
         )
-    return building_scene(building, meshes, ground, sun, sky)
+    return meshes

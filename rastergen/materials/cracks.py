@@ -27,7 +27,9 @@ neighbours take a 3 x 3 window, so cracks keep their length), and the centre lin
 the polyline between 8-connected skeleton texels. Offsets are stored in 8 bits per
 axis in units of a per-component ``range`` (>= 2 texels and >= the half width + 1.5,
 so that every cell that touches the crack is unclipped): a quantisation step of
-range / 127 texels (0.08 mm at 5 mm texels for range 2).
+range / 127 texels (0.08 mm at 5 mm texels for range 2). ``CORNER_SLACK``,
+``FOOT_SPREAD`` and the encoding (``CRACK_ZERO``, ``CRACK_STEPS``) are defined once in
+``rastergen.constants``, which hands them to the shaders and the Cycles worker.
 
 The label pass and the image shader evaluate the same function
 (``shaders/common/crack.glsl``; ``crack_at`` is its numpy twin): the label is the test
@@ -40,10 +42,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from rastergen.scene.model import CrackMap
+from rastergen.constants import CORNER_SLACK, CRACK_FAR, CRACK_STEPS, CRACK_ZERO, FOOT_SPREAD
+from rastergen.core.scene import CrackMap
 
-CORNER_SLACK = 0.75  # texels; > sqrt(2) / 2
-FOOT_SPREAD = 1.6  # texels; > sqrt(2)
 _WINDOW = 5  # skeleton smoothing window, texels
 _NEIGHBOURS = [(dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx]
 
@@ -129,15 +130,14 @@ def crack_offsets(mask: np.ndarray, reach: float) -> np.ndarray:
 
 
 def encode(offsets: np.ndarray, reach: float) -> np.ndarray:
-    """Offsets (texels) to the 8-bit storage: ``round(o / reach * 127) + 128``."""
-    return (np.clip(np.round(offsets / reach * 127), -127, 127) + 128).astype(np.uint8)
+    """Offsets (texels) to the 8-bit storage: ``round(o / reach * 127) + 128``
+    (``CRACK_STEPS``, ``CRACK_ZERO``)."""
+    steps = np.round(offsets / reach * CRACK_STEPS)
+    return (np.clip(steps, -CRACK_STEPS, CRACK_STEPS) + CRACK_ZERO).astype(np.uint8)
 
 
 def decode(stored: np.ndarray, reach: float) -> np.ndarray:
-    return (stored.astype(np.float32) - 128) / 127 * reach
-
-
-FAR = 255  # stored value of "no crack near": both axes at + range
+    return (stored.astype(np.float32) - CRACK_ZERO) / CRACK_STEPS * reach
 
 
 def crack_map(
@@ -153,7 +153,7 @@ def crack_map(
     half = width_mm / 2 / texel_mm
     reach = crack_range(half)
     w, h = atlas_size
-    stored = np.full((h, w, 2), FAR, np.uint8)
+    stored = np.full((h, w, 2), CRACK_FAR, np.uint8)  # no crack near
     for mask, (x, y) in sheets:
         if not mask.any():
             continue

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rastergen.core.primitives import cylinder
 from rastergen.damage.building import ComponentDamage
 from rastergen.damage.members import face_frame, member_section
 from rastergen.geometry import Component
@@ -88,40 +89,6 @@ def _runs(mask: np.ndarray, gap: int = 2) -> list[tuple[int, int]]:
     starts = np.r_[idx[0], idx[cut + 1]]
     ends = np.r_[idx[cut], idx[-1]]
     return list(zip(starts.tolist(), ends.tolist(), strict=True))
-
-
-def cylinder(a: np.ndarray, b: np.ndarray, radius: float, sides: int = 8):
-    """(vertices, normals, faces) of a capped cylinder from ``a`` to ``b``."""
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    k = axis / length
-    helper = np.array([0.0, 0.0, 1.0]) if abs(k[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x = np.cross(k, helper)
-    x /= np.linalg.norm(x)
-    y = np.cross(k, x)
-    ang = 2 * np.pi * np.arange(sides) / sides
-    ring = np.cos(ang)[:, None] * x + np.sin(ang)[:, None] * y  # (sides, 3) unit
-    side_v = np.concatenate([a + radius * ring, b + radius * ring])
-    side_n = np.concatenate([ring, ring])
-    i = np.arange(sides)
-    j = (i + 1) % sides
-    # outward, counter-clockwise seen from outside: (a_i, a_j, b_j), (a_i, b_j, b_i)
-    side_f = np.concatenate(
-        [np.stack([i, j, sides + j], -1), np.stack([i, sides + j, sides + i], -1)]
-    )
-    caps_v = np.concatenate([a + radius * ring, b + radius * ring, [a, b]])
-    caps_n = np.concatenate([np.tile(-k, (sides, 1)), np.tile(k, (sides, 1)), [-k, k]])
-    c0, c1 = 2 * sides, 2 * sides + 1
-    cap_f = np.concatenate(
-        [
-            np.stack([np.full(sides, c0), j, i], -1),
-            np.stack([np.full(sides, c1), sides + i, sides + j], -1),
-        ]
-    )
-    verts = np.concatenate([side_v, caps_v])
-    norms = np.concatenate([side_n, caps_n])
-    faces = np.concatenate([side_f, cap_f + len(side_v)])
-    return verts, norms, faces
 
 
 def rebar_geometry(building, comp: Component, damage: ComponentDamage, sides: int = 8):

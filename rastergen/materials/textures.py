@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from rastergen.core.colour import hex_to_linear
 from rastergen.geometry import Component
 from rastergen.geometry.mesh import texel_count
 
@@ -151,8 +152,7 @@ def fbm(
 
 
 def hex_linear(colour: str) -> np.ndarray:
-    c = np.array([int(colour[i : i + 2], 16) for i in (1, 3, 5)], np.float32) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+    return hex_to_linear(colour).astype(np.float32)
 
 
 def _layer(base: np.ndarray, rough: np.ndarray, metal: np.ndarray, height: np.ndarray) -> Layer:

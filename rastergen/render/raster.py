@@ -11,7 +11,7 @@ only its passes. Per frame:
    into integer targets (class, instance, damage state, damage, scene), linear depth
    (R32F) and normals; no multisampling, no blending;
 2. image pass: PBR shading; without MSAA it reuses the label pass's depth buffer
-   (depth test LEQUAL, no depth writes, ``invariant gl_Position``), so each pixel is
+   (depth test GEQUAL, no depth writes, ``invariant gl_Position``), so each pixel is
    shaded once; then the sky fills the pixels that no geometry covered.
 
 GL objects are released explicitly (``close``), never left to the garbage collector.
@@ -26,15 +26,20 @@ import moderngl
 import numpy as np
 
 from rastergen.cameras import Camera, look_at
-from rastergen.labels import COMPONENT_CLASS, paper_component_id
-from rastergen.labels import ComponentClass as C
-from rastergen.render.context import HeapTrimmer, create_context
+from rastergen.constants import CRACK_FAR, GLOSSY_BELOW, LABEL_TARGETS
+from rastergen.core.sky import sh_irradiance
+from rastergen.labels import PAPER_COMPONENT_LUT
+from rastergen.render.context import (
+    HeapTrimmer,
+    clip_depth_zero_to_one,
+    create_context,
+    float_depth_texture,
+)
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
 from rastergen.render.pages import pack, paste
 from rastergen.render.shaders import load_program
 from rastergen.scene import Material, Scene, SceneMesh
-from rastergen.scene.sky import sh_irradiance
 
 # one interleaved vertex layout for every program (72 bytes): attribute, format, bytes
 _LAYOUT = (
@@ -45,10 +50,10 @@ _LAYOUT = (
     ("in_ids", "4u", 16),
     ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
 )
-_GLOSSY_BELOW = 0.3  # materials smoother than this reflect the sky itself (GLOSSY variant)
 _SRGB8_ALPHA8 = 0x8C43
-_PAPER_LUT = np.array([paper_component_id(c) for c in C], np.uint8)
-assert len(COMPONENT_CLASS.labels) == len(_PAPER_LUT)
+# reversed z (``Camera.gl_projection(reversed_z=True)``) into float depth: near is 1,
+# far and "nothing drawn" 0, so nearer is greater
+_DEPTH_TIES = {"first": ">", "last": ">="}
 
 
 def tangents(vertices: np.ndarray, uvs: np.ndarray, faces: np.ndarray, normals) -> np.ndarray:
@@ -91,7 +96,7 @@ class _Group:
 
 _PAGE_LIMIT = 8192  # texels, page side (16384 is allowed by llvmpipe: 1 GiB per RGBA map)
 # page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
-_MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": 255}
+_MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 
 
 def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
@@ -191,16 +196,23 @@ class _GpuScene:
             if p is not None:
                 self.page_normals[p.page] |= m.material.normal_map is not None
                 self.page_damage[p.page] |= m.damage_map is not None
-        # one draw per run of meshes with equal keys
+        # one draw per run of meshes with equal keys. The keys order the draws, and so
+        # decide any depth tie: they hold the order in which the scene first shows each
+        # material or map, never a memory address (which differs from process to process)
         own_tex: dict[tuple[int, int], dict[str, moderngl.Texture]] = {}
         crack_tex: dict[int, moderngl.Texture] = {}
+        seen: dict[int, int] = {}
+
+        def rank(obj: object) -> int:
+            return seen.setdefault(id(obj), len(seen)) if obj is not None else -1
+
         keyed = []
         for i, m in enumerate(meshes):
             has = m.damage_map is not None
             flags = (m.crack_map is not None, m.cut and has, m.inside_spall and has, m.casts_shadow)
             s = mesh_slot[i]
             if s is None:
-                maps = (id(m.material), id(m.damage_map) if has else 0, id(m.crack_map))
+                maps = (rank(m.material), rank(m.damage_map), rank(m.crack_map))
                 keyed.append((("own", *maps, *flags), i))
             else:
                 uniforms = (*m.material.base_color, m.material.roughness, m.material.metallic)
@@ -354,16 +366,20 @@ class _Targets:
 
     def __init__(self, ctx: moderngl.Context, size: tuple[int, int], msaa: int) -> None:
         self.size, self.msaa = size, msaa
-        self.depth = ctx.depth_texture(size)
-        # one target per label (order = label.glsl's output locations)
+        self.depth = float_depth_texture(ctx, size)
+        # one target per label: attachment k is label.glsl's output location k
+        formats = {  # components, dtype
+            "component_class": (1, "u1"),
+            "instance": (1, "u2"),
+            "damage_state": (1, "u1"),
+            "damage": (1, "u1"),
+            "depth": (1, "f4"),
+            "normals": (4, "f4"),
+            "scene": (1, "u1"),
+        }
         self.labels = {
-            "component_class": ctx.texture(size, 1, dtype="u1"),
-            "instance": ctx.texture(size, 1, dtype="u2"),
-            "damage_state": ctx.texture(size, 1, dtype="u1"),
-            "damage": ctx.texture(size, 1, dtype="u1"),
-            "depth": ctx.texture(size, 1, dtype="f4"),
-            "normals": ctx.texture(size, 4, dtype="f4"),
-            "scene": ctx.texture(size, 1, dtype="u1"),
+            name: ctx.texture(size, formats[name][0], dtype=formats[name][1])
+            for name in LABEL_TARGETS
         }
         for t in self.labels.values():
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
@@ -421,10 +437,19 @@ class RasterRenderer:
         shadow_map_size: int = 2048,
         anisotropy: float = 8.0,
         texture_pages: bool = True,
+        depth_ties: str = "first",
     ):
         """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
-        textures and draws apart (the reference the pages are tested against)."""
+        textures and draws apart (the reference the pages are tested against).
+
+        ``depth_ties``: which of two fragments at exactly equal depth the label pass
+        keeps, ``"first"`` (drawn first; depth test ``>``, the default) or ``"last"``
+        (``>=``). Two renders that differ only in it differ exactly at the pixels that
+        depend on a depth tie: the tie detector of ``tests/render/test_ties.py``."""
+        if depth_ties not in _DEPTH_TIES:
+            raise RenderError(f"depth_ties: {depth_ties!r}; allowed: 'first', 'last'")
+        self.depth_ties = depth_ties
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
         self.ctx = create_context()
@@ -547,12 +572,13 @@ class RasterRenderer:
         ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.front_face = "cw"  # window space mirrors the image (Camera.gl_projection)
-        ctx.depth_func = "<"
+        ctx.depth_func = _DEPTH_TIES[self.depth_ties]
+        clip_depth_zero_to_one(True)
         tg.label_fbo.depth_mask = True
-        tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
         for name in ("label", "label_crack"):
             _write_mat(self.progs[name], "u_view", cam.view_matrix())
-            _write_mat(self.progs[name], "u_proj", cam.gl_projection())
+            _write_mat(self.progs[name], "u_proj", cam.gl_projection(reversed_z=True))
         for g in gpu.groups:
             prog = self.progs["label_crack" if g.crack is not None else "label"]
             has = g.damage is not None
@@ -581,7 +607,7 @@ class RasterRenderer:
                     arr.reshape(h, w, 4)[..., :3] if name == "normals" else arr.reshape(h, w)
                 )
         if "component" in passes:
-            out["component"] = np.take(_PAPER_LUT, out["component_class"])
+            out["component"] = np.take(PAPER_COMPONENT_LUT, out["component_class"])
         return out
 
     def _shadow_map(self, gpu: _GpuScene, scene: Scene):
@@ -600,6 +626,7 @@ class RasterRenderer:
         tex.repeat_x = tex.repeat_y = False
         fbo = ctx.framebuffer(depth_attachment=tex)
         light = _light_matrix(gpu.caster_bounds, scene.sun.unit())
+        clip_depth_zero_to_one(False)  # the light's projection is GL's standard one
         prog = self.progs["shadow"]
         _write_mat(prog, "u_light", light)
         fbo.use()
@@ -622,6 +649,7 @@ class RasterRenderer:
     def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
         ctx = self.ctx
         shadow_tex, light = self._shadow_map(gpu, scene)
+        clip_depth_zero_to_one(True)  # reversed z, as in the label pass
         fbo = tg.rgb_fbo
         fbo.use()
         fbo.viewport = (0, 0, *tg.size)
@@ -630,11 +658,11 @@ class RasterRenderer:
         if self.msaa == 1:  # depth from the label pass (always run first): shade each pixel once
             fbo.depth_mask = False  # clear() then leaves the depth buffer as it is
             fbo.clear(0.0, 0.0, 0.0, 1.0)
-            ctx.depth_func = "<="
+            ctx.depth_func = ">="
         else:
             fbo.depth_mask = True
-            fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
-            ctx.depth_func = "<"
+            fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
+            ctx.depth_func = ">"
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
             prog = self._pbr_program(g, shadow_tex is not None)
@@ -642,7 +670,7 @@ class RasterRenderer:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
                 _write_mat(prog, "u_view", cam.view_matrix())
-                _write_mat(prog, "u_proj", cam.gl_projection())
+                _write_mat(prog, "u_proj", cam.gl_projection(reversed_z=True))
                 _write_mat(prog, "u_light", light)
                 _set(prog, "u_shadow", 3)
                 _set(prog, "u_shadow_texel", 1.0 / self.shadow_map_size)
@@ -679,7 +707,7 @@ class RasterRenderer:
                 ("BASE_MAP", "base" in tex),
                 ("SURFACE_MAP", "surface" in tex),
                 ("NORMAL_MAP", "surface" in tex and g.normals),
-                ("GLOSSY", mat.roughness < _GLOSSY_BELOW),
+                ("GLOSSY", mat.roughness < GLOSSY_BELOW),
                 ("SHADOW", shadow),
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
@@ -719,7 +747,7 @@ class RasterRenderer:
         ray = cam.R.T @ np.linalg.inv(cam.K)
         prog["u_ray"].write(np.ascontiguousarray(ray.T, np.float32).tobytes())
         _set(prog, "u_size", (float(tg.size[0]), float(tg.size[1])))
-        self.ctx.depth_func = "<="
+        self.ctx.depth_func = ">="  # the far plane, 0 in reversed z
         tg.rgb_fbo.depth_mask = False
         self.ctx.disable(moderngl.CULL_FACE)
         self._sky_vao.render(moderngl.TRIANGLES)

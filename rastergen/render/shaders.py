@@ -2,22 +2,27 @@
 
 A program file holds every stage; the loader prepends ``#define VERTEX_SHADER``
 (or ``FRAGMENT_SHADER``) after the ``#version`` line, so one file uses
-``#if defined(VERTEX_SHADER)`` sections. ``#include "name.glsl"`` is resolved
-recursively from the shader folder. A ``#line`` directive at each include
-boundary numbers the lines of file ``k`` from ``k * 100000``, so the line number
-alone tells file and line (Mesa reports the wrong source-string number for some
-errors inside included files, but always the right line); compile errors are
-rewritten to name the file and its own line.
+``#if defined(VERTEX_SHADER)`` sections. After it come the constants that Python
+shares with the shaders (``rastergen.constants.SHARED``: damage ids, label output
+locations, crack-field constants, ...) as ``#define NAME literal`` lines generated
+from their Python values, so no shader spells those numbers itself.
+``#include "name.glsl"`` is resolved recursively from the shader folder. A ``#line``
+directive at each include boundary numbers the lines of file ``k`` from ``k * 100000``,
+so the line number alone tells file and line (Mesa reports the wrong source-string
+number for some errors inside included files, but always the right line); compile
+errors are rewritten to name the file and its own line.
 """
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import moderngl
 
+from rastergen.constants import SHARED, Shared
 from rastergen.errors import RastergenError
 from rastergen.resources import data_dir
 
@@ -60,15 +65,37 @@ def stage_source(
 ) -> tuple[str, list[str]]:
     """Full source of one stage of program ``name``, and the file of each source id.
 
-    ``defines`` are added as ``#define NAME`` lines (feature variants of one program).
+    After the ``#version`` line come ``#define`` lines: the stage, the shared constants
+    (``shared_defines``) and ``defines`` (feature variants of one program); a ``#line``
+    directive after them keeps the file's own line numbers.
     """
     src = _Source(root or data_dir("shaders"))
     lines = src.expand(name)
     if not lines or not lines[0].startswith("#version"):
         raise ShaderError(f"{name}:1: a program file must start with a #version line")
-    extra = [f"#define {d}" for d in (_STAGES[stage], *defines)]
+    extra = [f"#define {d}" for d in (_STAGES[stage], *shared_defines(), *defines)]
     body = [lines[0], *extra, _line(0, 2), *lines[1:]]
     return "\n".join(body) + "\n", src.files
+
+
+def shared_defines() -> tuple[str, ...]:
+    """``NAME literal`` of every shared constant (``rastergen.constants.SHARED``)."""
+    return tuple(f"{c.name} {glsl_literal(c)}" for c in SHARED)
+
+
+def glsl_literal(c: Shared) -> str:
+    """The GLSL literal of a shared constant's value, in its GLSL type."""
+    if c.glsl == "float":
+        v = float(c.value)
+        if not math.isfinite(v):
+            raise ShaderError(f"shared constant {c.name}: {v} has no GLSL literal")
+        text = repr(v)  # the shortest text that reads back as this double: "0.75", "1e-06"
+    else:
+        i = int(c.value)
+        if i != c.value or (c.glsl == "uint" and i < 0):
+            raise ShaderError(f"shared constant {c.name}: {c.value!r} is not a GLSL {c.glsl}")
+        text = f"{i}u" if c.glsl == "uint" else str(i)
+    return f"({text})" if text.startswith("-") else text
 
 
 def _line(sid: int, lineno: int) -> str:

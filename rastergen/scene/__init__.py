@@ -1,7 +1,19 @@
-"""City context, sun and sky (stage ``scene``): the renderer-neutral ``Scene``."""
+"""City context, sun position and the building on its ground (stage ``scene``).
 
-from rastergen.scene.building import scene_from_building
-from rastergen.scene.model import CrackMap, Material, Scene, SceneMesh
-from rastergen.scene.sky import Sky, Sun
+The renderer-neutral scene types live in the bottom layer (``rastergen.core``) and
+are re-exported here for convenience."""
 
-__all__ = ["CrackMap", "Material", "Scene", "SceneMesh", "Sky", "Sun", "scene_from_building"]
+from rastergen.core.scene import CrackMap, Material, Scene, SceneMesh
+from rastergen.core.sky import Sky, Sun
+from rastergen.scene.building import building_scene, scene_from_building
+
+__all__ = [
+    "CrackMap",
+    "Material",
+    "Scene",
+    "SceneMesh",
+    "Sky",
+    "Sun",
+    "building_scene",
+    "scene_from_building",
+]

@@ -14,15 +14,14 @@ meshes of one kind share one ``Material`` so that the renderer draws them in one
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 from itertools import count, pairwise
 
 import numpy as np
 
+from rastergen.core.colour import hex_to_linear_rgba
+from rastergen.core.primitives import box, cylinder, ellipsoid, tube
+from rastergen.core.scene import Material, SceneMesh
 from rastergen.labels import SceneClass
-from rastergen.materials.relief import cylinder
-from rastergen.scene.building import srgb_to_linear
-from rastergen.scene.model import Material, SceneMesh
 from rastergen.spec.city import CitySpec
 
 FIRST_INSTANCE_ID = 30000  # the building's components use small ids
@@ -82,124 +81,8 @@ def _quad(corners: np.ndarray, normal) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return corners, np.tile(np.asarray(normal, float), (4, 1)), np.array([[0, 1, 2], [0, 2, 3]])
 
 
-@lru_cache(maxsize=1)
-def _unit_box() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The unit cube's (24, 3) corners, normals and (12, 3) outward faces."""
-    vs, ns, fs = [], [], []
-    for a in range(3):
-        b, c = (a + 1) % 3, (a + 2) % 3
-        for s in (0, 1):
-            u, w = (b, c) if s else (c, b)  # e_u x e_w = +-e_a: counter-clockwise outside
-            p0 = np.zeros(3)
-            p0[a] = s
-            du, dw, normal = np.zeros(3), np.zeros(3), np.zeros(3)
-            du[u], dw[w], normal[a] = 1.0, 1.0, 2 * s - 1
-            vs.append(np.stack([p0, p0 + du, p0 + du + dw, p0 + dw]))
-            ns.append(np.tile(normal, (4, 1)))
-            fs.append(np.array([[0, 1, 2], [0, 2, 3]]) + 4 * len(fs))
-    out = np.concatenate(vs), np.concatenate(ns), np.concatenate(fs)
-    for x in out:
-        x.setflags(write=False)
-    return out
-
-
-def box(lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(24, 3) vertices, (24, 3) normals and (12, 3) outward faces of an axis-aligned box
-    from corner ``lo`` to ``hi``; the faces come in the order -x, +x, -y, +y, -z, +z."""
-    v, n, f = _unit_box()
-    lo = np.asarray(lo, float)
-    return lo + v * (np.asarray(hi, float) - lo), n, f
-
-
-def tube(points: np.ndarray, radius: float, sides: int = 3):
-    """(vertices, normals, faces) of a closed thin tube along a nearly straight (P, 3)
-    polyline: rings in the plane across the polyline's chord, capped at both ends."""
-    d = points[-1] - points[0]
-    d /= np.linalg.norm(d)
-    helper = _UP if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x = np.cross(d, helper)
-    x /= np.linalg.norm(x)
-    y = np.cross(d, x)
-    ang = 2 * np.pi * np.arange(sides) / sides
-    ring = np.cos(ang)[:, None] * x + np.sin(ang)[:, None] * y  # (sides, 3), CCW about d
-    p = len(points)
-    side_v = (points[:, None] + radius * ring[None]).reshape(-1, 3)
-    side_n = np.tile(ring, (p, 1))
-    i = np.arange(sides)
-    j = (i + 1) % sides
-    k = sides * np.arange(p - 1)[:, None]
-    quads = [
-        np.stack([k + i, k + j, k + sides + j], -1),
-        np.stack([k + i, k + sides + j, k + sides + i], -1),
-    ]
-    side_f = np.concatenate([q.reshape(-1, 3) for q in quads])
-    c0, c1 = len(side_v), len(side_v) + sides
-    cap_v = np.concatenate([side_v[:sides], side_v[-sides:]])
-    cap_n = np.concatenate([np.tile(-d, (sides, 1)), np.tile(d, (sides, 1))])
-    fan = np.arange(1, sides - 1)
-    cap_f = np.concatenate(
-        [
-            np.stack([c0 + 0 * fan, c0 + fan + 1, c0 + fan], -1),
-            np.stack([c1 + 0 * fan, c1 + fan, c1 + fan + 1], -1),
-        ]
-    )
-    return (
-        np.concatenate([side_v, cap_v]),
-        np.concatenate([side_n, cap_n]),
-        np.concatenate([side_f, cap_f]),
-    )
-
-
 def _up(h: float) -> np.ndarray:
     return np.array([0.0, 0.0, h])
-
-
-def _middle(verts: list, mid: dict, i: int, j: int) -> int:
-    """Index of the unit vertex between ``i`` and ``j``, added on first use."""
-    key = (min(i, j), max(i, j))
-    if key not in mid:
-        p = verts[i] + verts[j]
-        verts.append(p / np.linalg.norm(p))
-        mid[key] = len(verts) - 1
-    return mid[key]
-
-
-@lru_cache(maxsize=4)
-def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unit icosphere: (V, 3) vertices and (F, 3) outward counter-clockwise faces."""
-    t = (1 + 5**0.5) / 2
-    v = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t]]
-    v += [[0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]
-    f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4]]
-    f += [[11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8]]
-    f += [[3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
-    verts = [np.array(p, float) / np.linalg.norm(p) for p in v]
-    faces = [tuple(x) for x in f]
-    for _ in range(subdivisions):
-        mid: dict[tuple[int, int], int] = {}
-
-        new = []
-        for a, b, c in faces:
-            ab, bc, ca = (_middle(verts, mid, i, j) for i, j in ((a, b), (b, c), (c, a)))
-            new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-        faces = new
-    vv, ff = np.array(verts), np.array(faces)
-    tri = vv[ff]
-    outward = np.einsum(
-        "ij,ij->i", np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), tri[:, 0]
-    )
-    ff[outward < 0] = ff[outward < 0][:, ::-1]
-    vv.setflags(write=False)
-    ff.setflags(write=False)
-    return vv, ff
-
-
-def ellipsoid(centre, radii, subdivisions: int = 1):
-    """(vertices, normals, faces) of an axis-aligned ellipsoid (an icosphere scaled)."""
-    unit, faces = _icosphere(subdivisions)
-    radii = np.asarray(radii, float)
-    n = unit / radii
-    return np.asarray(centre) + unit * radii, n / np.linalg.norm(n, axis=1, keepdims=True), faces
 
 
 def _overlaps(lo, hi, boxes: np.ndarray) -> bool:
@@ -368,7 +251,7 @@ def _window_tile() -> np.ndarray:
 
 
 def _materials(spec: CitySpec) -> dict:
-    lin = srgb_to_linear
+    lin = hex_to_linear_rgba
     tile = _window_tile()
     return {
         "ground": Material("city_ground", lin(spec.ground_colour), 0.95),
@@ -461,11 +344,11 @@ def _neighbours(b: _Builder, xs, ys, rng: np.random.Generator) -> None:
                     continue  # inside the block: never seen
                 if rng.random() >= spec.neighbour_probability:
                     continue
-                gap = rng.uniform(*spec.neighbour_gap, size=4)
+                gap = rng.uniform(spec.neighbour_gap[0], spec.neighbour_gap[1], size=4)
                 stories = int(
                     rng.integers(spec.neighbour_stories[0], spec.neighbour_stories[1] + 1)
                 )
-                story_h = float(rng.uniform(*spec.neighbour_story_height))
+                story_h = float(rng.uniform(spec.neighbour_story_height[0], spec.neighbour_story_height[1]))
                 colour = int(rng.integers(len(b.mats["facades"])))
                 lo = np.array([sx.a + p * px + gap[0], sy.a + q * py + gap[1], 0.0])
                 hi = np.array([sx.a + (p + 1) * px - gap[2], sy.a + (q + 1) * py - gap[3], 0.0])
@@ -476,7 +359,7 @@ def _neighbours(b: _Builder, xs, ys, rng: np.random.Generator) -> None:
 
 
 def _tree(b: _Builder, base: np.ndarray, rng: np.random.Generator) -> None:
-    height = float(rng.uniform(*b.spec.tree_height))
+    height = float(rng.uniform(b.spec.tree_height[0], b.spec.tree_height[1]))
     trunk_h = max(2.0, 0.4 * height)
     r_trunk = float(rng.uniform(0.1, 0.17))
     r_xy = float(np.clip(rng.uniform(0.3, 0.45) * height, 1.0, 3.0))

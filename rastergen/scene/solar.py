@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from rastergen.scene.sky import Sky, Sun
+from rastergen.core.sky import Sky, Sun
 from rastergen.spec.lighting import LightingSpec
 
 #: per-channel optical depth (R, G, B) of a clear atmosphere: Rayleigh + a little aerosol

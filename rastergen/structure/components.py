@@ -4,12 +4,14 @@ Walls whose FE panels are identical (same clear span and height, opening, sectio
 materials, mesh and load protocol) share one analysis: the cache key of
 ``rastergen.structure.cache`` identifies the type, so repeated panels across stories,
 bays, facades and buildings are analysed once. Types run two at a time (one worker
-process per core).
+process per core); progress (types done of n, cache hits) goes through
+``rastergen.progress``.
 """
 
 from __future__ import annotations
 
 import json
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -17,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from rastergen import progress as progress_
 from rastergen.spec.building import FACADES, BuildingSpec
 from rastergen.spec.structure import LocalOptions
 from rastergen.structure.cache import cached_panel, panel_key
@@ -49,17 +52,27 @@ def wall_types(spec: BuildingSpec, opts: LocalOptions) -> dict[str, tuple[PanelS
     return types
 
 
-def analyse_walls(spec: BuildingSpec, opts: LocalOptions) -> list[WallType]:
+def analyse_walls(
+    spec: BuildingSpec, opts: LocalOptions, progress: bool | None = None
+) -> list[WallType]:
+    """Every wall type of ``spec``, sorted by key; ``progress``: see ``rastergen.progress``."""
     types = wall_types(spec, opts)
     cache = Path(opts.cache_dir) if opts.cache_dir else None
+    hits, lock = 0, threading.Lock()
 
-    def run(item):
-        key, (p, walls) = item
-        fields, hit = cached_panel(p, _grid(p, opts.grid), cache, opts.timeout_s)
-        return WallType(key, p, tuple(walls), fields, hit)
+    with progress_.task(f"{spec.name}: FE panels", len(types), "type", enabled=progress) as bar:
 
-    with ThreadPoolExecutor(max_workers=2) as pool:  # each panel runs in its own process
-        return list(pool.map(run, sorted(types.items())))
+        def run(item: tuple[str, tuple[PanelSpec, list[str]]]) -> WallType:
+            nonlocal hits
+            key, (p, walls) = item
+            fields, hit = cached_panel(p, _grid(p, opts.grid), cache, opts.timeout_s)
+            with lock:
+                hits += hit
+                bar.update(cached=hits)
+            return WallType(key, p, tuple(walls), fields, hit)
+
+        with ThreadPoolExecutor(max_workers=2) as pool:  # each panel runs in its own process
+            return list(pool.map(run, sorted(types.items())))
 
 
 def write_wall_types(

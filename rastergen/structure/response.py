@@ -3,19 +3,21 @@
 ``global_response`` runs the nonlinear time history along x and along y (in two
 worker processes at once, one per core, each with a time limit) under the configured
 ground motion and returns periods, mode shapes and interstory drift ratios per story,
-with their histories; ``write_response`` writes them as JSON, NPZ and plots.
+with their histories; ``write_response`` writes them as JSON, NPZ and plots. Progress
+(directions done) goes through ``rastergen.progress``.
 """
 
 from __future__ import annotations
 
 import json
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rastergen import progress as progress_
 from rastergen.spec.building import BuildingSpec
 from rastergen.structure.frame2d import analyse_elastic
 from rastergen.structure.ground_motion import GroundMotion, response_spectrum
@@ -70,14 +72,25 @@ class GlobalResponse:
 
 
 def global_response(
-    spec: BuildingSpec, motion: GroundMotion, timeout_s: float | None = 1800.0
+    spec: BuildingSpec,
+    motion: GroundMotion,
+    timeout_s: float | None = 1800.0,
+    progress: bool | None = None,
 ) -> GlobalResponse:
+    """Both directions of ``spec`` under ``motion``; ``progress``: see
+    ``rastergen.progress``."""
     models = {d: nonlinear_model(spec, d) for d in ("x", "y")}
-    with ThreadPoolExecutor(max_workers=2) as pool:  # each direction in its own process
+    with (
+        progress_.task(f"{spec.name}: global analysis", 2, "direction", enabled=progress) as bar,
+        ThreadPoolExecutor(max_workers=2) as pool,  # each direction in its own process
+    ):
         futures = {
-            d: pool.submit(run_time_history, m, motion, None, timeout_s) for d, m in models.items()
+            pool.submit(run_time_history, m, motion, None, timeout_s): d for d, m in models.items()
         }
-        histories = {d: f.result() for d, f in futures.items()}
+        histories: dict[str, TimeHistory] = {}
+        for f in as_completed(futures):
+            histories[futures[f]] = f.result()
+            bar.update(done=",".join(sorted(histories)))
     out = {}
     for d, m in models.items():
         elastic = analyse_elastic(m.frame, 3)

@@ -1,15 +1,15 @@
 // Cracks as vector distance fields (rastergen.materials.cracks; crack_at is the numpy
 // twin of crack_field): per texel the vector to the nearest point of a crack's centre
-// line, in texels along +u and +v, stored in RG8 as round(o / range * 127) + 128.
+// line, in texels along +u and +v, stored in RG8 as round(o / range * CRACK_STEPS) +
+// CRACK_ZERO. CORNER_SLACK, FOOT_SPREAD, CRACK_STEPS and CRACK_ZERO are #defines that the
+// loader generates from rastergen.constants.
 // The four texels around the point are fetched (level 0, no filtering) and
 // interpolated bilinearly here, identically in the label and image passes.
 uniform sampler2D u_crack_map;
-const float CORNER_SLACK = 0.75;  // texels (> sqrt(2) / 2)
-const float FOOT_SPREAD = 1.6;    // texels (> sqrt(2): one line's feet from a cell)
 
 vec2 crack_texel(ivec2 p, ivec2 size, float range) {
     vec2 b = floor(texelFetch(u_crack_map, clamp(p, ivec2(0), size - 1), 0).rg * 255.0 + 0.5);
-    return (b - 128.0) / 127.0 * range;
+    return (b - CRACK_ZERO) / CRACK_STEPS * range;
 }
 
 // Points whose nearest texel lies farther than `reach` texels from a line are answered

@@ -7,10 +7,10 @@ uint damage_at(sampler2D base_map, vec2 uv) {
     return uint(texelFetch(base_map, texel, 0).a * 255.0 + 0.5);
 }
 
-// Spall holes (SceneMesh.cut): a mesh whose damage texel is spall (2) or rebar (3)
-// is not there, so the spall's relief mesh behind it shows. Every pass makes the same
+// Spall holes (SceneMesh.cut): a mesh whose damage texel is spall or rebar is not
+// there, so the spall's relief mesh behind it shows. Every pass makes the same
 // decision from the same interpolated UV and the same texel (nearest, texelFetch).
 bool cut_here(sampler2D base_map, vec2 uv) {
     uint d = damage_at(base_map, uv);
-    return d == 2u || d == 3u;
+    return d == DAMAGE_SPALL || d == DAMAGE_REBAR;
 }

@@ -182,10 +182,11 @@ def test_a_rendered_damaged_panel_shows_what_its_labels_say(damaged, renderer):
     import cv2
 
     from rastergen.cameras import camera_from_sensor, look_at
-    from rastergen.materials.compose import textured_scene
+    from rastergen.materials.compose import textured_meshes
+    from rastergen.scene import building_scene
 
     building, dmg = damaged
-    scene = textured_scene(building, SEEDS, list(dmg.values()))
+    scene = building_scene(building, textured_meshes(building, SEEDS, list(dmg.values())))
 
     def close_up(name, distance):
         comp = next(c for c in building.components if c.name == name)
@@ -253,11 +254,12 @@ def test_openings_get_their_own_materials():
 @pytest.mark.gl
 def test_spalls_are_holes_whose_floor_the_depth_pass_sees(damaged, renderer):
     from rastergen.cameras import camera_from_sensor, look_at
-    from rastergen.materials.compose import textured_scene
+    from rastergen.materials.compose import textured_meshes
     from rastergen.materials.relief import spall_relief
+    from rastergen.scene import building_scene
 
     building, dmg = damaged
-    scene = textured_scene(building, SEEDS, list(dmg.values()))
+    scene = building_scene(building, textured_meshes(building, SEEDS, list(dmg.values())))
     wall = max((d for d in dmg.values() if d.cls == "wall"), key=lambda d: d.share("spall"))
     comp = next(c for c in building.components if c.name == wall.name)
     relief = spall_relief(comp, wall)
@@ -285,12 +287,14 @@ def test_spalls_are_holes_whose_floor_the_depth_pass_sees(damaged, renderer):
     assert (behind[spall] > 1.0).all()  # the floor of the hole, behind the face
     assert np.median(behind[spall]) > 5.0
     # no relief without damage: the same wall undamaged has none
-    plain = textured_scene(building, SEEDS, [d for d in dmg.values() if d.name != wall.name])
+    plain = building_scene(
+        building, textured_meshes(building, SEEDS, [d for d in dmg.values() if d.name != wall.name])
+    )
     assert f"{wall.name}/relief" not in {m.name for m in plain.meshes}
 
 
 def test_cylinders_face_outward():
-    from rastergen.materials.relief import cylinder
+    from rastergen.core.primitives import cylinder
 
     a, b = np.array([0.1, 0.2, 0.3]), np.array([0.4, -0.2, 1.3])
     v, n, f = cylinder(a, b, 0.01, sides=8)

@@ -5,6 +5,7 @@ import cv2
 import numpy as np
 import pytest
 
+from rastergen.constants import CRACK_ALBEDO
 from rastergen.materials.cracks import CORNER_SLACK, crack_at, crack_map, crack_offsets
 from rastergen.scene import CrackMap
 
@@ -137,7 +138,7 @@ def test_a_1_mm_crack_at_2_m_is_a_sharp_line_as_wide_as_its_label(renderer, ray_
     band = cv2.dilate(crack.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
     background = np.median(radiance[~band])
     darkness = np.where(band, 1 - radiance / background, 0)
-    albedo = 0.12  # CRACK_ALBEDO of shaders/pbr.glsl: a crack's dark opening
+    albedo = CRACK_ALBEDO  # a crack's dark opening (shaders/pbr.glsl)
     image_width_mm = darkness.sum() * px_mm**2 / (length_px * seen * px_mm) / (1 - albedo)
     assert image_width_mm == pytest.approx(1.0, rel=0.3)
     lum = f["rgb"].astype(np.float32).mean(-1)

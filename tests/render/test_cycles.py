@@ -26,7 +26,8 @@ def cycles():
 def damaged_scene(tmp_path_factory):
     from rastergen.damage.building import damage_building
     from rastergen.geometry import build_building
-    from rastergen.materials.compose import textured_scene
+    from rastergen.materials.compose import textured_meshes
+    from rastergen.scene import building_scene
     from rastergen.seeding import Seeds
     from rastergen.spec import BuildingSpec
     from rastergen.spec.damage import DamageOptions
@@ -52,7 +53,7 @@ def damaged_scene(tmp_path_factory):
     damage = damage_building(
         building, drifts, types, DamageOptions(rebar_probability=[0, 1, 1, 1]), seeds
     )
-    return building, textured_scene(building, seeds, damage)
+    return building, building_scene(building, textured_meshes(building, seeds, damage))
 
 
 def _camera(building, offset, size=(64, 48), hfov=50.0):
@@ -167,3 +168,26 @@ def test_cycles_draws_and_labels_the_cracks_of_the_distance_field(cycles, render
     lum = cyc["rgb"].astype(float).mean(-1)
     assert lum[crack_c].mean() < without[crack_c].mean() - 8
     assert np.abs(lum[~crack_c] - without[~crack_c]).mean() < 1.0  # and only there
+
+
+def test_the_worker_reads_the_shared_constants_from_the_scene_json(damaged_scene, tmp_path):
+    """The worker imports nothing of rastergen: every shared constant it uses comes in
+    scene.json, with the value rastergen.constants has (the shaders' #defines)."""
+    import json
+    import re
+
+    from rastergen import constants
+    from rastergen.render.cycles import _WORKER, export_scene
+
+    _, scene = damaged_scene
+    export_scene(scene, tmp_path)
+    sent = json.loads((tmp_path / "scene.json").read_text())["constants"]
+    assert sent == constants.worker_constants() == {c.name: c.value for c in constants.SHARED}
+    assert sent["CORNER_SLACK"] == constants.CORNER_SLACK
+    assert sent["DAMAGE_SPALL"] == constants.DAMAGE_ID["spall"]
+    source = _WORKER.read_text()
+    assert not re.search(r"^\s*(import|from)\s+rastergen", source, re.M)
+    used = set(re.findall(r'\bk\["(\w+)"\]', source))
+    assert used <= set(sent)
+    expected = {"CORNER_SLACK", "FOOT_SPREAD", "CRACK_ZERO", "CRACK_STEPS", "CRACK_ALBEDO"}
+    assert used >= expected | {"DAMAGE_NONE", "DAMAGE_CRACK", "DAMAGE_SPALL", "DAMAGE_REBAR"}

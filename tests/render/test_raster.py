@@ -499,3 +499,39 @@ def test_a_new_sun_over_the_same_meshes_reuses_the_upload(scene, small_building,
     assert np.abs(other["rgb"].astype(int) - before["rgb"]).mean() > 5  # new light
     again = renderer.render(scene, cam, ["rgb"])
     assert np.array_equal(again["rgb"], before["rgb"])  # shadows and ambient follow the sun
+
+
+def test_every_label_reaches_its_own_target(renderer):
+    """Each label of a surface, set to a value no other label has, reads back in its own
+    pass only: label.glsl's output locations (LOC_*) and the renderer's targets follow
+    one order (rastergen.constants.LABEL_TARGETS)."""
+    from rastergen.constants import DAMAGE_ID, LABEL_TARGETS
+    from rastergen.labels import PAPER_COMPONENT_LUT
+
+    assert tuple(renderer._targets_for((W, H)).labels) == LABEL_TARGETS
+    b = MeshBuilder(0.01)
+    b.box("", (-1.0, 5.0, 0.0), (1.0, 5.2, 2.0))
+    m, _, atlas = b.build()
+    rebar = np.full((atlas[1], atlas[0]), DAMAGE_ID["rebar"], np.uint8)
+    cls = ComponentClass.WINDOW_FRAME
+    box = _mesh("box", m, Material("m"), cls, 300, damage_state=4, damage_map=rebar, scene_class=7)
+    R, t = look_at((0.0, 0.0, 1.0), (0.0, 5.0, 1.0))
+    cam = Camera.from_fov(W, H, 40.0, R, t, near=0.5, far=50.0)
+    frame = renderer.render(Scene((box,)), cam)
+    on = frame["instance"] > 0
+    assert 0.2 < on.mean() < 0.8
+    expect = {
+        "component_class": int(cls),
+        "component": int(PAPER_COMPONENT_LUT[cls]),
+        "instance": 300,  # above 255: the 16-bit target
+        "damage_state": 4,
+        "damage": DAMAGE_ID["rebar"],
+        "scene": 7,
+    }
+    assert len(set(expect.values())) == len(expect)  # so that a swapped target shows
+    for name, value in expect.items():
+        assert (frame[name][on] == value).all() and (frame[name][~on] == 0).all(), name
+    np.testing.assert_allclose(frame["depth"][on], 5.0, rtol=1e-5)  # the face at y = 5
+    assert (frame["depth"][~on] == 0).all()
+    normals = frame["normals"][on]
+    np.testing.assert_allclose(normals, np.broadcast_to([0.0, -1.0, 0.0], normals.shape), atol=1e-6)

@@ -5,9 +5,10 @@ import pytest
 from pydantic import ValidationError
 
 from rastergen.cameras import Camera, look_at
+from rastergen.core.primitives import box
+from rastergen.core.scene import Material, Scene, SceneMesh
 from rastergen.labels import SceneClass
-from rastergen.scene.city import CLEARANCE, FIRST_INSTANCE_ID, box, city
-from rastergen.scene.model import Material, Scene, SceneMesh
+from rastergen.scene.city import CLEARANCE, FIRST_INSTANCE_ID, city
 from rastergen.spec.city import CitySpec
 
 BOUNDS = np.array([[0.0, 0.0, 0.0], [20.0, 15.0, 13.0]])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rastergen.scene.sky import Sky, Sun, eval_sh, sh_irradiance, sky_radiance
+from rastergen.core.sky import Sky, Sun, eval_sh, sh_irradiance, sky_radiance
 
 
 def _irradiance(sky, sun, normal, n=400):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from rastergen.scene.sky import Sun
+from rastergen.core.sky import Sun
 from rastergen.scene.solar import (
     Lighting,
     daylight,

@@ -25,7 +25,9 @@ exactly); linear radiance tone-mapped by the raster backend's exposure, ACES cur
 and sRGB encoding. Labels come from AOVs of a second render with one sample per
 pixel through a 0.01-pixel box filter, so a label pixel is the surface point at the
 pixel centre; depth is z along the optical axis computed from the position AOV.
-Not translated: lens distortion (refused); the crack's normal tilt.
+Not translated: lens distortion (refused); the crack's normal tilt. The worker imports
+nothing of rastergen: the constants it shares with the shaders (damage ids, crack-field
+constants) come in ``scene.json``.
 """
 
 from __future__ import annotations
@@ -43,16 +45,15 @@ import cv2
 import numpy as np
 
 from rastergen.cameras import Camera
+from rastergen.constants import worker_constants
+from rastergen.core.colour import linear_to_srgb
+from rastergen.core.sky import sky_radiance
 from rastergen.errors import EnvironmentProblem
-from rastergen.labels import COMPONENT_CLASS, paper_component_id
-from rastergen.labels import ComponentClass as C
+from rastergen.labels import PAPER_COMPONENT_LUT
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
 from rastergen.scene import Scene
-from rastergen.scene.sky import sky_radiance
 
 _WORKER = Path(__file__).with_name("worker.py")
-_PAPER_LUT = np.array([paper_component_id(c) for c in C], np.uint8)
-assert len(COMPONENT_CLASS.labels) == len(_PAPER_LUT)
 INSTALL_HINT = (
     "the Cycles backend needs Blender as a Python module (bpy 4.5, Python 3.11, numpy < 2) "
     "in its own environment: run scripts/bootstrap.sh with RASTERGEN_CYCLES=1 (makes "
@@ -83,7 +84,7 @@ def _tonemap(radiance: np.ndarray, exposure: float) -> np.ndarray:
     """The raster backend's output transform (``shaders/common/tonemap.glsl``)."""
     x = np.maximum(radiance * exposure, 0)
     y = np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0, 1)
-    s = np.where(y <= 0.0031308, 12.92 * y, 1.055 * np.power(y, 1 / 2.4) - 0.055)
+    s = linear_to_srgb(y)
     return np.round(np.clip(s, 0, 1) * 255).astype(np.uint8)
 
 
@@ -102,7 +103,8 @@ def _sky_image(scene: Scene, width: int = 512) -> np.ndarray:
 
 
 def export_scene(scene: Scene, folder: Path) -> None:
-    """Write ``scene`` for the worker: meshes.npz, textures as PNG, scene.json."""
+    """Write ``scene`` for the worker: meshes.npz, textures as PNG, scene.json (with the
+    constants it shares with rastergen: ``rastergen.constants.worker_constants``)."""
     arrays, specs, written = {}, [], {}
 
     def image(arr: np.ndarray, stem: str, key: object = None) -> str:
@@ -174,6 +176,7 @@ def export_scene(scene: Scene, folder: Path) -> None:
         "sky": "sky.hdr",
         "sun_direction": [float(x) for x in scene.sun.unit()],
         "sun_radiance": [float(x) for x in scene.sun.radiance],
+        "constants": worker_constants(),
     }
     (folder / "scene.json").write_text(json.dumps(info))
 
@@ -286,7 +289,7 @@ class CyclesRenderer:
             return np.where(hit, np.round(data[name]), 0).astype(dtype)
 
         out["component_class"] = ids("rg_class", np.uint8)
-        out["component"] = np.take(_PAPER_LUT, out["component_class"])
+        out["component"] = np.take(PAPER_COMPONENT_LUT, out["component_class"])
         out["instance"] = ids("rg_instance", np.uint16)
         out["damage_state"] = ids("rg_state", np.uint8)
         out["damage"] = ids("rg_damage", np.uint8)

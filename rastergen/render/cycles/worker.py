@@ -13,6 +13,11 @@ has numpy 2), only ``bpy`` and ``numpy``, and speaks JSON lines on stdin/stdout:
 ``{"cmd": "quit"}``.
 
 Each reply is one JSON line: ``{"ok": true, ...}`` or ``{"ok": false, "error": ...}``.
+
+The constants this worker shares with rastergen's shaders (DAMAGE label ids, the crack
+fields' encoding and guards, the crack's albedo) are not spelt here: they come in the
+scene JSON's ``constants`` (``rastergen.constants.worker_constants``), by the names of
+the shaders' ``#define``s.
 """
 
 from __future__ import annotations
@@ -61,7 +66,7 @@ def _image(path: str, non_color: bool, closest: bool = False):
     return img
 
 
-def _material(spec: dict, folder: str):
+def _material(spec: dict, folder: str, k: dict[str, float]):
     mat = bpy.data.materials.new(spec["name"])
     mat.use_nodes = True
     nt = mat.node_tree
@@ -107,8 +112,8 @@ def _material(spec: dict, folder: str):
         nm.space, nm.uv_map = "TANGENT", "UV"
         links.new(tex.outputs["Color"], nm.inputs["Color"])
         links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
-    crack = _crack(nodes, links, uv, spec["crack"], folder) if spec.get("crack") else None
-    if crack is not None:  # the crack's dark, rough opening (CRACK_ALBEDO of pbr.glsl)
+    crack = _crack(nodes, links, uv, spec["crack"], folder, k) if spec.get("crack") else None
+    if crack is not None:  # the crack's dark, rough opening (as pbr.glsl)
         dark = nodes.new("ShaderNodeMix")
         dark.data_type, dark.blend_type = "RGBA", "MULTIPLY"
         links.new(crack, dark.inputs["Factor"])
@@ -117,7 +122,8 @@ def _material(spec: dict, folder: str):
             links.new(source[0].from_socket, dark.inputs["A"])
         else:
             dark.inputs["A"].default_value = bsdf.inputs["Base Color"].default_value
-        dark.inputs["B"].default_value = (0.12, 0.12, 0.12, 1.0)
+        albedo = float(k["CRACK_ALBEDO"])
+        dark.inputs["B"].default_value = (albedo, albedo, albedo, 1.0)
         links.new(dark.outputs["Result"], bsdf.inputs["Base Color"])
         rough = nodes.new("ShaderNodeMath")
         rough.operation = "MAXIMUM"
@@ -128,7 +134,7 @@ def _material(spec: dict, folder: str):
             rough.inputs[0].default_value = bsdf.inputs["Roughness"].default_value
         links.new(crack, rough.inputs[1])
         links.new(rough.outputs["Value"], bsdf.inputs["Roughness"])
-    keep = _label_aovs(nodes, links, uv, spec, folder, crack)
+    keep = _label_aovs(nodes, links, uv, spec, folder, k, crack)
     if keep is not None:  # spall and rebar texels are holes: the relief behind shows
         hole = nodes.new("ShaderNodeBsdfTransparent")
         mix = nodes.new("ShaderNodeMixShader")
@@ -158,7 +164,7 @@ def _math(nodes, links, op: str, a, b=None, vector: bool = False):
     return node.outputs["Value"] if scalar else node.outputs["Vector"]
 
 
-def _crack(nodes, links, uv, crack: dict, folder: str):
+def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
     """The crack test of ``shaders/common/crack.glsl`` (numpy twin:
     ``rastergen.materials.cracks.crack_at``) as nodes: 1 in a crack, else 0."""
     w, h = crack["size"]
@@ -176,9 +182,8 @@ def _crack(nodes, links, uv, crack: dict, folder: str):
             byte = _math(
                 nodes, links, "ROUND", _math(nodes, links, "MULTIPLY", sep.outputs[channel], 255.0)
             )
-            value = _math(
-                nodes, links, "MULTIPLY", _math(nodes, links, "SUBTRACT", byte, 128.0), reach / 127
-            )
+            centred = _math(nodes, links, "SUBTRACT", byte, float(k["CRACK_ZERO"]))
+            value = _math(nodes, links, "MULTIPLY", centred, reach / k["CRACK_STEPS"])
             links.new(value, xyz.inputs[axis])
         return xyz.outputs["Vector"]
 
@@ -225,11 +230,12 @@ def _crack(nodes, links, uv, crack: dict, folder: str):
         nodes, links, "LENGTH", _math(nodes, links, "SUBTRACT", hi, lo, True), None, True
     )
     near_texel = _math(nodes, links, "LENGTH", offset(uv.outputs["UV"]), None, True)
+    slack = k["CORNER_SLACK"]
     tests = [
         _math(nodes, links, "LESS_THAN", d, hw),
-        _math(nodes, links, "LESS_THAN", nearest, hw + 0.75),
-        _math(nodes, links, "LESS_THAN", spread, 1.6),
-        _math(nodes, links, "LESS_THAN", near_texel, hw + 0.75 + 1e-6),
+        _math(nodes, links, "LESS_THAN", nearest, hw + slack),
+        _math(nodes, links, "LESS_THAN", spread, float(k["FOOT_SPREAD"])),
+        _math(nodes, links, "LESS_THAN", near_texel, hw + slack + 1e-6),
     ]
     inside = tests[0]
     for x in tests[1:]:
@@ -237,7 +243,7 @@ def _crack(nodes, links, uv, crack: dict, folder: str):
     return inside
 
 
-def _label_aovs(nodes, links, uv, spec: dict, folder: str, crack=None):
+def _label_aovs(nodes, links, uv, spec: dict, folder: str, k: dict[str, float], crack=None):
     """AOV outputs of the labels; for a cut mesh every value is weighted by ``keep`` (0
     in a hole), because the surface behind the hole writes its own (AOVs add up along
     a camera ray through transparent surfaces). Returns the ``keep`` socket."""
@@ -253,10 +259,12 @@ def _label_aovs(nodes, links, uv, spec: dict, folder: str, crack=None):
         links.new(tex.outputs["Color"], scale.inputs[0])  # the red channel (grey image)
         ids = scale.outputs["Value"]
     keep = None
+    spall, rebar = float(k["DAMAGE_SPALL"]), float(k["DAMAGE_REBAR"])
     if spec.get("cut") and ids is not None:
-        solid = nodes.new("ShaderNodeMath")  # damage < 1.5: neither spall nor rebar
+        # neither spall nor rebar: the texture's other ids (none, crack) are below both
+        solid = nodes.new("ShaderNodeMath")
         solid.operation = "LESS_THAN"
-        solid.inputs[1].default_value = 1.5
+        solid.inputs[1].default_value = min(spall, rebar) - 0.5
         links.new(ids, solid.inputs[0])
         keep = solid.outputs["Value"]
 
@@ -289,20 +297,24 @@ def _label_aovs(nodes, links, uv, spec: dict, folder: str, crack=None):
     links.new(geo.outputs["Position"], aov("rg_position")[1])
     links.new(geo.outputs["True Normal"], aov("rg_normal")[1])
     damage = aov("rg_damage")[0]
-    if crack is not None:  # crack where the damage texture says nothing
-        none = _math(nodes, links, "LESS_THAN", ids, 0.5) if ids is not None else None
-        add = _math(nodes, links, "MULTIPLY", crack, none if none is not None else 1.0)
-        ids = _math(nodes, links, "ADD", ids, add) if ids is not None else add
+    if crack is not None:  # crack where the damage texture says nothing (id 0: labels.py)
+        crack_id = _math(nodes, links, "MULTIPLY", crack, float(k["DAMAGE_CRACK"]))
+        if ids is None:
+            ids = crack_id
+        else:
+            none = _math(nodes, links, "LESS_THAN", ids, k["DAMAGE_NONE"] + 0.5)
+            ids = _math(nodes, links, "ADD", ids, _math(nodes, links, "MULTIPLY", crack_id, none))
     if ids is not None:
         value = ids
         if spec.get("inside_spall"):  # a spall's relief: spall unless rebar
             is_rebar = nodes.new("ShaderNodeMath")
             is_rebar.operation = "COMPARE"
-            is_rebar.inputs[1].default_value, is_rebar.inputs[2].default_value = 3.0, 0.5
+            is_rebar.inputs[1].default_value, is_rebar.inputs[2].default_value = rebar, 0.5
             links.new(value, is_rebar.inputs[0])
-            plus = nodes.new("ShaderNodeMath")
-            plus.operation = "ADD"
-            plus.inputs[1].default_value = 2.0
+            plus = nodes.new("ShaderNodeMath")  # is_rebar * (rebar - spall) + spall
+            plus.operation = "MULTIPLY_ADD"
+            plus.inputs[1].default_value = rebar - spall
+            plus.inputs[2].default_value = spall
             links.new(is_rebar.outputs["Value"], plus.inputs[0])
             value = plus.outputs["Value"]
         links.new(value, damage)
@@ -376,11 +388,12 @@ def load_scene(folder: str) -> None:
     with open(os.path.join(folder, "scene.json")) as f:
         info = json.load(f)
     data = np.load(os.path.join(folder, "meshes.npz"))
+    k = info["constants"]  # shared with rastergen (rastergen.constants)
     mats = {}
     for spec in info["meshes"]:
         key = spec["material_key"]
         if key not in mats:
-            mats[key] = _material(spec["material"], folder)
+            mats[key] = _material(spec["material"], folder, k)
         _mesh(spec, data, mats[key])
     _world(folder, info)
 
@@ -488,6 +501,7 @@ def main() -> None:
         line = line.strip()
         if not line:
             continue
+        reply: dict[str, object]
         try:
             cmd = json.loads(line)
             if cmd["cmd"] == "quit":

@@ -32,7 +32,9 @@ class Sun:
         return d / np.linalg.norm(d)
 
 
-def _cie_clear(cos_theta, gamma, sun_zenith):
+def _cie_clear(cos_theta: np.ndarray, gamma: np.ndarray, sun_zenith: float) -> np.ndarray:
+    """CIE clear-sky relative luminance of view directions (``cos_theta``, ``gamma``:
+    (...) the cosine of their zenith angle and their angle to the sun)."""
     a, b, c, d, e = -1.0, -0.32, 10.0, -3.0, 0.45
     ct = np.maximum(cos_theta, 0.01)
     f_view = (1 + a * np.exp(b / ct)) * (

@@ -1,10 +1,4 @@
-"""``rastergen generate``: a complete, exactly annotated dataset (the paper's QuakeCity).
-
-Per building (``b00``, ``b01``, ...): spec -> geometry -> global and local analysis ->
-damage -> materials -> city and lighting -> the views of every survey -> frames.
-Generation is sharded by (building, survey): a shard's views, lighting and files
-depend on the config, the root seed and the shard alone, so shards can be made in
-any order or on other machines and give the same files.
+"""A dataset folder on disk: its layout, its frame files, the manifest and resuming.
 
 Layout of a dataset folder::
 
@@ -25,22 +19,15 @@ Layout of a dataset folder::
     timing.json                per-stage seconds of the last run (not part of the data)
 
 Every file is written under a temporary name and renamed into place; a frame is
-complete when its manifest line is written, after all its files. ``resume`` skips
-complete frames (and buildings whose frames are all complete, without analysing
-them again), so an interrupted run finishes with the same files as an uninterrupted
-one.
+complete when its manifest line is written, after all its files (``read_manifest``
+drops a torn last line). The run that fills the folder is ``rastergen.generate``.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import sys
-import time
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -52,6 +39,8 @@ from rastergen.dataset.writer import atomic_write, write_png
 from rastergen.errors import ConfigError
 from rastergen.labels import DAMAGE, LABEL_SETS
 from rastergen.render.frame import Frame
+from rastergen.spec import RunConfig
+from rastergen.spec.dataset import DatasetOptions
 
 INDEX_SETS = ("component_class", "component", "damage_state", "damage", "scene")
 MASKS = {name: DAMAGE.by_name(name).id for name in ("crack", "spall", "rebar")}
@@ -66,22 +55,6 @@ _FILES = (
 )
 
 
-@dataclass(frozen=True)
-class FrameJob:
-    frame: str  # frame id: <building>_<plan>_<index>
-    building: int
-    survey: int
-    view: object  # rastergen.cameras.plans.View
-
-
-@dataclass
-class Timing:
-    seconds: dict[str, float] = field(default_factory=dict)
-
-    def add(self, stage: str, dt: float) -> None:
-        self.seconds[stage] = self.seconds.get(stage, 0.0) + dt
-
-
 def building_id(index: int) -> str:
     return f"b{index:02d}"
 
@@ -94,7 +67,7 @@ def config_hash(resolved: dict) -> str:
 # -- files --------------------------------------------------------------------------
 
 
-def _text(path: Path, text: str) -> None:
+def write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
@@ -106,7 +79,7 @@ def _npy(path: Path, array: np.ndarray) -> None:
     atomic_write(path, write)
 
 
-def write_frame_files(frame: Frame, out: Path, fid: str, options) -> dict[str, str]:
+def write_frame_files(frame: Frame, out: Path, fid: str, options: DatasetOptions) -> dict[str, str]:
     """Every file of one frame; returns {kind: path relative to ``out``}."""
     from rastergen.dataset.writer import depth_to_mm
 
@@ -262,152 +235,26 @@ def read_manifest(out: Path) -> dict[str, dict]:
         if all((out / f).is_file() for f in entry.get("files", {}).values()):
             done[entry["frame"]] = entry
             good.append(line)
-    _text(path, "".join(good))
+    write_text(path, "".join(good))
     return done
 
 
 # -- the run ---------------------------------------------------------------------------
 
 
-class Progress:
-    """Frames done, frames per second and ETA on stderr (a bar on a terminal)."""
-
-    def __init__(self, total: int, done: int, enabled: bool = True) -> None:
-        self.total, self.done, self.enabled = total, done, enabled
-        self.t0, self.made, self.last = time.perf_counter(), 0, 0.0
-        self.tty = sys.stderr.isatty()
-
-    def tick(self, n: int = 1) -> None:
-        self.done += n
-        self.made += n
-        now = time.perf_counter()
-        if not self.enabled or (
-            now - self.last < (0.2 if self.tty else 5.0) and self.done < self.total
-        ):
-            return
-        self.last = now
-        rate = self.made / max(now - self.t0, 1e-9)
-        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
-        width = 30
-        fill = int(width * self.done / max(self.total, 1))
-        line = (
-            f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} frames "
-            f"{rate:.2f} frames/s ETA {eta:.0f} s"
-        )
-        sys.stderr.write(("\r" + line) if self.tty else (line + "\n"))
-        if self.tty and self.done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+def split_of(config: RunConfig, k: int) -> str:
+    """``train`` or ``test``: building ``k``'s split (default: the last building is the
+    test set when there are several)."""
+    assert config.dataset is not None
+    tests = config.dataset.split.test_buildings
+    if tests is None:
+        tests = [config.building_count() - 1] if config.building_count() > 1 else []
+    return "test" if k in tests else "train"
 
 
-@dataclass
-class GenerateResult:
-    frames: int  # complete frames in the dataset
-    made: int  # frames made by this run
-    timing: dict[str, float]
-
-
-def generate(
-    config,
-    config_path: Path,
-    out: Path,
-    resume: bool = False,
-    force: bool = False,
-    progress: bool = True,
-) -> GenerateResult:
-    """Make (or complete) the dataset of ``config`` in ``out``."""
-    from rastergen.dataset.shard import frame_jobs, prepare_building, render_frame, upload
-
-    resolved = config.model_dump(mode="json")
-    digest = config_hash(resolved)
-    done = open_dataset(out, digest, resume, force)
-    opts = config.dataset
-    base_dir = Path(config_path).parent
-    timing = Timing()
-    t = time.perf_counter()
-    jobs, layouts = frame_jobs(config, base_dir)
-    timing.add("cameras", time.perf_counter() - t)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_meta(out, config, resolved, digest, len(jobs))
-    bar = Progress(len(jobs), sum(j.frame in done for j in jobs), progress)
-    made = 0
-    from rastergen.render import renderer_for
-
-    manifest = open(out / "manifest.jsonl", "a", encoding="utf-8")  # noqa: SIM115
-    try:
-        with renderer_for(config.render) as renderer, ThreadPoolExecutor(1) as io:
-            for k in range(config.building_count()):
-                mine = [j for j in jobs if j.building == k]
-                todo = [j for j in mine if j.frame not in done]
-                if not todo:
-                    continue
-                shard = prepare_building(config, k, layouts[k], base_dir, timing)
-                _text(
-                    out / "buildings" / f"{building_id(k)}.json",
-                    json.dumps(shard.record, indent=1) + "\n",
-                )
-                t = time.perf_counter()
-                upload(renderer, shard, todo[0], config)
-                timing.add("upload", time.perf_counter() - t)
-                pending = []
-                t_loop = time.perf_counter()
-                for job in todo:
-                    t = time.perf_counter()
-                    frame = render_frame(renderer, shard, job, config)
-                    timing.add("render", time.perf_counter() - t)
-                    pending.append(io.submit(_finish, frame, out, job, shard, config, timing))
-                    made += 1
-                    # in frame order, and at most two frames in flight (memory)
-                    while pending and (pending[0].done() or len(pending) > 2):
-                        manifest.write(pending.pop(0).result())
-                        manifest.flush()
-                        bar.tick()
-                for f in pending:  # in frame order: the manifest stays in job order
-                    manifest.write(f.result())
-                    manifest.flush()
-                    bar.tick()
-                os.fsync(manifest.fileno())
-                # wall time of rendering and writing (the writer overlaps the renderer)
-                timing.add("frame loop", time.perf_counter() - t_loop)
-                if opts.contact_sheet:
-                    t = time.perf_counter()
-                    contact_sheet(out, [j.frame for j in mine], building_id(k))
-                    timing.add("write", time.perf_counter() - t)
-    finally:
-        manifest.close()
-    complete = len(read_manifest(out))
-    _text(out / "timing.json", json.dumps(timing.seconds, indent=1) + "\n")
-    return GenerateResult(complete, made, timing.seconds)
-
-
-def _finish(frame: Frame, out: Path, job: FrameJob, shard, config, timing: Timing) -> str:
-    """Write one frame's files (on the writer thread); returns its manifest line."""
-    t = time.perf_counter()
-    files = write_frame_files(frame, out, job.frame, config.dataset)
-    timing.add("write", time.perf_counter() - t)
-    view = job.view
-    survey = config.dataset.surveys[job.survey]
-    entry = {
-        "frame": job.frame,
-        "building": building_id(job.building),
-        "split": shard.split,
-        "plan": survey.plan.name,
-        "kind": survey.plan.kind,
-        "waypoint": view.index,
-        "pose": view.waypoint,
-        "camera": frame.camera.to_json(),
-        "sun": shard.lighting[job.survey].to_json(),
-        "seed": shard.plan_seeds[job.survey],
-        "backend": frame.backend,
-        "files": files,
-    }
-    return json.dumps(entry, separators=(",", ":")) + "\n"
-
-
-def _write_meta(out: Path, config, resolved: dict, digest: str, frames: int) -> None:
-    from rastergen.dataset.shard import split_of
-
-    _text(
+def write_meta(out: Path, config: RunConfig, resolved: dict, digest: str, frames: int) -> None:
+    """``dataset.json``, ``labels.json``, ``split.json`` and ``config.yaml``."""
+    write_text(
         out / "dataset.json",
         json.dumps(
             {
@@ -421,12 +268,12 @@ def _write_meta(out: Path, config, resolved: dict, digest: str, frames: int) -> 
         )
         + "\n",
     )
-    _text(
+    write_text(
         out / "labels.json",
         json.dumps({n: s.to_json() for n, s in LABEL_SETS.items()}, indent=1) + "\n",
     )
     split = {"train": [], "test": []}
     for k in range(config.building_count()):
         split[split_of(config, k)].append(building_id(k))
-    _text(out / "split.json", json.dumps(split, indent=1) + "\n")
-    _text(out / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))
+    write_text(out / "split.json", json.dumps(split, indent=1) + "\n")
+    write_text(out / "config.yaml", yaml.safe_dump(resolved, sort_keys=False))

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rastergen.scene.sky import Sky, Sun
+from rastergen.core.sky import Sky, Sun
 
 _ids = itertools.count(1)
 

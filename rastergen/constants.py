@@ -1,0 +1,83 @@
+"""Constants that Python, the GLSL shaders and the Cycles worker share, defined once here.
+
+The shaders never spell these numbers: ``rastergen.render.shaders`` prepends every
+entry of ``SHARED`` to each program as ``#define NAME literal`` (typed: ``3u`` for a
+uint, ``0.75`` for a float). The Cycles worker runs in Blender's Python and imports
+nothing of rastergen: it reads the same table from the ``constants`` field of the
+scene JSON that ``rastergen.render.cycles.export_scene`` writes (``worker_constants``).
+
+This is the bottom layer: it imports only the label sets (``rastergen.labels``), never
+a pipeline stage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from rastergen.labels import DAMAGE
+
+#: DAMAGE label ids by name (none, crack, spall, rebar), from the one label table.
+DAMAGE_ID: dict[str, int] = {lab.name: lab.id for lab in DAMAGE.labels}
+
+#: The label pass's render targets, in the order of ``shaders/label.glsl``'s output
+#: locations (target k is colour attachment k); GLSL names them ``LOC_<NAME>``.
+LABEL_TARGETS: tuple[str, ...] = (
+    "component_class",
+    "instance",
+    "damage_state",
+    "damage",
+    "depth",
+    "normals",
+    "scene",
+)
+
+#: Materials smoother than this reflect the sky itself (the PBR shader's GLOSSY variant,
+#: whose reflection blends to the blurred sky as roughness reaches it).
+GLOSSY_BELOW = 0.3
+
+# Crack distance fields (rastergen.materials.cracks, shaders/common/crack.glsl).
+#: A point is in a crack only with a cell corner within half width + this of a line
+#: (texels); > sqrt(2) / 2, the farthest any point of a cell is from its nearest corner.
+CORNER_SLACK = 0.75
+#: The four corners' feet on the centre line must lie within this of each other
+#: (texels); > sqrt(2), the most the feet of one straight line span from one cell.
+FOOT_SPREAD = 1.6
+#: 8-bit storage of an offset o (texels) in a field of range r: round(o / r * STEPS) + ZERO.
+CRACK_ZERO = 128
+CRACK_STEPS = 127
+#: The stored value of "no crack near": both axes at + range.
+CRACK_FAR = CRACK_ZERO + CRACK_STEPS
+#: A crack's opening seen from outside: a dark cavity (linear albedo factor).
+CRACK_ALBEDO = 0.12
+#: Slope of a crack's lips towards its centre line (normal tilt in the image shader).
+CRACK_TILT = 0.8
+
+GlslType = Literal["int", "uint", "float"]
+
+
+@dataclass(frozen=True)
+class Shared:
+    """One shared constant: its GLSL ``#define`` name, value and GLSL literal type."""
+
+    name: str
+    value: int | float
+    glsl: GlslType
+
+
+SHARED: tuple[Shared, ...] = (
+    *(Shared(f"DAMAGE_{name.upper()}", i, "uint") for name, i in DAMAGE_ID.items()),
+    *(Shared(f"LOC_{name.upper()}", k, "int") for k, name in enumerate(LABEL_TARGETS)),
+    Shared("GLOSSY_BELOW", GLOSSY_BELOW, "float"),
+    Shared("CORNER_SLACK", CORNER_SLACK, "float"),
+    Shared("FOOT_SPREAD", FOOT_SPREAD, "float"),
+    Shared("CRACK_ZERO", CRACK_ZERO, "float"),
+    Shared("CRACK_STEPS", CRACK_STEPS, "float"),
+    Shared("CRACK_ALBEDO", CRACK_ALBEDO, "float"),
+    Shared("CRACK_TILT", CRACK_TILT, "float"),
+)
+
+
+def worker_constants() -> dict[str, int | float]:
+    """The shared constants as the Cycles worker reads them from the scene JSON."""
+    return {c.name: c.value for c in SHARED}

@@ -1,0 +1,42 @@
+"""Colour transforms: the sRGB transfer function, once (IEC 61966-2-1).
+
+The GLSL twin is ``shaders/common/color.glsl``; the Cycles worker runs in Blender's
+own Python and gets colours already converted."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def srgb_to_linear(c: ArrayLike) -> NDArray[np.float64]:
+    """sRGB-encoded values in [0, 1] -> linear."""
+    c = np.asarray(c, np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: ArrayLike) -> NDArray[np.float64]:
+    """Linear values in [0, 1] -> sRGB-encoded."""
+    c = np.asarray(c, np.float64)
+    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+
+
+def hex_to_linear(colour: str) -> NDArray[np.float64]:
+    """``#rrggbb`` -> (3,) linear RGB."""
+    return srgb_to_linear([int(colour[i : i + 2], 16) / 255.0 for i in (1, 3, 5)])
+
+
+def hex_to_linear_rgba(colour: str) -> tuple[float, float, float, float]:
+    """``#rrggbb`` -> a linear RGBA tuple with alpha 1 (``Material.base_color``)."""
+    r, g, b = (float(x) for x in hex_to_linear(colour))
+    return (r, g, b, 1.0)
+
+
+_SRGB8_LUT = np.round(255 * linear_to_srgb(np.linspace(0, 1, 4096))).astype(np.uint8)
+
+
+def linear_to_srgb8(rgb: ArrayLike) -> NDArray[np.uint8]:
+    """Linear [0, 1] to 8-bit sRGB through a 4096-entry table (within one 8-bit step of
+    the exact transfer function)."""
+    rgb = np.asarray(rgb)
+    return _SRGB8_LUT[np.clip(np.round(rgb * 4095), 0, 4095).astype(np.int32)]

@@ -1,0 +1,218 @@
+"""``rastergen generate``: a complete, exactly annotated dataset (the paper's QuakeCity).
+
+Per building (``b00``, ``b01``, ...) the pipeline (``rastergen.pipeline.BuildingRun``):
+spec -> geometry -> global and local analysis -> damage -> materials -> city and
+lighting -> the views of every survey -> frames, written into a dataset folder
+(``rastergen.dataset.folder``). Generation is sharded by (building, survey): a shard's
+views, lighting and files depend on the config, the root seed and the shard alone, so
+shards can be made in any order or on other machines and give the same files.
+
+``resume`` skips complete frames (and buildings whose frames are all complete,
+without analysing them again), so an interrupted run finishes with the same files as
+an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from rastergen import progress as progress_
+from rastergen.cameras.poses import View
+from rastergen.dataset.folder import (
+    building_id,
+    config_hash,
+    contact_sheet,
+    open_dataset,
+    read_manifest,
+    split_of,
+    write_frame_files,
+    write_meta,
+    write_text,
+)
+from rastergen.errors import ConfigError
+from rastergen.pipeline import BuildingRun, Timing
+from rastergen.render import renderer_for
+from rastergen.render.frame import Frame
+from rastergen.spec import RunConfig
+
+
+@dataclass(frozen=True)
+class FrameJob:
+    frame: str  # frame id: <building>_<plan>_<index>
+    building: int
+    survey: int
+    view: View
+
+
+def frame_jobs(runs: list[BuildingRun]) -> list[FrameJob]:
+    """Every frame of the dataset in generation order: building, survey, view."""
+    jobs = []
+    for run in runs:
+        assert run.config.dataset is not None
+        for s, views in enumerate(run.views):
+            name = run.config.dataset.surveys[s].plan.name
+            for v in views:
+                jobs.append(FrameJob(f"{building_id(run.k)}_{name}_{v.index:04d}", run.k, s, v))
+    if not jobs:
+        assert runs and runs[0].config.dataset is not None
+        names = ", ".join(s.plan.name for s in runs[0].config.dataset.surveys)
+        raise ConfigError([f"dataset.surveys: {names} give no views of any building"])
+    return jobs
+
+
+def render_passes(config: RunConfig) -> list[str]:
+    """The passes a dataset frame renders (normals only when the dataset keeps them)."""
+    assert config.dataset is not None
+    return [p for p in config.render.passes if p != "normals" or config.dataset.normals]
+
+
+class Progress:
+    """Frames done, frames per second and ETA, and the building whose frames come next
+    (``rastergen.progress``: a bar on a terminal, log lines elsewhere; ``enabled=False``:
+    debug log lines only)."""
+
+    def __init__(
+        self,
+        total: int,
+        done: int,
+        enabled: bool = True,
+        buildings: list[int] | None = None,
+        count: int = 1,
+    ) -> None:
+        self.total, self.done, self.made = total, done, 0
+        self.todo, self.count = buildings or [], count  # building of each frame to make
+        self.task = progress_.Task(
+            self._desc(), total, "frame", initial=done, enabled=enabled, interval_s=5.0
+        )
+        if done >= total:
+            self.task.close()
+
+    def _desc(self) -> str:
+        if self.count > 1 and self.made < len(self.todo):
+            return f"frames, building {self.todo[self.made] + 1}/{self.count}"
+        return "frames"
+
+    def tick(self, n: int = 1) -> None:
+        self.done += n
+        self.made += n
+        self.task.set_description(self._desc())
+        self.task.update(n)
+        if self.done >= self.total:
+            self.task.close()
+
+
+@dataclass
+class GenerateResult:
+    frames: int  # complete frames in the dataset
+    made: int  # frames made by this run
+    timing: dict[str, float]
+
+
+def generate(
+    config: RunConfig,
+    config_path: Path,
+    out: Path,
+    resume: bool = False,
+    force: bool = False,
+    progress: bool = True,
+) -> GenerateResult:
+    """Make (or complete) the dataset of ``config`` in ``out``."""
+    if config.dataset is None:
+        raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
+    resolved = config.model_dump(mode="json")
+    digest = config_hash(resolved)
+    done = open_dataset(out, digest, resume, force)
+    opts = config.dataset
+    timing = Timing()
+    base_dir = Path(config_path).parent
+    runs = [
+        BuildingRun(config, k, opts.damaged, base_dir, timing)
+        for k in range(config.building_count())
+    ]
+    jobs = frame_jobs(runs)
+    out.mkdir(parents=True, exist_ok=True)
+    write_meta(out, config, resolved, digest, len(jobs))
+    bar = Progress(
+        len(jobs),
+        sum(j.frame in done for j in jobs),
+        progress,
+        [j.building for j in jobs if j.frame not in done],
+        config.building_count(),
+    )
+    made = 0
+    passes = render_passes(config)
+    manifest = open(out / "manifest.jsonl", "a", encoding="utf-8")  # noqa: SIM115
+    try:
+        with renderer_for(config.render) as renderer, ThreadPoolExecutor(1) as io:
+            for run in runs:
+                mine = [j for j in jobs if j.building == run.k]
+                todo = [j for j in mine if j.frame not in done]
+                if not todo:
+                    continue
+                record = {"id": building_id(run.k), "split": split_of(config, run.k)}
+                record.update(run.record())
+                write_text(
+                    out / "buildings" / f"{building_id(run.k)}.json",
+                    json.dumps(record, indent=1) + "\n",
+                )
+                with timing.stage("upload"):  # textures and mipmaps: the first frame's cost
+                    renderer.prepare(run.survey_scene(todo[0].survey))
+                pending: list[Future[str]] = []
+                with timing.stage("frame loop"):  # rendering and writing (they overlap)
+                    for job in todo:
+                        with timing.stage("render"):
+                            scene = run.survey_scene(job.survey)
+                            frame = renderer.render(scene, job.view.camera, passes)
+                        pending.append(io.submit(_finish, frame, out, job, run, timing))
+                        made += 1
+                        # in frame order, and at most two frames in flight (memory)
+                        while pending and (pending[0].done() or len(pending) > 2):
+                            manifest.write(pending.pop(0).result())
+                            manifest.flush()
+                            bar.tick()
+                    for f in pending:  # in frame order: the manifest stays in job order
+                        manifest.write(f.result())
+                        manifest.flush()
+                        bar.tick()
+                    os.fsync(manifest.fileno())
+                if opts.contact_sheet:
+                    with timing.stage("write"):
+                        contact_sheet(out, [j.frame for j in mine], building_id(run.k))
+    finally:
+        manifest.close()
+    complete = len(read_manifest(out))
+    write_text(out / "timing.json", json.dumps(timing.seconds, indent=1) + "\n")
+    return GenerateResult(complete, made, timing.seconds)
+
+
+def _finish(frame: Frame, out: Path, job: FrameJob, run: BuildingRun, timing: Timing) -> str:
+    """Write one frame's files (on the writer thread); returns its manifest line."""
+    config = run.config
+    assert config.dataset is not None
+    t = time.perf_counter()
+    files = write_frame_files(frame, out, job.frame, config.dataset)
+    timing.add("write", time.perf_counter() - t)
+    view = job.view
+    survey = config.dataset.surveys[job.survey]
+    entry = {
+        "frame": job.frame,
+        "building": building_id(job.building),
+        "split": split_of(config, job.building),
+        "plan": survey.plan.name,
+        "kind": survey.plan.kind,
+        "waypoint": view.index,
+        "pose": view.waypoint,
+        "camera": frame.camera.to_json(),
+        "sun": run.lighting[job.survey].to_json(),
+        "seed": config.building_seeds(job.building)
+        .child("survey", survey.plan.name, "views")
+        .label,
+        "backend": frame.backend,
+        "files": files,
+    }
+    return json.dumps(entry, separators=(",", ":")) + "\n"

@@ -1,0 +1,332 @@
+"""The pipeline: every stage of rastergen as one typed call.
+
+::
+
+    config = pipeline.load_config("configs/quickstart.yaml")          # RunConfig
+    building = pipeline.build(config)                                 # Building
+    response = pipeline.analyse(config, building)                     # StructuralResponse
+    damage = pipeline.damage(config, building, response)              # list[ComponentDamage]
+    meshes = pipeline.materials(config, building, damage)             # list[SceneMesh]
+    city = pipeline.context(config, building)                         # City | None
+    scene = pipeline.scene(meshes, city, building, lighting.sun, ...) # Scene
+    views = pipeline.views(config, building, city)                    # per survey: [View]
+    frame = renderer.render(scene, views[0][0].camera)                # Frame
+
+Each function takes the artefacts of the stages before it, draws only from its own
+seed streams (``config.building_seeds(k)`` and their children) and returns a plain
+artefact; ``BuildingRun`` chains them for one building of a config (what ``render``,
+``damage``, ``generate``, the benchmarks and the tests need), so the analyse ->
+damage -> texture chain exists once. ``Timing`` with ``stage`` times the stages.
+
+Every command of the CLI, the dataset generator and the benchmarks call these.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from rastergen.cameras.poses import View
+from rastergen.core.scene import Scene, SceneMesh
+from rastergen.core.sky import Sky, Sun
+from rastergen.damage.building import ComponentDamage, damage_building, damage_table
+from rastergen.errors import ConfigError
+from rastergen.geometry import Building, build_building
+from rastergen.materials.compose import textured_meshes
+from rastergen.scene.building import ground_mesh, plain_meshes
+from rastergen.scene.city import City, city
+from rastergen.scene.solar import Lighting, random_lighting
+from rastergen.spec import RunConfig
+from rastergen.spec import load_config as _load_config
+from rastergen.structure.components import WallType, analyse_walls
+from rastergen.structure.ground_motion import GroundMotion, motion_from_spec
+from rastergen.structure.response import GlobalResponse, global_response
+
+__all__ = [
+    "BuildingRun",
+    "StructuralResponse",
+    "Timing",
+    "analyse",
+    "build",
+    "context",
+    "damage",
+    "load_config",
+    "materials",
+    "scene",
+    "survey_lighting",
+    "views",
+]
+
+
+# -- timing -----------------------------------------------------------------------------
+@dataclass
+class Timing:
+    """Seconds per stage, summed over every time a stage runs (``stage``)."""
+
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def add(self, stage: str, dt: float) -> None:
+        self.seconds[stage] = self.seconds.get(stage, 0.0) + dt
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        """Time the ``with`` block as stage ``name`` (also when it raises)."""
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.add(name, time.perf_counter() - t)
+
+
+@contextmanager
+def stage(timing: Timing | None, name: str) -> Iterator[None]:
+    """``timing.stage(name)``, or nothing without a ``Timing``."""
+    if timing is None:
+        yield
+        return
+    with timing.stage(name):
+        yield
+
+
+# -- the stages -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class StructuralResponse:
+    """What the FE analyses say about one building: its global response to the ground
+    motion (story drifts per direction) and the damage fields of its wall types."""
+
+    motion: GroundMotion
+    global_: GlobalResponse
+    walls: tuple[WallType, ...]
+
+    def peak_drift(self) -> dict[str, list[float]]:
+        return self.global_.peak_drift()
+
+
+def load_config(path: str | Path, overrides: Mapping[str, Any] | None = None) -> RunConfig:
+    """The validated run config of a YAML file (``rastergen.spec.load_config``)."""
+    return _load_config(path, dict(overrides) if overrides else None)
+
+
+def texel_mm(config: RunConfig, damaged: bool) -> float:
+    """Texture density of a building: the damage masks' when it is damaged (its
+    textures come from them), the geometry's otherwise."""
+    return config.damage.texel_mm if damaged else config.geometry.texel_mm
+
+
+def build(config: RunConfig, k: int = 0, damaged: bool = False) -> Building:
+    """Building ``k`` of ``config`` (spec -> geometry)."""
+    return build_building(config.dataset_building_spec(k), texel_mm=texel_mm(config, damaged))
+
+
+def analyse(
+    config: RunConfig,
+    building: Building,
+    k: int = 0,
+    base_dir: Path = Path("."),
+    local: bool = True,
+    timing: Timing | None = None,
+) -> StructuralResponse:
+    """Global nonlinear time history and (with ``local``) the wall panels' damage fields
+    of building ``k`` under the configured ground motion; ``base_dir`` resolves a motion
+    file named relative to the config."""
+    spec = building.spec
+    with stage(timing, "global analysis"):
+        motion = motion_from_spec(
+            config.structure.ground_motion,
+            config.building_seeds(k).child("ground_motion"),
+            base_dir=base_dir,
+        )
+        response = global_response(spec, motion, config.structure.global_timeout_s)
+    walls: list[WallType] = []
+    if local and config.structure.local.enabled:
+        with stage(timing, "local analysis"):
+            walls = analyse_walls(spec, config.structure.local)
+    return StructuralResponse(motion, response, tuple(walls))
+
+
+def damage(
+    config: RunConfig,
+    building: Building,
+    response: StructuralResponse,
+    k: int = 0,
+    timing: Timing | None = None,
+) -> list[ComponentDamage]:
+    """Damage states, parameters and masks of every wall, column and beam."""
+    with stage(timing, "damage"):
+        return damage_building(
+            building,
+            response.peak_drift(),
+            list(response.walls),
+            config.damage,
+            config.building_seeds(k),
+        )
+
+
+def materials(
+    config: RunConfig,
+    building: Building,
+    damage: list[ComponentDamage] | None,
+    k: int = 0,
+    timing: Timing | None = None,
+) -> list[SceneMesh]:
+    """The building's scene meshes: procedural layered materials showing ``damage``
+    (spall reliefs, rebar, crack fields); with ``damage`` None, plain per-class
+    materials."""
+    with stage(timing, "materials"):
+        if damage is None:
+            return plain_meshes(building)
+        return textured_meshes(building, config.building_seeds(k), damage)
+
+
+def context(config: RunConfig, building: Building, k: int = 0) -> City | None:
+    """The city block around building ``k`` (None when the config turns it off)."""
+    if not config.scene.city.enabled:
+        return None
+    return city(building.bounds(), config.scene.city, config.building_seeds(k).child("city").rng())
+
+
+def scene(
+    meshes: list[SceneMesh],
+    town: City | None,
+    building: Building,
+    sun: Sun | None = None,
+    sky: Sky | None = None,
+    exposure: float = 1.0,
+) -> Scene:
+    """The renderer-neutral scene: the building's meshes in its city (or on a ground
+    plane without one), under ``sun`` and ``sky``."""
+    around = list(town.meshes) if town is not None else [ground_mesh(building)]
+    return Scene(tuple(meshes) + tuple(around), sun or Sun(), sky or Sky(), exposure)
+
+
+def views(
+    config: RunConfig,
+    building: Building,
+    town: City | None,
+    k: int = 0,
+    base_dir: Path = Path("."),
+) -> list[list[View]]:
+    """Per survey of the config's dataset: the views of building ``k`` (empty where the
+    survey skips it), each from its own seed stream."""
+    from rastergen.cameras.plans import plan_views
+
+    if config.dataset is None:
+        raise ConfigError(["dataset: missing; surveys need a dataset section"])
+    seeds = config.building_seeds(k)
+    obstacles = town.obstacles if town is not None else None
+    out: list[list[View]] = []
+    for survey in config.dataset.surveys:
+        if survey.buildings is not None and k not in survey.buildings:
+            out.append([])
+            continue
+        rng = seeds.child("survey", survey.plan.name, "views").rng()
+        out.append(
+            plan_views(
+                survey.plan,
+                building.bounds(),
+                config.render.camera,
+                config.render.width,
+                config.render.height,
+                rng,
+                obstacles=obstacles,
+                base_dir=base_dir,
+            )
+        )
+    return out
+
+
+def survey_lighting(config: RunConfig, k: int = 0) -> list[Lighting]:
+    """Per survey: its sun and sky, drawn from the survey's own lighting stream."""
+    if config.dataset is None:
+        raise ConfigError(["dataset: missing; surveys need a dataset section"])
+    seeds = config.building_seeds(k)
+    return [
+        random_lighting(config.scene.lighting, seeds.child("survey", s.plan.name, "lighting").rng())
+        for s in config.dataset.surveys
+    ]
+
+
+# -- one building, end to end ------------------------------------------------------------
+@dataclass
+class BuildingRun:
+    """Building ``k`` of a config carried through the stages: each artefact is made on
+    first use and kept, so a command asks for what it needs (``render --damaged`` the
+    meshes, ``damage`` the damage, ``generate`` everything) and nothing runs twice."""
+
+    config: RunConfig
+    k: int = 0
+    damaged: bool = True
+    base_dir: Path = Path(".")
+    timing: Timing = field(default_factory=Timing)
+    _scenes: dict[int, Scene] = field(default_factory=dict, repr=False)
+
+    @cached_property
+    def building(self) -> Building:
+        with self.timing.stage("cameras"):  # geometry: needed first for the views
+            return build(self.config, self.k, self.damaged)
+
+    @cached_property
+    def response(self) -> StructuralResponse:
+        return analyse(self.config, self.building, self.k, self.base_dir, timing=self.timing)
+
+    @cached_property
+    def damage(self) -> list[ComponentDamage]:
+        return damage(self.config, self.building, self.response, self.k, self.timing)
+
+    @cached_property
+    def meshes(self) -> list[SceneMesh]:
+        dmg = self.damage if self.damaged else None
+        return materials(self.config, self.building, dmg, self.k, self.timing)
+
+    @cached_property
+    def city(self) -> City | None:
+        with self.timing.stage("cameras"):
+            return context(self.config, self.building, self.k)
+
+    @cached_property
+    def views(self) -> list[list[View]]:
+        with self.timing.stage("cameras"):
+            return views(self.config, self.building, self.city, self.k, self.base_dir)
+
+    @cached_property
+    def lighting(self) -> list[Lighting]:
+        return survey_lighting(self.config, self.k)
+
+    @cached_property
+    def scene_meshes(self) -> tuple[SceneMesh, ...]:
+        """The building's meshes and its context's, one tuple for every scene of the run
+        (a renderer keeps its upload across scenes with the same meshes tuple)."""
+        with self.timing.stage("scene"):
+            return scene(self.meshes, self.city, self.building).meshes
+
+    def scene(self, sun: Sun | None = None, sky: Sky | None = None) -> Scene:
+        """The building in its context under ``sun`` and ``sky``."""
+        return Scene(self.scene_meshes, sun or Sun(), sky or Sky(), self.config.render.exposure)
+
+    def survey_scene(self, survey: int) -> Scene:
+        """The scene under survey ``survey``'s light (one per survey, kept)."""
+        if survey not in self._scenes:
+            light = self.lighting[survey]
+            self._scenes[survey] = self.scene(light.sun, light.sky)
+        return self._scenes[survey]
+
+    def record(self) -> dict[str, Any]:
+        """What a dataset keeps of the building: spec, seed, and when damaged the ground
+        motion, peak drifts and damage table."""
+        out: dict[str, Any] = {
+            "spec": self.building.spec.model_dump(mode="json"),
+            "seed": self.config.building_seeds(self.k).label,
+        }
+        if self.damaged:
+            motion = self.response.motion
+            out["ground_motion"] = {"name": motion.name, "pga_g": float(motion.pga)}
+            out["peak_drift"] = {
+                d: [float(x) for x in v] for d, v in self.response.peak_drift().items()
+            }
+            out["damage"] = damage_table(self.damage)
+        return out
