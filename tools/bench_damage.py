@@ -27,13 +27,11 @@ import cv2
 import numpy as np
 
 import rastergen.damage.masks as masks_module
+from rastergen import pipeline
 from rastergen.damage.building import BLUR_PER_ELEMENT, damage_building, material
 from rastergen.damage.masks import blur_sigma
 from rastergen.geometry import build_building
 from rastergen.spec import load_config
-from rastergen.structure.components import analyse_walls
-from rastergen.structure.ground_motion import motion_from_spec
-from rastergen.structure.response import global_response
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_S = 25 * 60
@@ -60,7 +58,7 @@ def _wall_edges(building, walls, damage) -> list[np.ndarray]:
             continue
         valid = material(shape, comp.texel_mm / 1000, wall_type.panel.opening)
         sigma = blur_sigma(BLUR_PER_ELEMENT * wall_type.panel.mesh_m * 1000, comp.texel_mm)
-        out.append(masks_module._crack_edges([plastic], sigma, [valid])[0])
+        out.append(masks_module.crack_edges([plastic], sigma, [valid])[0])
     return out
 
 
@@ -93,19 +91,13 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     config = load_config(ROOT / "configs" / "buildings" / f"{args.preset}.yaml")
-    spec = config.building_spec()
     path = ROOT / "configs" / "buildings" / f"{args.preset}.yaml"
-    motion = motion_from_spec(
-        config.structure.ground_motion,
-        config.building_seeds().child("ground_motion"),
-        base_dir=path.parent,
-    )
-    t = time.perf_counter()
-    peak = global_response(spec, motion).peak_drift()
-    t_global = time.perf_counter() - t
-    t = time.perf_counter()
-    walls = analyse_walls(spec, config.structure.local)
-    t_local = time.perf_counter() - t
+    run = pipeline.BuildingRun(config, base_dir=path.parent)
+    spec = run.building.spec
+    peak = run.response.global_.peak_drift()
+    walls = list(run.response.walls)
+    t_global = run.timing.seconds["global analysis"]
+    t_local = run.timing.seconds.get("local analysis", 0.0)
     print(
         f"{args.preset}: global analysis {t_global:.1f} s, wall fields {t_local:.1f} s "
         f"({sum(w.cached for w in walls)}/{len(walls)} types cached); not in the table\n"

@@ -23,16 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
+from rastergen import pipeline
 from rastergen.cameras import camera_from_sensor, look_at
-from rastergen.damage.building import damage_building
-from rastergen.geometry import build_building
-from rastergen.materials.compose import textured_scene
+from rastergen.materials.compose import textured_meshes
 from rastergen.render import RasterRenderer
-from rastergen.scene import scene_from_building
-from rastergen.spec import load_config
-from rastergen.structure.components import analyse_walls
-from rastergen.structure.ground_motion import motion_from_spec
-from rastergen.structure.response import global_response
+from rastergen.scene import building_scene, scene_from_building
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_S = 25 * 60
@@ -69,22 +64,17 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=12)
     args = parser.parse_args()
     path = ROOT / "configs" / "buildings" / f"{args.preset}.yaml"
-    config = load_config(path)
-    spec, seeds = config.building_spec(), config.building_seeds()
-    motion = motion_from_spec(
-        config.structure.ground_motion, seeds.child("ground_motion"), base_dir=path.parent
-    )
-    peak = global_response(spec, motion).peak_drift()
-    walls = analyse_walls(spec, config.structure.local)
+    config = pipeline.load_config(path)
+    seeds = config.building_seeds()
+    run = pipeline.BuildingRun(config, base_dir=path.parent)
     texel = config.damage.texel_mm
-    building = build_building(spec, texel_mm=texel)
-    damage = damage_building(building, peak, walls, config.damage, seeds)
+    building, damage = run.building, run.damage
 
     t = time.perf_counter()
-    scene = textured_scene(building, seeds, damage)
+    scene = building_scene(building, textured_meshes(building, seeds, damage))
     t_two = time.perf_counter() - t
     t = time.perf_counter()
-    textured_scene(building, seeds, damage, workers=1)
+    textured_meshes(building, seeds, damage, workers=1)
     t_one = time.perf_counter() - t
     print(f"{args.preset} at {texel:g} mm: {_texels(scene) / 1e6:.0f} M texels per map\n")
     print(f"{'texture generation':<28}{'seconds':>9}{'paper s':>9}{'speed-up':>10}")

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SIZES = ((1920, 1080), (640, 360))
 
 
-def _setup(preset: str, width: int, height: int):
+def setup_scene(preset: str, width: int, height: int):
     from rastergen.cameras.from_spec import camera_from_options
     from rastergen.geometry import build_building
     from rastergen.scene import scene_from_building
@@ -61,7 +61,7 @@ def run_rastergen(preset: str, frames: int) -> dict:
     out = {}
     with RasterRenderer() as r:
         for w, h in SIZES:
-            scene, cams = _setup(preset, w, h)
+            scene, cams = setup_scene(preset, w, h)
             out[f"{w}x{h} full"] = _median_ms(lambda c, s=scene: r.render(s, c), cams, frames)
             out[f"{w}x{h} rgb"] = _median_ms(
                 lambda c, s=scene: r.render(s, c, ["rgb"]), cams, frames
@@ -82,7 +82,7 @@ def run_pyrender(preset: str, frames: int) -> dict:
 
     out = {}
     for w, h in SIZES:
-        scene_rg, cams = _setup(preset, w, h)
+        scene_rg, cams = setup_scene(preset, w, h)
         scene = pyrender.Scene(ambient_light=(0.3, 0.3, 0.3), bg_color=(0.5, 0.6, 0.8, 1.0))
         seg = {}
         for m in scene_rg.meshes:

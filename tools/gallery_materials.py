@@ -20,22 +20,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from rastergen import pipeline
 from rastergen.cameras import camera_from_sensor, look_at
-from rastergen.damage.building import damage_building
-from rastergen.geometry import build_building
+from rastergen.core.colour import linear_to_srgb8
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
-from rastergen.materials.compose import (
-    building_look,
-    linear_to_srgb8,
-    normals_from_height,
-    textured_scene,
-)
+from rastergen.materials.compose import building_look, normals_from_height
 from rastergen.render import RasterRenderer
-from rastergen.spec import load_config
-from rastergen.structure.components import analyse_walls
-from rastergen.structure.ground_motion import motion_from_spec
-from rastergen.structure.response import global_response
+from rastergen.scene import building_scene
 
 C = ComponentClass
 LIGHT = np.array([-0.4, 0.5, 0.77])
@@ -116,19 +108,12 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    config = load_config(args.config)
-    spec, seeds = config.building_spec(), config.building_seeds()
-    motion = motion_from_spec(
-        config.structure.ground_motion,
-        seeds.child("ground_motion"),
-        base_dir=Path(args.config).parent,
-    )
-    peak = global_response(spec, motion).peak_drift()
-    walls = analyse_walls(spec, config.structure.local)
-    building = build_building(spec, texel_mm=config.damage.texel_mm)
-    damage = damage_building(building, peak, walls, config.damage, seeds)
+    config = pipeline.load_config(args.config)
+    seeds = config.building_seeds()
+    run = pipeline.BuildingRun(config, base_dir=Path(args.config).parent)
+    building, damage = run.building, run.damage
     cv2.imwrite(str(out / "materials.png"), swatches(building, seeds))
-    scene = textured_scene(building, seeds, damage)
+    scene = building_scene(building, run.meshes)
     comps = {c.name: c for c in building.components}
     rows = []
     with RasterRenderer() as renderer:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_render import _setup
+from bench_render import setup_scene
 
 from rastergen.render.raster import RasterRenderer
 from rastergen.scene import Scene
@@ -40,8 +40,8 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=500)
     args = parser.parse_args()
     w, h = (int(x) for x in args.size.split("x"))
-    scene, cams = _setup("corner-1", w, h)
-    _, small = _setup("corner-1", w // 2, h // 2)
+    scene, cams = setup_scene("corner-1", w, h)
+    _, small = setup_scene("corner-1", w // 2, h // 2)
     times, base, trace = [], None, []
     with RasterRenderer() as r:
         for k in range(args.frames):

@@ -237,7 +237,7 @@ CANNY_LOW, CANNY_HIGH = 0.05, 0.15  # hysteresis thresholds, fractions of the la
 _GRAD_UNITS = 16000.0  # the strongest gradient of a component in Canny's 16-bit input
 
 
-def _crack_edges(
+def crack_edges(
     plastics: list[np.ndarray], blur_sigma: float, valid: list[np.ndarray] | None = None
 ) -> list[np.ndarray]:
     """Canny edges of each sheet's blurred plastic strain. Canny runs on the blurred
@@ -309,7 +309,7 @@ def crack_sheets(
     peak = max(float(p.max()) for p in plastics)
     if params.crack_count <= 0 or peak <= 0:
         return out
-    edges = _crack_edges(plastics, blur_sigma, valid)
+    edges = crack_edges(plastics, blur_sigma, valid)
     k = width_texels(params.crack_width_mm, texel_mm)
     kernel = np.ones((k, k), np.uint8)
     wide = [cv2.dilate(e.astype(np.uint8), kernel) > 0 for e in edges]

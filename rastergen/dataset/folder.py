@@ -153,7 +153,7 @@ def contact_sheet(out: Path, frames: list[str], bid: str, columns: int = 8) -> P
         img = cv2.imread(str(out / "images" / f"{fid}.png"))
         if img is not None:
             h, w = img.shape[:2]
-            thumbs.append(cv2.resize(img, (160, max(1, round(160 * h / w))), cv2.INTER_AREA))
+            thumbs.append(cv2.resize(img, (160, max(1, round(160 * h / w)))))
     if not thumbs:
         return None
     th, tw = thumbs[0].shape[:2]
@@ -272,7 +272,7 @@ def write_meta(out: Path, config: RunConfig, resolved: dict, digest: str, frames
         out / "labels.json",
         json.dumps({n: s.to_json() for n, s in LABEL_SETS.items()}, indent=1) + "\n",
     )
-    split = {"train": [], "test": []}
+    split: dict[str, list[str]] = {"train": [], "test": []}
     for k in range(config.building_count()):
         split[split_of(config, k)].append(building_id(k))
     write_text(out / "split.json", json.dumps(split, indent=1) + "\n")

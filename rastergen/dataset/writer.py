@@ -44,9 +44,9 @@ INDEX_LABELS = {
 DEPTH_SATURATED_MM = 65535
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """``write`` into a temporary sibling (a dot name), then rename it to ``path``: a
-    reader never sees a half-written file."""
+    reader never sees a half-written file (what ``write`` returns is ignored)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
     write(tmp)

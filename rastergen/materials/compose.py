@@ -45,6 +45,7 @@ from rastergen import progress as progress_
 from rastergen.core.colour import linear_to_srgb8
 from rastergen.core.scene import CrackMap, Material, SceneMesh
 from rastergen.damage.building import ComponentDamage, atlas_layer
+from rastergen.damage.masks import Masks
 from rastergen.geometry import Building, Component, component_mesh
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
@@ -169,6 +170,12 @@ def _bbox(mask: np.ndarray) -> tuple[slice, slice]:
     return slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
 
 
+def _crack_line(masks: Masks) -> np.ndarray:
+    """A sheet's crack centre lines, which the damage model always makes for texturing."""
+    assert masks.crack_line is not None
+    return masks.crack_line
+
+
 def _angle(n1: np.ndarray, n2: np.ndarray) -> np.ndarray:
     """Angle in degrees between unit normals."""
     return np.degrees(np.arccos(np.clip((n1 * n2).sum(-1), -1, 1)))
@@ -178,6 +185,7 @@ def _streaks(building: Building, comp: Component) -> list[tuple[int, float, floa
     """(chart, a0, a1, sill) in mm for the opening of a wall, on its exterior chart."""
     if comp.cls != C.WALL:
         return []
+    assert comp.facade is not None and comp.bay is not None  # a wall fills a facade bay
     _, op = building.spec.opening_at(comp.facade, comp.story, comp.bay)
     if op.kind != "window":
         return []
@@ -255,7 +263,7 @@ def component_textures(
         labels[rebar] = REBAR
         broken = spall
         cracks = crack_map(
-            [(sh.masks.crack_line[::-1], sh.offset) for sh in damage.sheets],
+            [(_crack_line(sh.masks)[::-1], sh.offset) for sh in damage.sheets],
             comp.atlas_size,
             damage.params.crack_width_mm,
             s.texel_mm,
@@ -321,6 +329,7 @@ def textured_meshes(
         if relief is None:
             meshes.append(face)
             continue
+        assert d is not None  # relief is only made for a damaged component
         bars = rebar_geometry(building, comp, d) if comp.cls in (C.COLUMN, C.BEAM) else None
         if bars is not None:  # exposed steel as cylinders, labelled rebar all over
             v, n, f = bars

@@ -38,7 +38,7 @@ from rastergen.render.context import (
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
 from rastergen.render.pages import pack, paste
-from rastergen.render.shaders import load_program
+from rastergen.render.shaders import load_program, uniform
 from rastergen.scene import Material, Scene, SceneMesh
 
 # one interleaved vertex layout for every program (72 bytes): attribute, format, bytes
@@ -114,6 +114,7 @@ def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
         if mat.base_color_map is not None:
             rgb = mat.base_color_map[::-1, :, :3]
         else:
+            assert damage is not None  # no base map: the damage map asks for one
             rgb = np.full((*damage.shape, 3), 255, np.uint8)
         a = np.zeros((*rgb.shape[:2], 4), np.uint8)
         a[..., :3] = rgb
@@ -122,7 +123,9 @@ def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
         out["base"] = a
     normal, mr = mat.normal_map, mat.metallic_roughness_map
     if normal is not None or mr is not None:
-        shape = (normal if normal is not None else mr).shape[:2]
+        sized = normal if normal is not None else mr
+        assert sized is not None
+        shape = sized.shape[:2]
         surface = np.zeros((*shape, 4), np.uint8)
         surface[..., :2] = normal[::-1, :, :2] if normal is not None else _MAP_FILL["normal"]
         if mr is not None and mr.shape[:2] != shape:
@@ -206,20 +209,21 @@ class _GpuScene:
         def rank(obj: object) -> int:
             return seen.setdefault(id(obj), len(seen)) if obj is not None else -1
 
-        keyed = []
+        # (draw order key, its (cut, inside, casts) flags, mesh index)
+        keyed: list[tuple[tuple[object, ...], tuple[bool, bool, bool], int]] = []
         for i, m in enumerate(meshes):
             has = m.damage_map is not None
             flags = (m.crack_map is not None, m.cut and has, m.inside_spall and has, m.casts_shadow)
             s = mesh_slot[i]
             if s is None:
                 maps = (rank(m.material), rank(m.damage_map), rank(m.crack_map))
-                keyed.append((("own", *maps, *flags), i))
+                keyed.append((("own", *maps, *flags), flags[1:], i))
             else:
                 uniforms = (*m.material.base_color, m.material.roughness, m.material.metallic)
-                keyed.append((("page", places[s].page, *uniforms, *flags), i))
+                keyed.append((("page", places[s].page, *uniforms, *flags), flags[1:], i))
         keyed.sort(key=lambda k: k[0])
         verts, idx, base, first, last = [], [], 0, 0, None
-        for key, i in keyed:
+        for order, (cut, inside, casts), i in keyed:
             m, s = meshes[i], mesh_slot[i]
             n = len(m.vertices)
             uvs = m.uvs
@@ -254,10 +258,9 @@ class _GpuScene:
                 block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
             verts.append(block)
             idx.append((m.faces.astype(np.uint32) + base).ravel())
-            if key == last:
+            if order == last:
                 self.groups[-1].count += m.faces.size
             else:
-                cut, inside, casts = key[-3:]
                 self.groups.append(
                     _Group(
                         first,
@@ -272,11 +275,13 @@ class _GpuScene:
                         inside,
                     )
                 )
-            last = key
+            last = order
             base, first = base + n, first + m.faces.size
         self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
         self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
-        self.bounds = scene.bounds().astype(np.float64)
+        bounds = scene.bounds()
+        assert bounds is not None  # a scene has at least one mesh
+        self.bounds = bounds.astype(np.float64)
         self.caster_bounds = scene.bounds(casters_only=True)
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
@@ -355,7 +360,9 @@ class _GpuScene:
         return self.vaos[key]
 
     def release(self) -> None:
-        for obj in (*self.vaos.values(), *self.textures, self.vbo, self.ibo):
+        owned: list[moderngl.VertexArray | moderngl.Texture | moderngl.Buffer]
+        owned = [*self.vaos.values(), *self.textures, self.vbo, self.ibo]
+        for obj in owned:
             obj.release()
         self.vaos.clear()
         self.textures.clear()
@@ -385,7 +392,12 @@ class _Targets:
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.label_fbo = ctx.framebuffer(list(self.labels.values()), self.depth)
         self.color = ctx.texture(size, 4)
-        self.owned = [self.label_fbo, *self.labels.values(), self.color, self.depth]
+        self.owned: list[moderngl.Framebuffer | moderngl.Texture | moderngl.Renderbuffer] = [
+            self.label_fbo,
+            *self.labels.values(),
+            self.color,
+            self.depth,
+        ]
         if msaa > 1:
             self.ms_color = ctx.renderbuffer(size, 4, samples=msaa)
             self.ms_depth = ctx.depth_renderbuffer(size, samples=msaa)
@@ -403,7 +415,7 @@ class _Targets:
 
 def _write_mat(prog: moderngl.Program, name: str, m: np.ndarray) -> None:
     if name in prog:  # GL is column-major
-        prog[name].write(np.ascontiguousarray(m.T, np.float32).tobytes())
+        uniform(prog, name).write(np.ascontiguousarray(m.T, np.float32).tobytes())
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:
@@ -417,7 +429,7 @@ def _set(prog: moderngl.Program, name: str, value) -> None:
     if name in cache and cache[name] == value:
         return
     try:
-        member = prog[name]
+        member = uniform(prog, name)
     except KeyError:
         cache[name] = value
         return
@@ -452,7 +464,7 @@ class RasterRenderer:
         self.depth_ties = depth_ties
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
-        self.ctx = create_context()
+        self._ctx: moderngl.Context | None = create_context()  # None once closed
         self._trimmer = HeapTrimmer()  # flat resident memory over long render loops
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
@@ -469,13 +481,20 @@ class RasterRenderer:
         self._warps: dict[tuple, DistortionWarp] = {}
 
     # -- lifecycle --------------------------------------------------------------------
+    @property
+    def ctx(self) -> moderngl.Context:
+        """The renderer's GL context."""
+        if self._ctx is None:
+            raise RenderError("this renderer has been closed")
+        return self._ctx
+
     def close(self) -> None:
-        if self.ctx is None:
+        if self._ctx is None:
             return
-        with self.ctx:
+        with self._ctx:
             self._release_all()
-        self.ctx.release()
-        self.ctx = None
+        self._ctx.release()
+        self._ctx = None
 
     def _release_all(self) -> None:
         for obj in (self._scene, self._targets):
@@ -497,7 +516,7 @@ class RasterRenderer:
 
     # -- rendering -----------------------------------------------------------------------
     def render(self, scene: Scene, camera: Camera, passes=PASSES) -> Frame:
-        if self.ctx is None:
+        if self._ctx is None:
             raise RenderError("this renderer has been closed")
         passes = check_passes(passes, self.supported_passes)
         self._trimmer.tick()
@@ -585,7 +604,7 @@ class RasterRenderer:
             _set(prog, "u_has_damage", has)
             _set(prog, "u_cut", g.cut)
             _set(prog, "u_inside", g.inside)
-            if has:
+            if g.damage is not None:
                 g.damage.use(location=0)
                 _set(prog, "u_damage", 0)
             if g.crack is not None:
@@ -640,6 +659,7 @@ class RasterRenderer:
             if g.casts_shadow:
                 _set(prog, "u_cut", g.cut)
                 if g.cut:  # the sun shines into a spall
+                    assert g.damage is not None  # only a damaged mesh is cut
                     g.damage.use(location=0)
                     _set(prog, "u_damage", 0)
                 vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
@@ -678,6 +698,7 @@ class RasterRenderer:
                 shadow_tex.use(location=3)
             self._set_material(prog, g)
             if g.cut:
+                assert g.damage is not None  # only a damaged mesh is cut
                 g.damage.use(location=4)
                 _set(prog, "u_damage", 4)
             if g.crack is not None:
@@ -734,18 +755,18 @@ class RasterRenderer:
         _set(prog, "u_base_color", tuple(mat.base_color))
         _set(prog, "u_roughness", float(mat.roughness))
         _set(prog, "u_metallic", float(mat.metallic))
-        for loc, (name, uniform) in enumerate(
+        for loc, (name, sampler) in enumerate(
             (("base", "u_base_map"), ("surface", "u_surface_map"))
         ):
             if name in tex:
                 tex[name].use(location=loc)
-                _set(prog, uniform, loc)
+                _set(prog, sampler, loc)
 
     def _sky(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> None:
         prog = self.progs["sky"]
         self._set_lighting(prog, gpu, scene, cam)
         ray = cam.R.T @ np.linalg.inv(cam.K)
-        prog["u_ray"].write(np.ascontiguousarray(ray.T, np.float32).tobytes())
+        uniform(prog, "u_ray").write(np.ascontiguousarray(ray.T, np.float32).tobytes())
         _set(prog, "u_size", (float(tg.size[0]), float(tg.size[1])))
         self.ctx.depth_func = ">="  # the far plane, 0 in reversed z
         tg.rgb_fbo.depth_mask = False

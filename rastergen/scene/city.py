@@ -348,7 +348,8 @@ def _neighbours(b: _Builder, xs, ys, rng: np.random.Generator) -> None:
                 stories = int(
                     rng.integers(spec.neighbour_stories[0], spec.neighbour_stories[1] + 1)
                 )
-                story_h = float(rng.uniform(spec.neighbour_story_height[0], spec.neighbour_story_height[1]))
+                lo_h, hi_h = spec.neighbour_story_height
+                story_h = float(rng.uniform(lo_h, hi_h))
                 colour = int(rng.integers(len(b.mats["facades"])))
                 lo = np.array([sx.a + p * px + gap[0], sy.a + q * py + gap[1], 0.0])
                 hi = np.array([sx.a + (p + 1) * px - gap[2], sy.a + (q + 1) * py - gap[3], 0.0])

@@ -350,7 +350,7 @@ def _textured_wall(material: Material, texel_m: float = 0.01) -> SceneMesh:
 
 
 def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
-    from rastergen.scene.building import srgb_to_linear
+    from rastergen.core.colour import hex_to_linear_rgba
 
     R, t = look_at((0.5, -6.0, 1.5), (0.0, 0.0, 1.5))
     cam = Camera.from_fov(W, H, 30.0, R, t, near=0.5, far=100.0)
@@ -361,7 +361,7 @@ def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
         ["rgb", "instance"],
     )
     b = renderer.render(
-        Scene((_textured_wall(Material("f", srgb_to_linear("#c86432"))),)), cam, ["rgb"]
+        Scene((_textured_wall(Material("f", hex_to_linear_rgba("#c86432"))),)), cam, ["rgb"]
     )
     on = a["instance"] == 1
     assert np.abs(a["rgb"][on].astype(int) - b["rgb"][on]).max() <= 1

@@ -51,7 +51,7 @@ from rastergen.core.sky import sky_radiance
 from rastergen.errors import EnvironmentProblem
 from rastergen.labels import PAPER_COMPONENT_LUT
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
-from rastergen.scene import Scene
+from rastergen.scene import Scene, SceneMesh
 
 _WORKER = Path(__file__).with_name("worker.py")
 INSTALL_HINT = (
@@ -105,7 +105,9 @@ def _sky_image(scene: Scene, width: int = 512) -> np.ndarray:
 def export_scene(scene: Scene, folder: Path) -> None:
     """Write ``scene`` for the worker: meshes.npz, textures as PNG, scene.json (with the
     constants it shares with rastergen: ``rastergen.constants.worker_constants``)."""
-    arrays, specs, written = {}, [], {}
+    arrays: dict[str, np.ndarray] = {}
+    specs: list[dict] = []
+    written: dict[int, str] = {}
 
     def image(arr: np.ndarray, stem: str, key: object = None) -> str:
         """The PNG of ``arr`` (written once per ``key``: the source object, kept alive
@@ -168,7 +170,8 @@ def export_scene(scene: Scene, folder: Path) -> None:
                 "casts_shadow": m.casts_shadow,
             }
         )
-    np.savez(folder / "meshes.npz", **arrays)
+    # allow_pickle: the default, given so that the stubs do not match **arrays to it
+    np.savez(folder / "meshes.npz", allow_pickle=True, **arrays)
     sky = _sky_image(scene)
     cv2.imwrite(str(folder / "sky.hdr"), np.ascontiguousarray(sky[..., ::-1]))  # Radiance HDR
     info = {
@@ -202,21 +205,23 @@ class CyclesRenderer:
         if exe is None:
             raise EnvironmentProblem(INSTALL_HINT)
         self._dir = Path(tempfile.mkdtemp(prefix="rastergen_cycles_"))
-        self._proc = subprocess.Popen(
+        self._proc: subprocess.Popen[str] | None = subprocess.Popen(
             [exe, str(_WORKER)],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
         )
-        self._meshes = None
+        self._meshes: tuple[SceneMesh, ...] | None = None
 
     def _ask(self, cmd: dict) -> dict:
         if self._proc is None:
             raise RenderError("this renderer has been closed")
-        self._proc.stdin.write(json.dumps(cmd) + "\n")
-        self._proc.stdin.flush()
-        line = self._proc.stdout.readline()
+        stdin, stdout = self._proc.stdin, self._proc.stdout
+        assert stdin is not None and stdout is not None  # both opened as pipes
+        stdin.write(json.dumps(cmd) + "\n")
+        stdin.flush()
+        line = stdout.readline()
         if not line:
             raise EnvironmentProblem(f"the Cycles worker exited ({INSTALL_HINT})")
         reply = json.loads(line)
