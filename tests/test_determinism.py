@@ -134,7 +134,11 @@ def describe(a: Path, b: Path) -> str:
 def assert_same_files(a: Path, b: Path) -> None:
     names = files_of(a)
     assert names, f"{a}: no files written"
-    assert names == files_of(b), "the two runs wrote different files"
+    other = files_of(b)
+    assert names == other, (
+        f"the two runs wrote different files: only in {a.name}: "
+        f"{sorted(set(names) - set(other))}, only in {b.name}: {sorted(set(other) - set(names))}"
+    )
     differ = [n for n in names if (a / n).read_bytes() != (b / n).read_bytes()]
     assert not differ, f"{len(differ)} of {len(names)} files differ:\n" + "\n".join(
         f"  {n}: {describe(a / n, b / n)}" for n in differ[:40]
