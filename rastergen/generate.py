@@ -160,8 +160,9 @@ def generate(
                     out / "buildings" / f"{building_id(run.k)}.json",
                     json.dumps(record, indent=1) + "\n",
                 )
+                first = run.survey_scene(todo[0].survey)  # analysis ... scene, timed apart
                 with timing.stage("upload"):  # textures and mipmaps: the first frame's cost
-                    renderer.prepare(run.survey_scene(todo[0].survey))
+                    renderer.prepare(first)
                 pending: list[Future[str]] = []
                 with timing.stage("frame loop"):  # rendering and writing (they overlap)
                     for job in todo:

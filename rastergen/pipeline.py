@@ -283,15 +283,20 @@ class BuildingRun:
         dmg = self.damage if self.damaged else None
         return materials(self.config, self.building, dmg, self.k, self.timing)
 
+    # each artefact asks for the ones it needs before its own stage timer starts, so
+    # that no stage's seconds include another's
+
     @cached_property
     def city(self) -> City | None:
+        building = self.building
         with self.timing.stage("cameras"):
-            return context(self.config, self.building, self.k)
+            return context(self.config, building, self.k)
 
     @cached_property
     def views(self) -> list[list[View]]:
+        building, town = self.building, self.city
         with self.timing.stage("cameras"):
-            return views(self.config, self.building, self.city, self.k, self.base_dir)
+            return views(self.config, building, town, self.k, self.base_dir)
 
     @cached_property
     def lighting(self) -> list[Lighting]:
@@ -301,8 +306,9 @@ class BuildingRun:
     def scene_meshes(self) -> tuple[SceneMesh, ...]:
         """The building's meshes and its context's, one tuple for every scene of the run
         (a renderer keeps its upload across scenes with the same meshes tuple)."""
+        meshes, town, building = self.meshes, self.city, self.building
         with self.timing.stage("scene"):
-            return scene(self.meshes, self.city, self.building).meshes
+            return scene(meshes, town, building).meshes
 
     def scene(self, sun: Sun | None = None, sky: Sky | None = None) -> Scene:
         """The building in its context under ``sun`` and ``sky``."""

@@ -90,3 +90,23 @@ def _ray_uvs(mesh, camera):
 @pytest.fixture(scope="session")
 def ray_uvs():
     return _ray_uvs
+
+
+@pytest.fixture(autouse=True)
+def _restore_logging():
+    """``rastergen.cli.main`` configures logging (a stderr handler on the root logger);
+    a test, or a module fixture, that calls it in-process must not leave that handler
+    to the tests after it: each test starts without one, and whatever it configures
+    is undone after it."""
+    import logging
+
+    from rastergen.progress import LogHandler
+
+    root, ours = logging.getLogger(), logging.getLogger("rastergen")
+    saved = [h for h in root.handlers if not isinstance(h, LogHandler)]
+    levels = (root.level, ours.level)
+    root.handlers[:] = saved
+    yield
+    root.handlers[:] = saved
+    root.setLevel(levels[0])
+    ours.setLevel(levels[1])

@@ -20,11 +20,12 @@ Panel frames (``Component.panel``), by class:
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TypedDict, Unpack
 
 import numpy as np
 
+from rastergen.geometry.conform import conform
 from rastergen.geometry.mesh import (
     Chart,
     MeshBuilder,
@@ -548,4 +549,7 @@ def build_building(spec: BuildingSpec, texel_mm: float = 2.0) -> Building:
     asm.walls()
     asm.balconies()
     asm.parapets()
-    return Building(spec=spec, components=tuple(asm.components), texel_mm=texel_mm)
+    # abutting faces share their edges' end points (no T-junctions, no depth ties)
+    meshes = conform([c.mesh for c in asm.components])
+    components = tuple(replace(c, mesh=m) for c, m in zip(asm.components, meshes, strict=True))
+    return Building(spec=spec, components=components, texel_mm=texel_mm)
