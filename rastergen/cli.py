@@ -16,12 +16,24 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
 import yaml
 
-from rastergen import __version__, progress
+from rastergen import __version__, pipeline, progress
+from rastergen.cameras.from_spec import camera_from_options
+from rastergen.core.sky import Sky, Sun
+from rastergen.damage.building import state_counts
+from rastergen.damage.report import write_masks, write_report
 from rastergen.dataset.staging import Staging
+from rastergen.dataset.writer import write_frame
 from rastergen.errors import ConfigError, RastergenError
+from rastergen.generate import generate
+from rastergen.geometry.export import export_glb, summary
+from rastergen.render import renderer_for
+from rastergen.render.preview import render_preview
 from rastergen.resources import config_path
+from rastergen.structure.components import write_wall_types
+from rastergen.structure.response import write_response
 
 
 def _say(msg: str) -> None:
@@ -30,8 +42,6 @@ def _say(msg: str) -> None:
 
 def cmd_building(args: argparse.Namespace) -> int:
     """Build the configured building and export it (glb, summary, preview)."""
-    from rastergen import pipeline
-    from rastergen.geometry.export import export_glb, summary
 
     stage = Staging(Path(args.out), "building")  # refuses a folder it may not replace
     t0 = time.perf_counter()
@@ -64,9 +74,6 @@ def cmd_building(args: argparse.Namespace) -> int:
 
 
 def _write_preview(building, path: Path, size: tuple[int, int]) -> None:
-    import cv2
-
-    from rastergen.render.preview import render_preview
 
     rgb = render_preview(building, *size)
     if not cv2.imwrite(str(path), rgb[:, :, ::-1]):
@@ -102,11 +109,6 @@ def _render_overrides(args: argparse.Namespace) -> dict:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """Render the configured building from one camera: RGB, every label, depth, camera."""
-    from rastergen import pipeline
-    from rastergen.cameras.from_spec import camera_from_options
-    from rastergen.core.sky import Sky, Sun
-    from rastergen.dataset.writer import write_frame
-    from rastergen.render import renderer_for
 
     stage = Staging(Path(args.out), "render")  # refuses a folder it may not replace
     config = pipeline.load_config(args.config, _render_overrides(args))
@@ -136,9 +138,6 @@ def cmd_render(args: argparse.Namespace) -> int:
 def cmd_analyze(args: argparse.Namespace) -> int:
     """Structural analysis: global time history (periods, drifts) and the local wall
     panels' damage fields at the damage-state drifts, with plots."""
-    from rastergen import pipeline
-    from rastergen.structure.components import write_wall_types
-    from rastergen.structure.response import write_response
 
     stage = Staging(Path(args.out), "analyze")  # refuses a folder it may not replace
     config = pipeline.load_config(args.config)
@@ -181,11 +180,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     """Generate a dataset: every survey of every building of the config, with exact
     labels, depth, manifest, split, previews (resumable)."""
-    from rastergen.generate import generate
-    from rastergen.pipeline import load_config
 
     overrides = {"render": {"backend": args.backend}} if args.backend else None
-    config = load_config(args.config, overrides)
+    config = pipeline.load_config(args.config, overrides)
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     t0 = time.perf_counter()
@@ -202,9 +199,6 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def cmd_damage(args: argparse.Namespace) -> int:
     """Damage of every wall, column and beam: states, Table 4 parameters, crack, spall
     and rebar masks; the damage table and figures (and the masks, with --masks)."""
-    from rastergen import pipeline
-    from rastergen.damage.building import state_counts
-    from rastergen.damage.report import write_masks, write_report
 
     stage = Staging(Path(args.out), "damage")  # refuses a folder it may not replace
     config = pipeline.load_config(args.config)

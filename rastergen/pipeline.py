@@ -31,6 +31,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from rastergen.cameras.plans import plan_views
 from rastergen.cameras.poses import View
 from rastergen.core.scene import Scene, SceneMesh
 from rastergen.core.sky import Sky, Sun
@@ -213,8 +214,6 @@ def views(
 ) -> list[list[View]]:
     """Per survey of the config's dataset: the views of building ``k`` (empty where the
     survey skips it), each from its own seed stream."""
-    from rastergen.cameras.plans import plan_views
-
     if config.dataset is None:
         raise ConfigError(["dataset: missing; surveys need a dataset section"])
     seeds = config.building_seeds(k)

@@ -35,7 +35,7 @@ import numpy as np
 import yaml
 
 from rastergen import __version__
-from rastergen.dataset.writer import atomic_write, write_png
+from rastergen.dataset.writer import atomic_write, colourise, depth_to_mm, write_png
 from rastergen.errors import ConfigError
 from rastergen.labels import DAMAGE, LABEL_SETS
 from rastergen.render.frame import Frame
@@ -81,8 +81,6 @@ def _npy(path: Path, array: np.ndarray) -> None:
 
 def write_frame_files(frame: Frame, out: Path, fid: str, options: DatasetOptions) -> dict[str, str]:
     """Every file of one frame; returns {kind: path relative to ``out``}."""
-    from rastergen.dataset.writer import depth_to_mm
-
     files: dict[str, str] = {}
     a = frame.arrays
 
@@ -130,8 +128,6 @@ def write_frame_files(frame: Frame, out: Path, fid: str, options: DatasetOptions
 
 def preview(frame: Frame, height: int = 180) -> np.ndarray:
     """BGR strip: RGB, component, damage state, damage and depth, each ``height`` tall."""
-    from rastergen.dataset.writer import colourise
-
     a = frame.arrays
     h, w = frame.camera.height, frame.camera.width
     size = (max(1, round(w * height / h)), height)

@@ -11,16 +11,19 @@ both coplanar faces at exactly equal depth, and the draw order then decides its 
 first story's columns meet the slab).
 
 ``conform`` inserts into every axis-aligned triangle edge the building vertices that
-lie strictly inside it, at their exact positions, so that abutting faces share their
-edges' end points. A split triangle becomes a fan around its centroid (its UVs and
-normal are affine over the face, so interpolating them is exact); charts and bodies
-are kept per triangle, so atlases, damage masks and watertight bodies are unchanged.
+lie strictly inside it on a face with the same axis-aligned normal (a coplanar,
+same-facing neighbour: where faces meet at an angle, or face opposite ways and one is
+culled, their depths differ and nothing ties), at their exact positions, so that
+abutting coplanar faces share their edges' end points. A split triangle becomes a fan
+around its centroid (its UVs and normal are affine over the face, so interpolating them
+is exact); charts and bodies are kept per triangle, so atlases, damage masks and
+watertight bodies are unchanged.
+The search is vectorised: every vertex is indexed by the three axis-aligned lines
+through it, and each edge looks up its own line's vertices by two binary searches.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_left, bisect_right
-from collections import defaultdict
 from dataclasses import replace
 
 import numpy as np
@@ -28,107 +31,153 @@ from numpy.typing import NDArray
 
 from rastergen.geometry.mesh import MeshData
 
-#: Vertices closer than this (m) along an edge's line count as on it; far below any
+#: Vertices closer than this (m) to an edge's line count as on it: far below any
 #: modelled dimension, far above the rounding of sums of metre values.
-ON_LINE_M = 1e-7
+ON_LINE_M = 1e-6
+_OFFSET = 1 << 27  # quantised coordinates (|x| < 134 m) made non-negative, 28 bits each
+_SHIFT = 1 << 28
 
-_Line = tuple[int, int, int]  # varying axis, the two other coordinates in ON_LINE_M units
+
+def _line_keys(
+    q: NDArray[np.int64], axis: NDArray[np.int64], facing: NDArray[np.int64]
+) -> NDArray[np.int64]:
+    """Key of the line along ``axis`` through quantised points ``q`` (N, 3), on faces
+    whose normal is ``facing`` (0..5: -x, +x, -y, +y, -z, +z)."""
+    rows = np.arange(len(q))
+    b = q[rows, (axis + 1) % 3] + _OFFSET
+    c = q[rows, (axis + 2) % 3] + _OFFSET
+    return ((axis * 6 + facing) * _SHIFT + b) * _SHIFT + c
 
 
-def _key(x: float) -> int:
-    return round(x / ON_LINE_M)
+def _facing(normals: NDArray[np.floating]) -> NDArray[np.int64]:
+    """(N,) 0..5 for unit normals along -x, +x, -y, +y, -z, +z; -1 for any other."""
+    n = np.asarray(normals, np.float64)
+    axis = np.argmax(np.abs(n), axis=1)
+    rows = np.arange(len(n))
+    aligned = np.abs(n[rows, axis]) > 1 - 1e-6
+    return np.where(aligned, 2 * axis + (n[rows, axis] > 0), -1).astype(np.int64)
 
 
 class _Lines:
-    """Every vertex, indexed by the three axis-aligned lines through it."""
+    """Every vertex, indexed by the three axis-aligned lines through it: sorted by line,
+    then by the position along it."""
 
-    def __init__(self, points: NDArray[np.float64]) -> None:
-        keys = np.round(points / ON_LINE_M).astype(np.int64)
-        unique, first = np.unique(keys, axis=0, return_index=True)
-        by_line: dict[_Line, list[tuple[float, int]]] = defaultdict(list)
-        self.points = points[first].astype(np.float64)  # exact positions, one per key
-        for i, p in enumerate(unique):
-            for a in range(3):
-                b, c = (a + 1) % 3, (a + 2) % 3
-                by_line[(a, int(p[b]), int(p[c]))].append((self.points[i, a], i))
-        self.lines = {k: sorted(v) for k, v in by_line.items()}
-        self.coords = {k: [t for t, _ in v] for k, v in self.lines.items()}
+    def __init__(self, points: NDArray[np.float64], normals: NDArray[np.floating]) -> None:
+        quant = np.round(points / ON_LINE_M).astype(np.int64)
+        if np.abs(quant).max(initial=0) >= _OFFSET:
+            raise ValueError("conform: building coordinates beyond 134 m from the origin")
+        facing = _facing(normals)
+        on_axis = facing >= 0
+        both = np.column_stack([quant, facing])[on_axis]
+        both, first = np.unique(both, axis=0, return_index=True)
+        self.points = points[on_axis][first].astype(np.float64)  # exact, one per key
+        quant, facing = both[:, :3], both[:, 3]
+        n = len(quant)
+        axis = np.repeat(np.arange(3), n)
+        vertex = np.tile(np.arange(n), 3)
+        keys = _line_keys(quant[vertex], axis, facing[vertex])
+        along = quant[vertex, axis]
+        order = np.lexsort((along, keys))
+        self.keys, inverse = np.unique(keys[order], return_inverse=True)
+        # one sortable number per (line, position): the line's rank, then the position
+        self.sorted = inverse.astype(np.int64) * _SHIFT + along[order] + _OFFSET
+        self.vertex = vertex[order]
 
-    def inside(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> list[int]:
-        """Indices of the vertices strictly inside the axis-aligned segment p -> q, in
-        order from p (none when the segment is not axis-aligned)."""
-        d = np.abs(q - p)
-        axes = np.nonzero(d > ON_LINE_M)[0]
-        if len(axes) != 1:
-            return []
-        a = int(axes[0])
-        b, c = (a + 1) % 3, (a + 2) % 3
-        line = (a, _key(p[b]), _key(p[c]))
-        if line not in self.lines:
-            return []
-        lo, hi = sorted((p[a], q[a]))
-        ts = self.coords[line]
-        found = self.lines[line][bisect_right(ts, lo + ON_LINE_M) : bisect_left(ts, hi - ON_LINE_M)]
-        out = [i for _, i in found]
-        return out if p[a] < q[a] else out[::-1]
+    def inside(
+        self, p: NDArray[np.float64], q: NDArray[np.float64], facing: NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """For (E, 3) edges p -> q of faces with normal ``facing`` (E,): the [start, end)
+        range of ``self.vertex`` holding the vertices of faces with that normal strictly
+        inside each (an empty range for edges off the axes)."""
+        qp, qq = np.round(p / ON_LINE_M).astype(np.int64), np.round(q / ON_LINE_M).astype(np.int64)
+        moves = qp != qq
+        aligned = (moves.sum(axis=1) == 1) & (facing >= 0)
+        axis = np.argmax(moves, axis=1)
+        keys = _line_keys(qp, axis, np.maximum(facing, 0))
+        rank = np.clip(np.searchsorted(self.keys, keys), 0, len(self.keys) - 1)
+        found = aligned & (self.keys[rank] == keys)
+        rows = np.arange(len(p))
+        lo = np.minimum(qp[rows, axis], qq[rows, axis]) + _OFFSET
+        hi = np.maximum(qp[rows, axis], qq[rows, axis]) + _OFFSET
+        start = np.searchsorted(self.sorted, rank * _SHIFT + lo, side="right")
+        end = np.searchsorted(self.sorted, rank * _SHIFT + hi, side="left")
+        return np.where(found, start, 0), np.where(found, np.maximum(end, start), 0)
 
 
 def conform(meshes: list[MeshData]) -> list[MeshData]:
     """The meshes with every axis-aligned triangle edge split at the vertices (of any
-    of the meshes) that lie strictly inside it."""
-    lines = _Lines(np.concatenate([m.vertices for m in meshes]))
+    of the meshes) of faces facing the same way that lie strictly inside it."""
+    lines = _Lines(
+        np.concatenate([m.vertices for m in meshes]), np.concatenate([m.normals for m in meshes])
+    )
     return [_split(m, lines) for m in meshes]
 
 
+def _edge_groups(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.int64]:
+    """(E,) one id per undirected edge: edges p -> q with the same two end points (in
+    either direction) share it."""
+    qp, qq = np.round(p / ON_LINE_M).astype(np.int64), np.round(q / ON_LINE_M).astype(np.int64)
+    diff = qq - qp
+    rows = np.arange(len(p))
+    swap = diff[rows, np.argmax(diff != 0, axis=1)] < 0
+    lo, hi = np.where(swap[:, None], qq, qp), np.where(swap[:, None], qp, qq)
+    return np.unique(np.hstack([lo, hi]), axis=0, return_inverse=True)[1].reshape(-1)
+
+
 def _split(mesh: MeshData, lines: _Lines) -> MeshData:
-    v, faces = mesh.vertices, mesh.faces
-    inserts = []
-    for f in faces:
-        edges = [lines.inside(v[f[k]], v[f[(k + 1) % 3]]) for k in range(3)]
-        inserts.append(edges)
-    if not any(any(e) for e in inserts):
+    v, faces = mesh.vertices.astype(np.float64), mesh.faces
+    p = v[faces].reshape(-1, 3)  # edge k of triangle t runs from corner k to corner k + 1
+    q = v[np.roll(faces, -1, axis=1)].reshape(-1, 3)
+    start, end = lines.inside(p, q, np.repeat(_facing(mesh.normals[faces[:, 0]]), 3))
+    hit = np.nonzero(end > start)[0]
+    if len(hit) == 0:
         return mesh
+    # an edge split for its own face is split for every face of this mesh that shares
+    # it too (the other side of a box's edge), so that each body stays watertight
+    group = _edge_groups(p, q)
+    at: dict[int, set[int]] = {}
+    for e in hit:
+        at.setdefault(int(group[e]), set()).update(lines.vertex[start[e] : end[e]].tolist())
+    inserts: dict[tuple[int, int], list[int]] = {}
+    for e in np.nonzero(np.isin(group, list(at)))[0]:
+        inserts[divmod(int(e), 3)] = sorted(at[int(group[e])])
+    split = np.unique([t for t, _ in inserts])
+    keep = np.ones(len(faces), bool)
+    keep[split] = False
     verts, normals, uvs = [v], [mesh.normals], [mesh.uvs]
-    new_faces, charts, bodies = [], [], []
+    new_faces = [faces[keep]]
+    charts, bodies = [mesh.face_chart[keep]], [mesh.face_body[keep]]
     count = len(v)
-    for t, (f, edges) in enumerate(zip(faces, inserts, strict=True)):
-        if not any(edges):
-            new_faces.append(f)
-            charts.append(mesh.face_chart[t])
-            bodies.append(mesh.face_body[t])
-            continue
-        corner = v[f].astype(np.float64)
-        corner_uv = mesh.uvs[f].astype(np.float64)
+    for t in split:
+        f = faces[t]
+        corner, corner_uv = v[f], mesh.uvs[f].astype(np.float64)
         ring_p, ring_uv = [], []
         for k in range(3):
-            p, q = corner[k], corner[(k + 1) % 3]
-            ring_p.append(p)
-            ring_uv.append(corner_uv[k])
-            length = float(np.linalg.norm(q - p))
-            for i in edges[k]:
-                x = lines.points[i]
-                s = float(np.linalg.norm(x - p)) / length
-                ring_p.append(x)
-                ring_uv.append(corner_uv[k] + s * (corner_uv[(k + 1) % 3] - corner_uv[k]))
-        centre = corner.mean(axis=0)
-        centre_uv = corner_uv.mean(axis=0)
-        pts = np.array([centre, *ring_p])
-        uv = np.array([centre_uv, *ring_uv])
-        n = len(ring_p)
+            a, b = corner[k], corner[(k + 1) % 3]
+            on = lines.points[inserts.get((int(t), k), [])].reshape(-1, 3)
+            s = np.linalg.norm(on - a, axis=1) / np.linalg.norm(b - a)
+            order = np.argsort(s)
+            ring_p += [a[None], on[order]]
+            ring_uv += [
+                corner_uv[k][None],
+                corner_uv[k] + s[order, None] * (corner_uv[(k + 1) % 3] - corner_uv[k]),
+            ]
+        pts = np.concatenate([corner.mean(axis=0)[None], *ring_p])
+        n = len(pts) - 1
         verts.append(pts)
-        uvs.append(uv.astype(np.float32))
+        uvs.append(np.concatenate([corner_uv.mean(axis=0)[None], *ring_uv]).astype(np.float32))
         normals.append(np.repeat(mesh.normals[f[0]][None], n + 1, axis=0))
         ring = count + 1 + np.arange(n)
-        new_faces.extend(np.stack([np.full(n, count), ring, np.roll(ring, -1)], axis=1))
-        charts.extend([mesh.face_chart[t]] * n)
-        bodies.extend([mesh.face_body[t]] * n)
+        new_faces.append(np.stack([np.full(n, count), ring, np.roll(ring, -1)], axis=1))
+        charts.append(np.full(n, mesh.face_chart[t]))
+        bodies.append(np.full(n, mesh.face_body[t]))
         count += n + 1
     return replace(
         mesh,
         vertices=np.concatenate(verts),
         normals=np.concatenate(normals).astype(np.float32),
         uvs=np.concatenate(uvs).astype(np.float32),
-        faces=np.asarray(new_faces, np.int32).reshape(-1, 3),
-        face_chart=np.asarray(charts, np.int32),
-        face_body=np.asarray(bodies, np.int32),
+        faces=np.concatenate(new_faces).astype(np.int32),
+        face_chart=np.concatenate(charts).astype(np.int32),
+        face_body=np.concatenate(bodies).astype(np.int32),
     )

@@ -30,6 +30,7 @@ from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
 from rastergen.spec.damage import DamageOptions
 from rastergen.spec.dataset import DatasetOptions, SceneOptions
 from rastergen.spec.family import BuildingFamily, field_shape
+from rastergen.spec.plans import PLAN_KINDS
 from rastergen.spec.render import RenderOptions
 from rastergen.spec.structure import GroundMotionSpec, LocalOptions
 
@@ -235,8 +236,6 @@ def _value(v: Any) -> str:
 def _untagged(loc: tuple) -> tuple:
     """``loc`` without the tag pydantic inserts after a tagged union (``plan.uav_survey.x``
     -> ``plan.x``): the user wrote the tag as the ``kind`` field, not as a key."""
-    from rastergen.spec.plans import PLAN_KINDS
-
     tags = set(PLAN_KINDS)
     return tuple(p for k, p in enumerate(loc) if not (k and loc[k - 1] == "plan" and p in tags))
 

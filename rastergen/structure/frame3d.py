@@ -17,7 +17,13 @@ from typing import Literal
 import numpy as np
 
 from rastergen.spec.building import BuildingSpec
-from rastergen.structure.frame2d import concrete_modulus_pa, floor_masses, frame_model
+from rastergen.structure.frame2d import (
+    build_elastic_frame,
+    concrete_modulus_pa,
+    floor_masses,
+    frame_model,
+    node_tag,
+)
 from rastergen.structure.opensees_env import load_opensees
 from rastergen.structure.worker import in_worker
 
@@ -131,8 +137,6 @@ def _run_3d(ops: ModuleType, spec: BuildingSpec, direction: str, forces: np.ndar
 
 
 def _run_2d(ops: ModuleType, spec: BuildingSpec, direction: str, forces: np.ndarray) -> np.ndarray:
-    from rastergen.structure.frame2d import build_elastic_frame, node_tag
-
     model = frame_model(spec, direction)  # type: ignore[arg-type]
     build_elastic_frame(ops, model)
     ops.timeSeries("Linear", 1)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.linalg import expm
 
 from rastergen.errors import ConfigError
 
@@ -213,8 +214,6 @@ def kanai_tajimi(
 
 def _discretise(A: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretisation: x[k+1] = Phi x[k] + Gam u[k]."""
-    from scipy.linalg import expm
-
     M = np.zeros((3, 3))
     M[:2, :2], M[:2, 2] = A * dt, b * dt
     E = expm(M)

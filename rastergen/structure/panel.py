@@ -33,6 +33,7 @@ infill (the wall's panel frame).
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -247,8 +248,6 @@ def _uniaxial_laws(
 
 
 def _run_panel(p: PanelSpec, grid: tuple[int, int]) -> PanelFields:
-    import time
-
     t0 = time.perf_counter()
     ops = load_opensees()
     ops.logFile("/dev/null", "-noEcho")

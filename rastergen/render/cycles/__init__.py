@@ -33,6 +33,7 @@ constants) come in ``scene.json``.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import json
 import os
 import shutil
@@ -71,8 +72,6 @@ def blender_python() -> str | None:
     if local.exists():
         return str(local)
     try:
-        import importlib.util
-
         if importlib.util.find_spec("bpy") is not None:
             return sys.executable
     except (ImportError, ValueError):
