@@ -118,7 +118,7 @@ def float_depth_texture(ctx: moderngl.Context, size: tuple[int, int]) -> moderng
 def create_context() -> moderngl.Context:
     """A standalone OpenGL 3.3+ core context on EGL, or a message naming what is missing."""
     try:
-        # moderngl-stubs type each ``**settings`` value as a dict; glcontext takes strings
+        # moderngl's type hints take each ``**settings`` value as a dict; glcontext takes strings
         ctx = moderngl.create_standalone_context(backend="egl", require=330)  # type: ignore[arg-type]
     except Exception as err:  # glcontext raises plain Exceptions with loader messages
         raise EnvironmentProblem(

@@ -26,12 +26,6 @@ PINHOLE = CameraSpec(sensor=None, hfov_deg=70.0)
 PLAN = TypeAdapter(PlanSpec)
 
 
-def views_of(data: dict, camera: CameraSpec = PINHOLE, seed: int = 0, **kw) -> list[View]:
-    return plan_views(
-        PLAN.validate_python(data), BOUNDS, camera, W, HT, np.random.default_rng(seed), **kw
-    )
-
-
 def ray_hits_box(origin: np.ndarray, direction: np.ndarray, box: np.ndarray) -> bool:
     """Slab test: does the half-line origin + s direction (s >= 0) meet the box?"""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -56,7 +50,7 @@ def assert_aimed_at_building(views: list[View], inflate: float = 0.5) -> None:
 # -- UAV survey -----------------------------------------------------------------
 
 
-def test_survey_rings_cover_the_height():
+def test_survey_rings_cover_the_height(views_of):
     views = views_of({"kind": "uav_survey", "rings": 4, "views_per_ring": 8})
     z = sorted({round(v.camera.center[2], 6) for v in views})
     assert len(views) == 32 and len(z) == 4
@@ -65,7 +59,7 @@ def test_survey_rings_cover_the_height():
     assert all(v.plan == "uav_survey" for v in views)
 
 
-def test_survey_aims_at_building_and_keeps_standoff():
+def test_survey_aims_at_building_and_keeps_standoff(views_of):
     views = views_of({"kind": "uav_survey", "standoff_m": 7.5, "azimuth_jitter_deg": 10})
     assert_aimed_at_building(views)
     gaps = [distance_to_box(v.camera.center, BOUNDS) for v in views]
@@ -74,7 +68,7 @@ def test_survey_aims_at_building_and_keeps_standoff():
     assert top and all(v.waypoint["pitch_deg"] < 0 for v in top)
 
 
-def test_survey_explicit_altitudes_and_json_waypoints():
+def test_survey_explicit_altitudes_and_json_waypoints(views_of):
     views = views_of({"kind": "uav_survey", "altitudes_m": [2.0, 12.0], "views_per_ring": 3})
     assert sorted({v.waypoint["z"] for v in views}) == [2.0, 12.0]
     json.dumps([v.waypoint for v in views])
@@ -108,7 +102,7 @@ def footprint_on_plane(v: View, plane_y: float) -> tuple[float, float, float, fl
 
 
 @pytest.mark.parametrize(("overlap", "side"), [(0.7, None), (0.5, 0.3), (0.0, 0.0)])
-def test_facade_pass_spacing_matches_overlap(overlap, side):
+def test_facade_pass_spacing_matches_overlap(overlap, side, views_of):
     views = views_of(
         {
             "kind": "facade_pass",
@@ -135,7 +129,7 @@ def test_facade_pass_spacing_matches_overlap(overlap, side):
     assert bands[0][0] <= 1e-6 and bands[-1][1] >= H - 1e-6
 
 
-def test_facade_pass_looks_perpendicular_at_each_facade():
+def test_facade_pass_looks_perpendicular_at_each_facade(views_of):
     views = views_of({"kind": "facade_pass", "standoff_m": 5.0, "overlap": 0.3})
     normals = {"south": (0, -1, 0), "east": (1, 0, 0), "north": (0, 1, 0), "west": (-1, 0, 0)}
     seen = set()
@@ -152,7 +146,7 @@ def test_facade_pass_looks_perpendicular_at_each_facade():
 # -- ground views ---------------------------------------------------------------
 
 
-def test_ground_views_at_eye_height_pitched_up():
+def test_ground_views_at_eye_height_pitched_up(views_of):
     views = views_of({"kind": "ground", "views": 40, "pitch_deg": [15.0, 35.0]})
     assert len(views) == 40
     for v in views:
@@ -165,7 +159,7 @@ def test_ground_views_at_eye_height_pitched_up():
     assert_aimed_at_building(views, inflate=0.01)
 
 
-def test_same_seed_same_views():
+def test_same_seed_same_views(views_of):
     for data in (
         {"kind": "ground", "views": 9},
         {"kind": "uav_survey", "azimuth_jitter_deg": 5},
@@ -217,7 +211,7 @@ def test_rendered_views_see_the_building_at_the_image_centre(renderer, small_bui
         assert (inst[11:13, 15:17] != 0).all(), v.waypoint
 
 
-def test_generated_views_inside_an_obstacle_are_left_out_and_keep_their_ids():
+def test_generated_views_inside_an_obstacle_are_left_out_and_keep_their_ids(views_of):
     plan = {"kind": "uav_survey", "rings": 2, "views_per_ring": 6}
     free = views_of(plan)
     c = free[3].camera.center

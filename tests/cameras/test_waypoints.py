@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 from pydantic import TypeAdapter
 
-from rastergen.cameras.plans import plan_views
-from rastergen.cameras.poses import PlanError, View
+from rastergen.cameras.poses import PlanError
 from rastergen.cameras.waypoints import read_qgc_plan, read_waypoints_csv, write_waypoints_csv
 from rastergen.spec.plans import PlanSpec
 from rastergen.spec.render import CameraSpec
@@ -26,16 +25,10 @@ PINHOLE = CameraSpec(sensor=None, hfov_deg=70.0)
 PLAN = TypeAdapter(PlanSpec)
 
 
-def views_of(data: dict, camera: CameraSpec = PINHOLE, seed: int = 0, **kw) -> list[View]:
-    return plan_views(
-        PLAN.validate_python(data), BOUNDS, camera, W, HT, np.random.default_rng(seed), **kw
-    )
-
-
 # -- CSV ------------------------------------------------------------------------
 
 
-def test_csv_round_trip(tmp_path):
+def test_csv_round_trip(tmp_path, views_of):
     views = (
         views_of({"kind": "uav_survey", "views_per_ring": 5})
         + views_of({"kind": "ground", "views": 6})
@@ -51,7 +44,7 @@ def test_csv_round_trip(tmp_path):
     assert path.read_text().splitlines()[0] == "x,y,z,yaw,pitch,roll"
 
 
-def test_csv_columns_any_order_roll_optional_and_origin(tmp_path):
+def test_csv_columns_any_order_roll_optional_and_origin(tmp_path, views_of):
     (tmp_path / "w.csv").write_text("pitch,yaw,x,y,z\n-90,0,6,3,20\n\n0,90,6,-5,3\n")
     views = views_of(
         {"kind": "waypoints", "path": "w.csv", "origin": [1.0, 0.0, 0.5]}, base_dir=tmp_path
@@ -84,7 +77,7 @@ def qgc_item(command: int, params: list, frame: int = 3) -> dict:
     }
 
 
-def test_qgc_plan_imports_local_coordinates_and_yaw(tmp_path):
+def test_qgc_plan_imports_local_coordinates_and_yaw(tmp_path, views_of):
     lat0, lon0, alt0 = 46.5, 7.25, 510.0
     per_deg_lat = 6378137.0 * math.pi / 180
     per_deg_lon = per_deg_lat * math.cos(math.radians(lat0))
@@ -164,7 +157,7 @@ def test_qgc_without_gimbal_uses_default_and_heading_towards_next(tmp_path):
         ("", "empty file"),
     ],
 )
-def test_malformed_csv_names_the_problem(tmp_path, text, match):
+def test_malformed_csv_names_the_problem(tmp_path, text, match, views_of):
     (tmp_path / "bad.csv").write_text(text)
     with pytest.raises(PlanError, match=match) as err:
         views_of({"kind": "waypoints", "path": "bad.csv", "name": "survey1"}, base_dir=tmp_path)
@@ -172,7 +165,7 @@ def test_malformed_csv_names_the_problem(tmp_path, text, match):
     assert err.value.exit_code == 2
 
 
-def test_missing_or_malformed_waypoint_files(tmp_path):
+def test_missing_or_malformed_waypoint_files(tmp_path, views_of):
     with pytest.raises(PlanError, match=r"nowhere\.csv: waypoint file not found"):
         views_of({"kind": "waypoints", "path": "nowhere.csv"}, base_dir=tmp_path)
     (tmp_path / "bad.plan").write_text('{"mission": {')

@@ -169,7 +169,7 @@ def export_scene(scene: Scene, folder: Path) -> None:
                 "casts_shadow": m.casts_shadow,
             }
         )
-    # allow_pickle: the default, given so that the stubs do not match **arrays to it
+    # allow_pickle: the default, given so that numpy's type hints do not match **arrays to it
     np.savez(folder / "meshes.npz", allow_pickle=True, **arrays)
     sky = _sky_image(scene)
     cv2.imwrite(str(folder / "sky.hdr"), np.ascontiguousarray(sky[..., ::-1]))  # Radiance HDR
