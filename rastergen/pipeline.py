@@ -2,15 +2,16 @@
 
 ::
 
-    config = pipeline.load_config("configs/quickstart.yaml")          # RunConfig
-    building = pipeline.build(config)                                 # Building
-    response = pipeline.analyse(config, building)                     # StructuralResponse
-    damage = pipeline.damage(config, building, response)              # list[ComponentDamage]
-    meshes = pipeline.materials(config, building, damage)             # list[SceneMesh]
-    city = pipeline.context(config, building)                         # City | None
-    scene = pipeline.scene(meshes, city, building, lighting.sun, ...) # Scene
-    views = pipeline.views(config, building, city)                    # per survey: [View]
-    frame = renderer.render(scene, views[0][0].camera)                # Frame
+    config = pipeline.load_config("configs/quickstart.yaml")   # RunConfig
+    building = pipeline.build(config, damaged=True)            # Building
+    response = pipeline.analyse(config, building)              # StructuralResponse
+    damage = pipeline.damage(config, building, response)       # list[ComponentDamage]
+    meshes = pipeline.materials(config, building, damage)      # list[SceneMesh]
+    town = pipeline.context(config, building)                  # City | None
+    light = pipeline.survey_lighting(config)[0]                # Lighting of survey 0
+    scene = pipeline.scene(meshes, town, building, light.sun, light.sky)  # Scene
+    views = pipeline.views(config, building, town)             # per survey: [View]
+    frame = renderer.render(scene, views[0][0].camera)         # Frame
 
 Each function takes the artefacts of the stages before it, draws only from its own
 seed streams (``config.building_seeds(k)`` and their children) and returns a plain

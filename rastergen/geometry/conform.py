@@ -110,74 +110,99 @@ def conform(meshes: list[MeshData]) -> list[MeshData]:
     lines = _Lines(
         np.concatenate([m.vertices for m in meshes]), np.concatenate([m.normals for m in meshes])
     )
-    return [_split(m, lines) for m in meshes]
+    # every edge of every mesh at once: edge k of triangle t runs from corner k to k + 1
+    p = np.concatenate([m.vertices[m.faces].reshape(-1, 3) for m in meshes]).astype(np.float64)
+    q = np.concatenate(
+        [m.vertices[np.roll(m.faces, -1, axis=1)].reshape(-1, 3) for m in meshes]
+    ).astype(np.float64)
+    facing = np.concatenate([np.repeat(_facing(m.normals[m.faces[:, 0]]), 3) for m in meshes])
+    owner = np.repeat(np.arange(len(meshes)), [3 * len(m.faces) for m in meshes])
+    first = np.concatenate([[0], np.cumsum([3 * len(m.faces) for m in meshes])])
+    start, end = lines.inside(p, q, facing)
+    hit = np.nonzero(end > start)[0]
+    # an edge split for its own face is split for every face of the same mesh that
+    # shares it too (the other side of a box's edge), so that each body stays watertight
+    group = _edge_groups(p, q, owner)
+    at: dict[int, set[int]] = {}
+    for e in hit:
+        at.setdefault(int(group[e]), set()).update(lines.vertex[start[e] : end[e]].tolist())
+    rows = np.arange(len(p))
+    axis = np.argmax(np.abs(q - p), axis=1)
+    backwards = q[rows, axis] < p[rows, axis]
+    ordered: dict[int, list[int]] = {}  # each split edge's vertices in order along its axis
+    for g, found in at.items():
+        a = int(axis[int(np.argmax(group == g))])
+        ordered[g] = sorted(found, key=lambda i: float(lines.points[i, a]))
+    inserts: list[dict[tuple[int, int], list[int]]] = [{} for _ in meshes]
+    for e in np.nonzero(np.isin(group, list(at)))[0]:
+        m, along = int(owner[e]), ordered[int(group[e])]
+        inserts[m][divmod(int(e - first[m]), 3)] = along[::-1] if backwards[e] else along
+    return [_split(m, ins, lines) if ins else m for m, ins in zip(meshes, inserts, strict=True)]
 
 
-def _edge_groups(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.int64]:
-    """(E,) one id per undirected edge: edges p -> q with the same two end points (in
-    either direction) share it."""
+def _edge_groups(
+    p: NDArray[np.float64], q: NDArray[np.float64], owner: NDArray[np.int64]
+) -> NDArray[np.int64]:
+    """(E,) one id per undirected edge of a mesh: edges p -> q of mesh ``owner`` with
+    the same two end points (in either direction) share it."""
     qp, qq = np.round(p / ON_LINE_M).astype(np.int64), np.round(q / ON_LINE_M).astype(np.int64)
     diff = qq - qp
     rows = np.arange(len(p))
     swap = diff[rows, np.argmax(diff != 0, axis=1)] < 0
     lo, hi = np.where(swap[:, None], qq, qp), np.where(swap[:, None], qp, qq)
-    return np.unique(np.hstack([lo, hi]), axis=0, return_inverse=True)[1].reshape(-1)
+    keys = np.hstack([owner[:, None], lo, hi])
+    return np.unique(keys, axis=0, return_inverse=True)[1].reshape(-1)
 
 
-def _split(mesh: MeshData, lines: _Lines) -> MeshData:
-    v, faces = mesh.vertices.astype(np.float64), mesh.faces
-    p = v[faces].reshape(-1, 3)  # edge k of triangle t runs from corner k to corner k + 1
-    q = v[np.roll(faces, -1, axis=1)].reshape(-1, 3)
-    start, end = lines.inside(p, q, np.repeat(_facing(mesh.normals[faces[:, 0]]), 3))
-    hit = np.nonzero(end > start)[0]
-    if len(hit) == 0:
-        return mesh
-    # an edge split for its own face is split for every face of this mesh that shares
-    # it too (the other side of a box's edge), so that each body stays watertight
-    group = _edge_groups(p, q)
-    at: dict[int, set[int]] = {}
-    for e in hit:
-        at.setdefault(int(group[e]), set()).update(lines.vertex[start[e] : end[e]].tolist())
-    inserts: dict[tuple[int, int], list[int]] = {}
-    for e in np.nonzero(np.isin(group, list(at)))[0]:
-        inserts[divmod(int(e), 3)] = sorted(at[int(group[e])])
-    split = np.unique([t for t, _ in inserts])
+def _split(mesh: MeshData, inserts: dict[tuple[int, int], list[int]], lines: _Lines) -> MeshData:
+    """``mesh`` with triangle t's edge k split at the vertices ``inserts[(t, k)]`` (in
+    order from corner k to corner k + 1): each split triangle becomes a fan around its
+    centroid over the ring of its corners and inserted vertices."""
+    v, uv, faces = mesh.vertices.astype(np.float64), mesh.uvs.astype(np.float64), mesh.faces
+    split = sorted({t for t, _ in inserts})
+    # the rings, one entry per corner or inserted vertex: triangle, edge, vertex (-1: corner)
+    tri, edge, point, sizes = [], [], [], []
+    for t in split:
+        size = 0
+        for k in range(3):
+            ids = inserts.get((t, k), [])
+            tri += [t] * (1 + len(ids))
+            edge += [k] * (1 + len(ids))
+            point += [-1, *ids]
+            size += 1 + len(ids)
+        sizes.append(size)
+    t_, k_, i_ = np.array(tri), np.array(edge), np.array(point)
+    a, b = faces[t_, k_], faces[t_, (k_ + 1) % 3]
+    corner = i_ < 0
+    ring = np.where(corner[:, None], v[a], lines.points[np.maximum(i_, 0)])
+    rows = np.arange(len(t_))
+    axis = np.argmax(np.abs(v[b] - v[a]), axis=1)
+    along = (ring - v[a])[rows, axis] / (v[b] - v[a])[rows, axis]
+    ring_uv = uv[a] + np.where(corner, 0.0, along)[:, None] * (uv[b] - uv[a])
+    centre, centre_uv = v[faces[split]].mean(axis=1), uv[faces[split]].mean(axis=1)
+    # new vertices: the centroids, then the rings; a fan face per ring entry
+    n_split, count = len(split), np.array(sizes)
+    fan = np.repeat(np.arange(n_split), count)
+    starts = np.concatenate([[0], np.cumsum(count)[:-1]])
+    local = rows - starts[fan]
+    here = len(v) + n_split + rows
+    after = len(v) + n_split + starts[fan] + (local + 1) % count[fan]
+    fans = np.stack([len(v) + fan, here, after], axis=1)
     keep = np.ones(len(faces), bool)
     keep[split] = False
-    verts, normals, uvs = [v], [mesh.normals], [mesh.uvs]
-    new_faces = [faces[keep]]
-    charts, bodies = [mesh.face_chart[keep]], [mesh.face_body[keep]]
-    count = len(v)
-    for t in split:
-        f = faces[t]
-        corner, corner_uv = v[f], mesh.uvs[f].astype(np.float64)
-        ring_p, ring_uv = [], []
-        for k in range(3):
-            a, b = corner[k], corner[(k + 1) % 3]
-            on = lines.points[inserts.get((int(t), k), [])].reshape(-1, 3)
-            s = np.linalg.norm(on - a, axis=1) / np.linalg.norm(b - a)
-            order = np.argsort(s)
-            ring_p += [a[None], on[order]]
-            ring_uv += [
-                corner_uv[k][None],
-                corner_uv[k] + s[order, None] * (corner_uv[(k + 1) % 3] - corner_uv[k]),
-            ]
-        pts = np.concatenate([corner.mean(axis=0)[None], *ring_p])
-        n = len(pts) - 1
-        verts.append(pts)
-        uvs.append(np.concatenate([corner_uv.mean(axis=0)[None], *ring_uv]).astype(np.float32))
-        normals.append(np.repeat(mesh.normals[f[0]][None], n + 1, axis=0))
-        ring = count + 1 + np.arange(n)
-        new_faces.append(np.stack([np.full(n, count), ring, np.roll(ring, -1)], axis=1))
-        charts.append(np.full(n, mesh.face_chart[t]))
-        bodies.append(np.full(n, mesh.face_body[t]))
-        count += n + 1
+    split_ = np.array(split)
     return replace(
         mesh,
-        vertices=np.concatenate(verts),
-        normals=np.concatenate(normals).astype(np.float32),
-        uvs=np.concatenate(uvs).astype(np.float32),
-        faces=np.concatenate(new_faces).astype(np.int32),
-        face_chart=np.concatenate(charts).astype(np.int32),
-        face_body=np.concatenate(bodies).astype(np.int32),
+        vertices=np.concatenate([v, centre, ring]),
+        normals=np.concatenate(
+            [mesh.normals, mesh.normals[faces[split_, 0]], mesh.normals[faces[t_, 0]]]
+        ).astype(np.float32),
+        uvs=np.concatenate([uv, centre_uv, ring_uv]).astype(np.float32),
+        faces=np.concatenate([faces[keep], fans]).astype(np.int32),
+        face_chart=np.concatenate([mesh.face_chart[keep], mesh.face_chart[split_][fan]]).astype(
+            np.int32
+        ),
+        face_body=np.concatenate([mesh.face_body[keep], mesh.face_body[split_][fan]]).astype(
+            np.int32
+        ),
     )
