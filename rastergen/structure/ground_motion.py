@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.linalg import expm
 
 from rastergen.errors import ConfigError
 
@@ -214,6 +213,10 @@ def kanai_tajimi(
 
 def _discretise(A: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretisation: x[k+1] = Phi x[k] + Gam u[k]."""
+    # scipy.linalg costs 0.16 s to import, in every analysis worker that imports this
+    # module; only the stochastic motion needs it
+    from scipy.linalg import expm
+
     M = np.zeros((3, 3))
     M[:2, :2], M[:2, 2] = A * dt, b * dt
     E = expm(M)
