@@ -15,6 +15,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import yaml
@@ -28,6 +29,7 @@ from rastergen.dataset.staging import Staging
 from rastergen.dataset.writer import write_frame
 from rastergen.errors import ConfigError, RastergenError
 from rastergen.generate import generate
+from rastergen.geometry import Building
 from rastergen.geometry.export import export_glb, summary
 from rastergen.render import renderer_for
 from rastergen.render.preview import render_preview
@@ -73,16 +75,15 @@ def cmd_building(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_preview(building, path: Path, size: tuple[int, int]) -> None:
-
+def _write_preview(building: Building, path: Path, size: tuple[int, int]) -> None:
     rgb = render_preview(building, *size)
     if not cv2.imwrite(str(path), rgb[:, :, ::-1]):
         raise RastergenError(f"could not write {path}")
 
 
-def _render_overrides(args: argparse.Namespace) -> dict:
-    render: dict = {}
-    camera: dict = {}
+def _render_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    render: dict[str, Any] = {}
+    camera: dict[str, Any] = {}
     if args.width is not None:
         render["width"] = args.width
     if args.height is not None:

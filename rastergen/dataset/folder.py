@@ -29,6 +29,7 @@ import hashlib
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -59,7 +60,7 @@ def building_id(index: int) -> str:
     return f"b{index:02d}"
 
 
-def config_hash(resolved: dict) -> str:
+def config_hash(resolved: dict[str, Any]) -> str:
     text = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -166,7 +167,7 @@ def contact_sheet(out: Path, frames: list[str], bid: str, columns: int = 8) -> P
 # -- the output folder ---------------------------------------------------------------
 
 
-def open_dataset(out: Path, digest: str, resume: bool, force: bool) -> dict[str, dict]:
+def open_dataset(out: Path, digest: str, resume: bool, force: bool) -> dict[str, dict[str, Any]]:
     """Check ``out`` and return the complete frames already in it (frame id -> manifest
     entry). Refuses a folder that holds something else (exit 2), never deletes what is
     not a rastergen dataset."""
@@ -213,14 +214,14 @@ def open_dataset(out: Path, digest: str, resume: bool, force: bool) -> dict[str,
     return read_manifest(out)
 
 
-def read_manifest(out: Path) -> dict[str, dict]:
+def read_manifest(out: Path) -> dict[str, dict[str, Any]]:
     """Complete frames of ``manifest.jsonl``; a torn last line (a killed run) is cut off,
     and entries whose files are missing are dropped (their frames are made again)."""
     path = out / "manifest.jsonl"
     if not path.is_file():
         return {}
     good: list[str] = []
-    done: dict[str, dict] = {}
+    done: dict[str, dict[str, Any]] = {}
     for line in path.read_text(encoding="utf-8").splitlines(keepends=True):
         if not line.endswith("\n"):
             break
@@ -248,7 +249,9 @@ def split_of(config: RunConfig, k: int) -> str:
     return "test" if k in tests else "train"
 
 
-def write_meta(out: Path, config: RunConfig, resolved: dict, digest: str, frames: int) -> None:
+def write_meta(
+    out: Path, config: RunConfig, resolved: dict[str, Any], digest: str, frames: int
+) -> None:
     """``dataset.json``, ``labels.json``, ``split.json`` and ``config.yaml``."""
     write_text(
         out / "dataset.json",

@@ -96,7 +96,9 @@ def colourise(name: str, array: np.ndarray) -> np.ndarray:
     raise KeyError(name)
 
 
-def write_frame(frame: Frame, folder: Path, stem: str = "frame", previews: bool = True) -> list:
+def write_frame(
+    frame: Frame, folder: Path, stem: str = "frame", previews: bool = True
+) -> list[Path]:
     """Write every pass of ``frame`` into ``folder``; returns the paths written."""
     folder.mkdir(parents=True, exist_ok=True)
     out = []
