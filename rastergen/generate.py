@@ -35,7 +35,7 @@ from rastergen.dataset.folder import (
     write_text,
 )
 from rastergen.errors import ConfigError
-from rastergen.pipeline import BuildingRun, Timing
+from rastergen.pipeline import BuildingRun, Timing, survey_seeds
 from rastergen.render import renderer_for
 from rastergen.render.frame import Frame
 from rastergen.spec import RunConfig
@@ -210,9 +210,7 @@ def _finish(frame: Frame, out: Path, job: FrameJob, run: BuildingRun, timing: Ti
         "pose": view.waypoint,
         "camera": frame.camera.to_json(),
         "sun": run.lighting[job.survey].to_json(),
-        "seed": config.building_seeds(job.building)
-        .child("survey", survey.plan.name, "views")
-        .label,
+        "seed": survey_seeds(config, job.building, survey.plan.name).child("views").label,
         "backend": frame.backend,
         "files": files,
     }

@@ -43,6 +43,7 @@ from rastergen.materials.compose import textured_meshes
 from rastergen.scene.building import ground_mesh, plain_meshes
 from rastergen.scene.city import City, city
 from rastergen.scene.solar import Lighting, random_lighting
+from rastergen.seeding import Seeds
 from rastergen.spec import RunConfig
 from rastergen.spec import load_config as _load_config
 from rastergen.structure.components import WallType, analyse_walls
@@ -61,6 +62,7 @@ __all__ = [
     "materials",
     "scene",
     "survey_lighting",
+    "survey_seeds",
     "views",
 ]
 
@@ -217,14 +219,13 @@ def views(
     survey skips it), each from its own seed stream."""
     if config.dataset is None:
         raise ConfigError(["dataset: missing; surveys need a dataset section"])
-    seeds = config.building_seeds(k)
     obstacles = town.obstacles if town is not None else None
     out: list[list[View]] = []
     for survey in config.dataset.surveys:
         if survey.buildings is not None and k not in survey.buildings:
             out.append([])
             continue
-        rng = seeds.child("survey", survey.plan.name, "views").rng()
+        rng = survey_seeds(config, k, survey.plan.name).child("views").rng()
         out.append(
             plan_views(
                 survey.plan,
@@ -240,13 +241,20 @@ def views(
     return out
 
 
+def survey_seeds(config: RunConfig, k: int, plan: str) -> Seeds:
+    """The seed stream of survey ``plan`` over building ``k``: its ``views`` and
+    ``lighting`` are child streams, so adding a survey shifts no other shard."""
+    return config.building_seeds(k).child("survey", plan)
+
+
 def survey_lighting(config: RunConfig, k: int = 0) -> list[Lighting]:
     """Per survey: its sun and sky, drawn from the survey's own lighting stream."""
     if config.dataset is None:
         raise ConfigError(["dataset: missing; surveys need a dataset section"])
-    seeds = config.building_seeds(k)
     return [
-        random_lighting(config.scene.lighting, seeds.child("survey", s.plan.name, "lighting").rng())
+        random_lighting(
+            config.scene.lighting, survey_seeds(config, k, s.plan.name).child("lighting").rng()
+        )
         for s in config.dataset.surveys
     ]
 

@@ -123,15 +123,18 @@ def conform(meshes: list[MeshData]) -> list[MeshData]:
     # an edge split for its own face is split for every face of the same mesh that
     # shares it too (the other side of a box's edge), so that each body stays watertight
     group = _edge_groups(p, q, owner)
-    at: dict[int, set[int]] = {}
-    for e in hit:
-        at.setdefault(int(group[e]), set()).update(lines.vertex[start[e] : end[e]].tolist())
     rows = np.arange(len(p))
     axis = np.argmax(np.abs(q - p), axis=1)
     backwards = q[rows, axis] < p[rows, axis]
+    at: dict[int, set[int]] = {}
+    axis_of: dict[int, int] = {}  # the axis a split edge runs along
+    for e in hit:
+        g = int(group[e])
+        at.setdefault(g, set()).update(lines.vertex[start[e] : end[e]].tolist())
+        axis_of[g] = int(axis[e])
     ordered: dict[int, list[int]] = {}  # each split edge's vertices in order along its axis
     for g, found in at.items():
-        a = int(axis[int(np.argmax(group == g))])
+        a = axis_of[g]
         ordered[g] = sorted(found, key=lambda i: float(lines.points[i, a]))
     inserts: list[dict[tuple[int, int], list[int]]] = [{} for _ in meshes]
     for e in np.nonzero(np.isin(group, list(at)))[0]:
