@@ -34,6 +34,7 @@ from rastergen.geometry.export import export_glb, summary
 from rastergen.render import renderer_for
 from rastergen.render.preview import render_preview
 from rastergen.resources import config_path
+from rastergen.store.cache import SceneCache
 from rastergen.structure.components import write_wall_types
 from rastergen.structure.response import write_response
 
@@ -114,12 +115,16 @@ def cmd_render(args: argparse.Namespace) -> int:
     stage = Staging(Path(args.out), "render")  # refuses a folder it may not replace
     config = pipeline.load_config(args.config, _render_overrides(args))
     opts = config.render
-    run = pipeline.BuildingRun(config, damaged=args.damaged, base_dir=Path(args.config).parent)
+    run = pipeline.BuildingRun(
+        config,
+        damaged=args.damaged,
+        base_dir=Path(args.config).parent,
+        cache=_cache(args),
+        in_city=False,
+    )
     d, r = opts.sun.direction, opts.sun.radiance
     sun = Sun((d[0], d[1], d[2]), (r[0], r[1], r[2]))
-    scene = pipeline.scene(
-        run.meshes, None, run.building, sun, Sky(overcast=opts.overcast), opts.exposure
-    )
+    scene = run.scene(sun, Sky(overcast=opts.overcast))
     camera = camera_from_options(opts, run.building.bounds())
     t0 = time.perf_counter()
     with renderer_for(opts) as renderer:
@@ -128,6 +133,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     with stage:
         write_frame(frame, stage.dir, stem="frame")
         written = stage.commit()
+    if run.cache is not None:
+        run.cache.wait()
     _say(
         f"{run.building.spec.name}: {camera.width}x{camera.height} from "
         f"{[round(float(x), 2) for x in camera.center]} in {t_render * 1000:.0f} ms "
@@ -187,12 +194,81 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     t0 = time.perf_counter()
-    result = generate(config, Path(args.config), Path(args.out), args.resume, args.force)
+    result = generate(
+        config, Path(args.config), Path(args.out), args.resume, args.force, cache=_cache(args)
+    )
     dt = time.perf_counter() - t0
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.timing.items())
     _say(
         f"{result.frames} frames in {args.out} ({result.made} made in {dt:.1f} s"
         f"{f', {result.made / dt:.2f} frames/s' if result.made else ''}; {stages})"
+    )
+    return 0
+
+
+def _cache(args: argparse.Namespace) -> SceneCache | None:
+    """The prepared-scene cache the options ask for (None with ``--no-cache``)."""
+    if getattr(args, "no_cache", False):
+        return None
+    return SceneCache(Path(args.cache_dir) if getattr(args, "cache_dir", None) else None)
+
+
+def cmd_prepare(args: argparse.Namespace) -> int:
+    """Prepare every building of the config for rendering and store it in the scene
+    cache (analysis, damage, materials, texture pages and mip chains), so that
+    ``generate`` and ``render`` open it in seconds."""
+
+    config = pipeline.load_config(args.config)
+    cache = SceneCache(Path(args.cache_dir) if args.cache_dir else None)
+    damaged = config.dataset.damaged if config.dataset is not None else True
+    for k in range(config.building_count()):
+        run = pipeline.BuildingRun(config, k, damaged, Path(args.config).parent, cache=cache)
+        t0 = time.perf_counter()
+        had = cache.path(run.key).exists()
+        run.prepared  # noqa: B018 - read or made and stored
+        dt = time.perf_counter() - t0
+        _say(
+            f"{run.building.spec.name}: {'already prepared' if had else 'prepared'} in "
+            f"{dt:.1f} s ({run.key})"
+        )
+    cache.wait()
+    for k in range(config.building_count()):
+        path = cache.path(pipeline.BuildingRun(config, k, damaged, Path(args.config).parent).key)
+        if path.exists():
+            _say(f"  {path} ({path.stat().st_size / 2**20:.0f} MB)")
+    return 0
+
+
+def cmd_cache(args: argparse.Namespace) -> int:
+    """List or prune the prepared-scene cache."""
+    cache = SceneCache(Path(args.cache_dir) if args.cache_dir else None)
+    if args.action == "list":
+        entries = cache.entries()
+        sys.stdout.write(
+            f"{cache.root}: {len(entries)} entries, "
+            f"{sum(e.size for e in entries) / 2**20:.0f} MB "
+            f"(cap {cache.max_bytes / 2**30:g} GB)\n"
+        )
+        for e in reversed(entries):  # most recently used first
+            lab = e.label
+            what = (
+                "unreadable"
+                if lab.get("unreadable")
+                else f"{lab.get('building')} #{lab.get('index')}"
+                f"{' damaged' if lab.get('damaged') else ''}"
+                f"{' in city' if lab.get('city') else ''}"
+            )
+            used = time.strftime("%Y-%m-%d %H:%M", time.localtime(e.used))
+            sys.stdout.write(f"  {e.key}  {e.size / 2**20:8.1f} MB  {used}  {what}\n")
+        return 0
+    if args.max_gb is not None:
+        removed = cache.evict(int(args.max_gb * 2**30))
+    else:
+        older = args.older_than_days * 86400 if args.older_than_days is not None else None
+        removed = cache.prune(older, everything=args.all)
+    _say(
+        f"removed {len(removed)} entries, {sum(e.size for e in removed) / 2**20:.0f} MB; "
+        f"{cache.total_bytes() / 2**20:.0f} MB left in {cache.root}"
     )
     return 0
 
@@ -239,6 +315,30 @@ def _size(text: str) -> tuple[int, int]:
     if not (16 <= w <= 8192 and 16 <= h <= 8192):
         raise argparse.ArgumentTypeError(f"{text!r}: each side must be 16..8192 pixels")
     return w, h
+
+
+_CACHE_DIR_HELP = (
+    "prepared-scene cache folder (default: $RASTERGEN_CACHE_DIR, else ~/.cache/rastergen/scenes)"
+)
+
+
+def _cache_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cache-dir", help=_CACHE_DIR_HELP)
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="prepare the scene in memory only: neither read nor write the scene cache",
+    )
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
+    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -296,6 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="analyse and damage the building first (cached FE panels), then render it with "
         "procedural materials showing its cracks, spalls and exposed rebar",
     )
+    _cache_options(p)
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("analyze", help=cmd_analyze.__doc__, description=cmd_analyze.__doc__)
@@ -326,7 +427,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--backend", choices=["raster", "cycles"], help="override render.backend of the config"
     )
+    _cache_options(p)
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("prepare", help=cmd_prepare.__doc__, description=cmd_prepare.__doc__)
+    p.add_argument("config", help="run config YAML")
+    p.add_argument("--cache-dir", help=_CACHE_DIR_HELP)
+    p.set_defaults(func=cmd_prepare)
+
+    p = sub.add_parser("cache", help=cmd_cache.__doc__, description=cmd_cache.__doc__)
+    p.add_argument("action", choices=["list", "prune"])
+    p.add_argument("--cache-dir", help=_CACHE_DIR_HELP)
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--all", action="store_true", help="prune: remove every entry")
+    how.add_argument(
+        "--older-than-days",
+        type=_positive,
+        metavar="DAYS",
+        help="prune: remove entries unused for DAYS days",
+    )
+    how.add_argument(
+        "--max-gb",
+        type=_positive,
+        metavar="GB",
+        help="prune: remove the least recently used entries until GB are left "
+        "(default: RASTERGEN_CACHE_MAX_GB, 20)",
+    )
+    p.set_defaults(func=cmd_cache)
 
     p = sub.add_parser("presets", help=cmd_presets.__doc__, description=cmd_presets.__doc__)
     p.set_defaults(func=cmd_presets)

@@ -39,6 +39,7 @@ from rastergen.pipeline import BuildingRun, Timing, survey_seeds
 from rastergen.render import renderer_for
 from rastergen.render.frame import Frame
 from rastergen.spec import RunConfig
+from rastergen.store.cache import SceneCache
 
 
 @dataclass(frozen=True)
@@ -120,8 +121,10 @@ def generate(
     resume: bool = False,
     force: bool = False,
     progress: bool = True,
+    cache: SceneCache | None = None,
 ) -> GenerateResult:
-    """Make (or complete) the dataset of ``config`` in ``out``."""
+    """Make (or complete) the dataset of ``config`` in ``out``; with ``cache``, each
+    building's prepared scene comes from (or goes to) the prepared-scene store."""
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     resolved = config.model_dump(mode="json")
@@ -131,7 +134,7 @@ def generate(
     timing = Timing()
     base_dir = Path(config_path).parent
     runs = [
-        BuildingRun(config, k, opts.damaged, base_dir, timing)
+        BuildingRun(config, k, opts.damaged, base_dir, timing, cache)
         for k in range(config.building_count())
     ]
     jobs = frame_jobs(runs)
@@ -186,6 +189,8 @@ def generate(
                         contact_sheet(out, [j.frame for j in mine], building_id(run.k))
     finally:
         manifest.close()
+        if cache is not None:
+            cache.wait()  # the prepared scenes written while the frames rendered
     complete = len(read_manifest(out))
     write_text(out / "timing.json", json.dumps(timing.seconds, indent=1) + "\n")
     return GenerateResult(complete, made, timing.seconds)

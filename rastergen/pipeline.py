@@ -40,12 +40,15 @@ from rastergen.damage.building import ComponentDamage, damage_building, damage_t
 from rastergen.errors import ConfigError
 from rastergen.geometry import Building, build_building
 from rastergen.materials.compose import textured_meshes
+from rastergen.render.upload import plan_upload
 from rastergen.scene.building import ground_mesh, plain_meshes
 from rastergen.scene.city import City, city
 from rastergen.scene.solar import Lighting, random_lighting
 from rastergen.seeding import Seeds
 from rastergen.spec import RunConfig
 from rastergen.spec import load_config as _load_config
+from rastergen.store.cache import SceneCache, scene_key
+from rastergen.store.prepared import PreparedScene
 from rastergen.structure.components import WallType, analyse_walls
 from rastergen.structure.ground_motion import GroundMotion, motion_from_spec
 from rastergen.structure.response import GlobalResponse, global_response
@@ -264,13 +267,21 @@ def survey_lighting(config: RunConfig, k: int = 0) -> list[Lighting]:
 class BuildingRun:
     """Building ``k`` of a config carried through the stages: each artefact is made on
     first use and kept, so a command asks for what it needs (``render --damaged`` the
-    meshes, ``damage`` the damage, ``generate`` everything) and nothing runs twice."""
+    scene, ``damage`` the damage, ``generate`` everything) and nothing runs twice.
+
+    ``prepared`` is the building in its context ready to render (scene meshes, the
+    raster backend's upload plan, the record); with a ``cache`` it is read from the
+    prepared-scene store when the store has it (no analysis, materials or mipmaps:
+    ``rastergen.store``), and made and stored otherwise. ``in_city`` False puts the
+    building on a ground plane instead of its city block (``render``)."""
 
     config: RunConfig
     k: int = 0
     damaged: bool = True
     base_dir: Path = Path(".")
     timing: Timing = field(default_factory=Timing)
+    cache: SceneCache | None = None
+    in_city: bool = True
     _scenes: dict[int, Scene] = field(default_factory=dict, repr=False)
 
     @cached_property
@@ -311,16 +322,45 @@ class BuildingRun:
         return survey_lighting(self.config, self.k)
 
     @cached_property
+    def key(self) -> str:
+        """The prepared scene's cache key (``rastergen.store.cache.scene_key``)."""
+        return scene_key(self.config, self.k, self.damaged, self.in_city, self.base_dir)
+
+    @cached_property
+    def prepared(self) -> PreparedScene:
+        """The building in its context, ready to render: from the cache when it holds
+        this scene, made (and stored) otherwise."""
+        if self.cache is None:
+            return self._prepare()
+        label = {
+            "building": self.config.dataset_building_spec(self.k).name,
+            "index": self.k,
+            "damaged": self.damaged,
+            "city": self.in_city,
+            "seed": self.config.building_seeds(self.k).label,
+        }
+        return self.cache.get_or_make(self.key, self._prepare, label, self.timing.stage)
+
+    def _prepare(self) -> PreparedScene:
+        meshes, building = self.meshes, self.building
+        town = self.city if self.in_city else None
+        record = self._record()
+        with self.timing.stage("prepare"):  # the upload plan: pages and mip chains
+            all_meshes = scene(meshes, town, building).meshes
+            return PreparedScene(all_meshes, plan_upload(all_meshes), record)
+
+    @property
     def scene_meshes(self) -> tuple[SceneMesh, ...]:
         """The building's meshes and its context's, one tuple for every scene of the run
         (a renderer keeps its upload across scenes with the same meshes tuple)."""
-        meshes, town, building = self.meshes, self.city, self.building
-        with self.timing.stage("scene"):
-            return scene(meshes, town, building).meshes
+        return self.prepared.meshes
 
     def scene(self, sun: Sun | None = None, sky: Sky | None = None) -> Scene:
         """The building in its context under ``sun`` and ``sky``."""
-        return Scene(self.scene_meshes, sun or Sun(), sky or Sky(), self.config.render.exposure)
+        p = self.prepared
+        return Scene(
+            p.meshes, sun or Sun(), sky or Sky(), self.config.render.exposure, {"raster": p.plan}
+        )
 
     def survey_scene(self, survey: int) -> Scene:
         """The scene under survey ``survey``'s light (one per survey, kept)."""
@@ -331,7 +371,10 @@ class BuildingRun:
 
     def record(self) -> dict[str, Any]:
         """What a dataset keeps of the building: spec, seed, and when damaged the ground
-        motion, peak drifts and damage table."""
+        motion, peak drifts and damage table (kept in the prepared scene)."""
+        return dict(self.prepared.record)
+
+    def _record(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             "spec": self.building.spec.model_dump(mode="json"),
             "seed": self.config.building_seeds(self.k).label,

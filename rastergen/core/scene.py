@@ -8,6 +8,7 @@ not rebuild from it.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -84,6 +85,10 @@ class Scene:
     sun: Sun = field(default_factory=Sun)
     sky: Sky = field(default_factory=Sky)
     exposure: float = 1.0
+    # what a backend prepared for these meshes ahead of time, by backend name (the
+    # raster backend's "raster": its ``UploadPlan``, e.g. from ``rastergen.store``); a
+    # backend uses its own entry when present and makes it from the meshes otherwise
+    prepared: Mapping[str, object] = field(default_factory=dict)
     uid: int = field(default_factory=lambda: next(_ids))  # identity for backend caches
 
     def bounds(self, casters_only: bool = False) -> np.ndarray | None:

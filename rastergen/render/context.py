@@ -8,6 +8,7 @@ import sys
 from collections.abc import Callable
 
 import moderngl
+import numpy as np
 
 from rastergen.errors import EnvironmentProblem
 
@@ -49,6 +50,11 @@ _GL_TEXTURE_INTERNAL_FORMAT = 0x1003
 _GL_LOWER_LEFT = 0x8CA1
 _GL_NEGATIVE_ONE_TO_ONE = 0x935E
 _GL_ZERO_TO_ONE = 0x935F
+_GL_UNSIGNED_BYTE = 0x1401
+_GL_TEXTURE_MAX_LEVEL = 0x813D
+_GL_UNPACK_ALIGNMENT = 0x0CF5
+_GL_FORMATS = {1: 0x1903, 2: 0x8227, 3: 0x1907, 4: 0x1908}  # RED, RG, RGB, RGBA
+_GL_SIZED = {1: 0x8229, 2: 0x822B, 3: 0x8051, 4: 0x8058}  # R8, RG8, RGB8, RGBA8
 
 
 class _GL:
@@ -71,6 +77,8 @@ class _GL:
         self.tex_image_2d = proc("glTexImage2D", u, i, i, i, i, i, u, u, p)
         self.get_tex_level_parameteriv = proc("glGetTexLevelParameteriv", u, i, u, p)
         self.clip_control = proc("glClipControl", u, u)
+        self.tex_parameteri = proc("glTexParameteri", u, u, i)
+        self.pixel_storei = proc("glPixelStorei", u, i)
 
 
 _gl: _GL | None = None
@@ -113,6 +121,24 @@ def float_depth_texture(ctx: moderngl.Context, size: tuple[int, int]) -> moderng
             "GL_DEPTH_COMPONENT32F: rastergen's exact depth test needs float depth"
         )
     return tex
+
+
+def upload_levels(
+    tex: moderngl.Texture, levels: tuple[np.ndarray, ...], components: int, srgb: bool
+) -> None:
+    """Specify mip levels 1, 2, ... of ``tex`` (level 0 already uploaded) from
+    ``levels`` (uint8, GL orientation), as they are: moderngl uploads level 0 only and
+    would make the others with ``glGenerateMipmap``. The context must be current."""
+    gl = _functions()
+    tex.use(location=0)  # bound to unit 0's GL_TEXTURE_2D: the target of the calls below
+    gl.pixel_storei(_GL_UNPACK_ALIGNMENT, 1)
+    internal = 0x8C43 if srgb else _GL_SIZED[components]  # GL_SRGB8_ALPHA8
+    fmt = _GL_FORMATS[components]
+    for k, level in enumerate(levels, start=1):
+        a = np.ascontiguousarray(level, np.uint8)
+        h, w = a.shape[:2]
+        gl.tex_image_2d(_GL_TEXTURE_2D, k, internal, w, h, 0, fmt, _GL_UNSIGNED_BYTE, a.ctypes.data)
+    gl.tex_parameteri(_GL_TEXTURE_2D, _GL_TEXTURE_MAX_LEVEL, len(levels))
 
 
 def create_context() -> moderngl.Context:

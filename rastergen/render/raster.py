@@ -21,12 +21,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import moderngl
 import numpy as np
 
 from rastergen.cameras import Camera, look_at
-from rastergen.constants import CRACK_FAR, GLOSSY_BELOW, LABEL_TARGETS
+from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.sky import sh_irradiance
 from rastergen.labels import PAPER_COMPONENT_LUT
 from rastergen.render.context import (
@@ -34,12 +33,13 @@ from rastergen.render.context import (
     clip_depth_zero_to_one,
     create_context,
     float_depth_texture,
+    upload_levels,
 )
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
-from rastergen.render.pages import pack, paste
 from rastergen.render.shaders import load_program, uniform
-from rastergen.scene import Material, Scene, SceneMesh
+from rastergen.render.upload import TextureData, UploadPlan, plan_upload
+from rastergen.scene import Scene
 
 # one interleaved vertex layout for every program (72 bytes): attribute, format, bytes
 _LAYOUT = (
@@ -56,35 +56,16 @@ _SRGB8_ALPHA8 = 0x8C43
 _DEPTH_TIES = {"first": ">", "last": ">="}
 
 
-def tangents(vertices: np.ndarray, uvs: np.ndarray, faces: np.ndarray, normals) -> np.ndarray:
-    """(V, 4) float32 tangents (xyz, handedness w) from UV gradients, per triangle corner."""
-    v = vertices[faces].astype(np.float64)
-    t = uvs[faces].astype(np.float64)
-    e1, e2 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
-    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
-    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    det = np.where(np.abs(det) < 1e-20, 1e-20, det)
-    tan = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) / det[:, None]
-    bit = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) / det[:, None]
-    out = np.zeros((len(vertices), 4))
-    for k in range(3):  # accumulate onto the corners' vertices
-        np.add.at(out[:, :3], faces[:, k], tan)
-    n = normals.astype(np.float64)
-    out[:, :3] -= n * np.sum(out[:, :3] * n, axis=1, keepdims=True)
-    out[:, :3] /= np.maximum(np.linalg.norm(out[:, :3], axis=1, keepdims=True), 1e-12)
-    hand = np.zeros(len(vertices))
-    np.add.at(hand, faces[:, 0], np.sum(np.cross(n[faces[:, 0]], tan) * bit, axis=1))
-    out[:, 3] = np.where(hand < 0, -1.0, 1.0)
-    return out.astype(np.float32)
-
-
 @dataclass
 class _Group:
-    """A run of the index buffer drawn in one call: same textures and program variant."""
+    """A run of the index buffer drawn in one call: same textures and program variant
+    (``rastergen.render.upload.DrawGroup`` with its GL textures)."""
 
     first: int  # first index in the index buffer
     count: int
-    material: Material  # its uniform factors (base colour, roughness, metallic)
+    base_color: tuple[float, float, float, float]
+    roughness: float
+    metallic: float
     textures: dict[str, moderngl.Texture]  # "base", "surface" present
     normals: bool  # the surface map carries normals (NORMAL_MAP)
     damage: moderngl.Texture | None
@@ -94,253 +75,69 @@ class _Group:
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
 
 
-_PAGE_LIMIT = 8192  # texels, page side (16384 is allowed by llvmpipe: 1 GiB per RGBA map)
-# page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
-_MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
-
-
-def _mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
-    """A mesh's maps as GL images (row 0 at v = 0) in upload layout: base RGBA8 (sRGB);
-    one "surface" RGBA8 map of the normal's x and y (the shader rebuilds z) with
-    roughness and metal (glTF's G and B), so that shading samples two maps, not three
-    (a metallic-roughness map of another size than the normal map is resized to it).
-    The damage labels ride in the base map's alpha (0 where there is no damage map;
-    base colour alpha is not used for shading): the label pass fetches them at level 0
-    with ``texelFetch``, exact, and they cost no texture of their own. A mesh with a
-    damage map and no base map gets a white base map (factor 1 after sRGB decoding)."""
-    mat, out = m.material, {}
-    damage = m.damage_map
-    if mat.base_color_map is not None or damage is not None:
-        if mat.base_color_map is not None:
-            rgb = mat.base_color_map[::-1, :, :3]
-        else:
-            assert damage is not None  # no base map: the damage map asks for one
-            rgb = np.full((*damage.shape, 3), 255, np.uint8)
-        a = np.zeros((*rgb.shape[:2], 4), np.uint8)
-        a[..., :3] = rgb
-        if damage is not None:
-            a[..., 3] = damage[::-1]
-        out["base"] = a
-    normal, mr = mat.normal_map, mat.metallic_roughness_map
-    if normal is not None or mr is not None:
-        sized = normal if normal is not None else mr
-        assert sized is not None
-        shape = sized.shape[:2]
-        surface = np.zeros((*shape, 4), np.uint8)
-        surface[..., :2] = normal[::-1, :, :2] if normal is not None else _MAP_FILL["normal"]
-        if mr is not None and mr.shape[:2] != shape:
-            mr = cv2.resize(mr, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
-        surface[..., 2:] = mr[::-1, :, 1:3] if mr is not None else _MAP_FILL["mr"]
-        out["surface"] = surface
-    if m.crack_map is not None:  # the vectors keep their (+u, +v) components
-        out["crack"] = m.crack_map.offsets[::-1]
-    return {k: np.ascontiguousarray(v, np.uint8) for k, v in out.items()}
-
-
-def _packable(m: SceneMesh) -> tuple[int, int] | None:
-    """(width, height) of a mesh's maps if they can go on a page: the material has a
-    map, every map has one size and the UVs do not wrap."""
-    mat = m.material
-    maps = [mat.base_color_map, mat.normal_map, mat.metallic_roughness_map]
-    if all(a is None for a in maps):
-        return None
-    crack = m.crack_map.offsets if m.crack_map is not None else None
-    shapes = {a.shape[:2] for a in (*maps, m.damage_map, crack) if a is not None}
-    if len(shapes) != 1 or len(m.uvs) == 0:
-        return None
-    if m.uvs.min() < -1e-4 or m.uvs.max() > 1 + 1e-4:
-        return None
-    h, w = shapes.pop()
-    return w, h
+def _texture(ctx: moderngl.Context, data: TextureData, anisotropy: float) -> moderngl.Texture:
+    """A GL texture of ``data`` with its mip levels uploaded as they are: no mipmap
+    generation on the GL. The crack offsets are fetched texel by texel (nearest, one
+    level); the base map is sRGB with anisotropic filtering where it shows (colour);
+    the surface map (normal, roughness, metal) trilinear: on llvmpipe every anisotropic
+    map costs about 10 % of a frame."""
+    level0 = data.levels[0]
+    w, h = data.size
+    comps = 1 if level0.ndim == 2 else level0.shape[2]
+    srgb = data.kind == "base"
+    tex = ctx.texture(
+        (w, h), comps, level0, alignment=1, internal_format=_SRGB8_ALPHA8 if srgb else None
+    )
+    if data.kind == "crack":
+        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        tex.repeat_x = tex.repeat_y = False
+        return tex
+    upload_levels(tex, data.levels[1:], comps, srgb)
+    tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+    tex.anisotropy = anisotropy if srgb else 1.0
+    return tex
 
 
 class _GpuScene:
-    """A scene's buffers and textures on one context."""
+    """A scene's buffers and textures on one context, made from its ``UploadPlan``."""
 
     def __init__(
-        self, ctx: moderngl.Context, scene: Scene, anisotropy: float, pack_pages: bool = True
+        self, ctx: moderngl.Context, scene: Scene, plan: UploadPlan, anisotropy: float
     ) -> None:
-        self.ctx, self.uid, self.anisotropy = ctx, scene.uid, anisotropy
+        self.ctx, self.uid = ctx, scene.uid
         # the geometry and textures depend on the meshes only: a scene that keeps the
         # meshes tuple and changes its sun or sky reuses this upload
         self.meshes = scene.meshes
         self._sh: tuple | None = None
-        self.textures: list[moderngl.Texture] = []
-        self.texture_bytes = 0  # resident bytes of the textures (with mipmaps)
-        self.groups: list[_Group] = []
-        meshes = scene.meshes
-        # texture pages: one slot per (material, damage map) of the packable meshes (a
-        # face and its spall relief share one; the face's crack map goes with it)
-        slot_of: dict[tuple[int, int], int] = {}
-        slots: list[SceneMesh] = []
-        sizes: list[tuple[int, int]] = []
-        mesh_slot: list[int | None] = []
-        for m in meshes:
-            size = _packable(m) if pack_pages else None
-            key, slot = (id(m.material), id(m.damage_map)), None
-            if size is not None:
-                if key not in slot_of:
-                    slot_of[key] = len(slots)
-                    slots.append(m)
-                    sizes.append(size)
-                slot = slot_of[key]
-                held = slots[slot].crack_map
-                if m.crack_map is not None and held is None:
-                    slots[slot] = m
-                elif m.crack_map is not None and held is not m.crack_map:
-                    slot = None  # another crack map over the same maps: its own textures
-            mesh_slot.append(slot)
-        page_sizes, places = pack(sizes, min(_PAGE_LIMIT, ctx.info["GL_MAX_TEXTURE_SIZE"]))
-        mesh_slot = [None if s is None or places[s] is None else s for s in mesh_slot]
-        self.pages = self._pages(page_sizes, slots, places)
-        self.page_normals = [False] * len(page_sizes)
-        self.page_damage = [False] * len(page_sizes)
-        for m, p in zip(slots, places, strict=True):
-            if p is not None:
-                self.page_normals[p.page] |= m.material.normal_map is not None
-                self.page_damage[p.page] |= m.damage_map is not None
-        # one draw per run of meshes with equal keys. The keys order the draws, and so
-        # decide any depth tie: they hold the order in which the scene first shows each
-        # material or map, never a memory address (which differs from process to process)
-        own_tex: dict[tuple[int, int], dict[str, moderngl.Texture]] = {}
-        crack_tex: dict[int, moderngl.Texture] = {}
-        seen: dict[int, int] = {}
+        self.textures = [_texture(ctx, t, anisotropy) for t in plan.textures]
+        self.texture_bytes = plan.texture_bytes  # resident bytes (with mipmaps)
 
-        def rank(obj: object) -> int:
-            return seen.setdefault(id(obj), len(seen)) if obj is not None else -1
+        def get(i: int | None) -> moderngl.Texture | None:
+            return self.textures[i] if i is not None else None
 
-        # (draw order key, its (cut, inside, casts) flags, mesh index)
-        keyed: list[tuple[tuple[object, ...], tuple[bool, bool, bool], int]] = []
-        for i, m in enumerate(meshes):
-            has = m.damage_map is not None
-            flags = (m.crack_map is not None, m.cut and has, m.inside_spall and has, m.casts_shadow)
-            s = mesh_slot[i]
-            if s is None:
-                maps = (rank(m.material), rank(m.damage_map), rank(m.crack_map))
-                keyed.append((("own", *maps, *flags), flags[1:], i))
-            else:
-                uniforms = (*m.material.base_color, m.material.roughness, m.material.metallic)
-                keyed.append((("page", places[s].page, *uniforms, *flags), flags[1:], i))
-        keyed.sort(key=lambda k: k[0])
-        verts, idx, base, first, last = [], [], 0, 0, None
-        for order, (cut, inside, casts), i in keyed:
-            m, s = meshes[i], mesh_slot[i]
-            n = len(m.vertices)
-            uvs = m.uvs
-            normals = m.material.normal_map is not None
-            if s is None:
-                # the base map carries the damage labels: one set per (material, map)
-                own = (id(m.material), id(m.damage_map))
-                if own not in own_tex:
-                    own_tex[own] = self._own_textures(m)
-                textures = own_tex[own]
-                damage = textures["base"] if m.damage_map is not None else None
-                crack = None
-                if m.crack_map is not None:
-                    if id(m.crack_map) not in crack_tex:
-                        # the vectors keep their (+u, +v) components; rows as GL's
-                        crack_tex[id(m.crack_map)] = self._crack_texture(m.crack_map.offsets[::-1])
-                    crack = crack_tex[id(m.crack_map)]
-            else:
-                page = self.pages[places[s].page]
-                textures = {k: v for k, v in page.items() if k in ("base", "surface")}
-                damage = textures["base"] if self.page_damage[places[s].page] else None
-                crack = page.get("crack")
-                uvs = places[s].remap(m.uvs, (textures["base"].width, textures["base"].height))
-                normals = self.page_normals[places[s].page]
-            labels = [m.component_class, m.instance_id, m.damage_state, m.scene_class]
-            ids = np.tile(np.array(labels, np.uint32), (n, 1))
-            block = np.zeros((n, 18), np.float32)
-            block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, uvs
-            block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
-            block[:, 12:16] = ids.view(np.float32)
-            if m.crack_map is not None:
-                block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
-            verts.append(block)
-            idx.append((m.faces.astype(np.uint32) + base).ravel())
-            if order == last:
-                self.groups[-1].count += m.faces.size
-            else:
-                self.groups.append(
-                    _Group(
-                        first,
-                        m.faces.size,
-                        m.material,
-                        textures,
-                        normals,
-                        damage,
-                        crack,
-                        casts,
-                        cut,
-                        inside,
-                    )
-                )
-            last = order
-            base, first = base + n, first + m.faces.size
-        self.vbo = ctx.buffer(np.concatenate(verts).tobytes())
-        self.ibo = ctx.buffer(np.concatenate(idx).tobytes())
-        bounds = scene.bounds()
-        assert bounds is not None  # a scene has at least one mesh
-        self.bounds = bounds.astype(np.float64)
-        self.caster_bounds = scene.bounds(casters_only=True)
+        self.groups = [
+            _Group(
+                g.first,
+                g.count,
+                g.base_color,
+                g.roughness,
+                g.metallic,
+                {k: self.textures[i] for k, i in (("base", g.base), ("surface", g.surface))
+                 if i is not None},
+                g.normals,
+                get(g.damage),
+                get(g.crack),
+                g.casts_shadow,
+                g.cut,
+                g.inside,
+            )
+            for g in plan.groups
+        ]  # fmt: skip
+        self.vbo = ctx.buffer(plan.vertices)
+        self.ibo = ctx.buffer(plan.indices)
+        self.bounds = plan.bounds
+        self.caster_bounds = plan.caster_bounds
         self.vaos: dict[int, moderngl.VertexArray] = {}
-
-    def _pages(self, sizes, slots: list[SceneMesh], places) -> list[dict[str, moderngl.Texture]]:
-        """Upload the texture pages (see ``rastergen.render.pages``)."""
-        out = []
-        for k, (w, h) in enumerate(sizes):
-            here = [(m, p) for m, p in zip(slots, places, strict=True) if p and p.page == k]
-            arrays = {
-                "base": np.full((h, w, 4), _MAP_FILL["base"], np.uint8),
-                "surface": np.zeros((h, w, 4), np.uint8),
-            }
-            arrays["base"][..., 3] = 0  # no damage
-            arrays["surface"][..., :2] = _MAP_FILL["normal"]
-            arrays["surface"][..., 2:] = _MAP_FILL["mr"]
-            if any(m.crack_map is not None for m, _ in here):
-                arrays["crack"] = np.full((h, w, 2), _MAP_FILL["crack"], np.uint8)
-            for m, p in here:
-                for name, image in _mesh_maps(m).items():
-                    paste(arrays[name], p, image)
-            page = {n: self._map_texture(n, arrays[n]) for n in ("base", "surface")}
-            if "crack" in arrays:
-                page["crack"] = self._crack_texture(arrays["crack"])
-            out.append(page)
-        return out
-
-    def _crack_texture(self, gl_image: np.ndarray) -> moderngl.Texture:
-        """RG8 crack offsets, fetched texel by texel (``common/crack.glsl``)."""
-        arr = np.ascontiguousarray(gl_image, np.uint8)
-        tex = self.ctx.texture((arr.shape[1], arr.shape[0]), 2, arr.tobytes(), alignment=1)
-        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        tex.repeat_x = tex.repeat_y = False
-        self.textures.append(tex)
-        self.texture_bytes += arr.size
-        return tex
-
-    def _map_texture(self, name: str, arr: np.ndarray) -> moderngl.Texture:
-        srgb = name == "base"
-        tex = self.ctx.texture(
-            (arr.shape[1], arr.shape[0]),
-            arr.shape[2],
-            np.ascontiguousarray(arr).tobytes(),
-            alignment=1,
-            internal_format=_SRGB8_ALPHA8 if srgb else None,
-        )
-        tex.build_mipmaps()
-        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-        # anisotropic filtering where it shows (colour); the surface map (normal,
-        # roughness, metal) trilinear: on llvmpipe every anisotropic map costs about 10 %
-        # of a frame
-        tex.anisotropy = self.anisotropy if srgb else 1.0
-        self.textures.append(tex)
-        self.texture_bytes += arr.size * 4 // 3  # with its mipmaps
-        return tex
-
-    def _own_textures(self, m: SceneMesh) -> dict[str, moderngl.Texture]:
-        """Textures of a material that is not on a page (wrapping UVs, mixed sizes)."""
-        maps = _mesh_maps(m)
-        return {n: self._map_texture(n, maps[n]) for n in ("base", "surface") if n in maps}
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
         """The vertex array binding this scene's buffers to ``prog``'s attributes (the
@@ -548,7 +345,14 @@ class RasterRenderer:
             if self._scene is not None:
                 self._scene.release()
             self._scene = None
-            self._scene = _GpuScene(self.ctx, scene, self.anisotropy, self.texture_pages)
+            plan = scene.prepared.get("raster")
+            if (
+                not self.texture_pages
+                or not isinstance(plan, UploadPlan)
+                or plan.largest_texture > self.ctx.info["GL_MAX_TEXTURE_SIZE"]
+            ):
+                plan = plan_upload(scene.meshes, self.texture_pages)
+            self._scene = _GpuScene(self.ctx, scene, plan, self.anisotropy)
         return self._scene
 
     def prepare(self, scene: Scene) -> None:
@@ -721,14 +525,14 @@ class RasterRenderer:
 
     def _pbr_program(self, g: _Group, shadow: bool) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on."""
-        mat, tex, cut = g.material, g.textures, g.cut
+        tex, cut = g.textures, g.cut
         defines = tuple(
             d
             for d, on in (
                 ("BASE_MAP", "base" in tex),
                 ("SURFACE_MAP", "surface" in tex),
                 ("NORMAL_MAP", "surface" in tex and g.normals),
-                ("GLOSSY", mat.roughness < GLOSSY_BELOW),
+                ("GLOSSY", g.roughness < GLOSSY_BELOW),
                 ("SHADOW", shadow),
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
@@ -751,10 +555,10 @@ class RasterRenderer:
             prog["u_sh"].write(self._sh(gpu, scene).tobytes())
 
     def _set_material(self, prog, g: _Group) -> None:
-        mat, tex = g.material, g.textures
-        _set(prog, "u_base_color", tuple(mat.base_color))
-        _set(prog, "u_roughness", float(mat.roughness))
-        _set(prog, "u_metallic", float(mat.metallic))
+        tex = g.textures
+        _set(prog, "u_base_color", g.base_color)
+        _set(prog, "u_roughness", g.roughness)
+        _set(prog, "u_metallic", g.metallic)
         for loc, (name, sampler) in enumerate(
             (("base", "u_base_map"), ("surface", "u_surface_map"))
         ):
