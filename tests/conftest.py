@@ -92,6 +92,23 @@ def ray_uvs():
     return _ray_uvs
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _scene_cache(tmp_path_factory):
+    """The session's prepared-scene cache: a temporary folder, never the user's
+    (``RASTERGEN_CACHE_DIR``, which the CLI's subprocesses inherit too). Shared by the
+    session's tests: a scene opens the same from the cache as made (tests/store)."""
+    import os
+
+    folder = tmp_path_factory.mktemp("scene-cache")
+    saved = os.environ.get("RASTERGEN_CACHE_DIR")
+    os.environ["RASTERGEN_CACHE_DIR"] = str(folder)
+    yield folder
+    if saved is None:
+        os.environ.pop("RASTERGEN_CACHE_DIR", None)
+    else:
+        os.environ["RASTERGEN_CACHE_DIR"] = saved
+
+
 @pytest.fixture(autouse=True)
 def _restore_logging():
     """``rastergen.cli.main`` configures logging (a stderr handler on the root logger);

@@ -26,9 +26,8 @@ import os
 import struct
 import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import zstandard
@@ -70,8 +69,7 @@ def write(
             local.c = zstandard.ZstdCompressor(level=LEVEL, write_checksum=True)
         return bytes(local.c.compress(np.ascontiguousarray(a).data))
 
-    with ThreadPoolExecutor(threads) as pool:
-        frames = list(pool.map(compress, arrays))
+    frames = parallel_map(compress, arrays, threads)
     table, offset = [], 0
     for a, f in zip(arrays, frames, strict=True):
         table.append(
@@ -111,6 +109,41 @@ def write(
         raise
     _fsync_dir(path.parent)
     return total
+
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def parallel_map(fn: Callable[[T], R], items: list[T], threads: int) -> list[R]:
+    """``[fn(x) for x in items]`` on ``threads`` plain threads, in order; the first
+    exception is raised. Plain threads, not an executor: an entry may be written on a
+    background thread that runs on while the interpreter shuts down, when
+    ``concurrent.futures`` takes no new work."""
+    out: list[Any] = [None] * len(items)
+    errors: list[BaseException] = []
+    lock = threading.Lock()
+    todo = iter(range(len(items)))
+
+    def work() -> None:
+        while not errors:
+            with lock:
+                i = next(todo, None)
+            if i is None:
+                return
+            try:
+                out[i] = fn(items[i])
+            except BaseException as err:
+                errors.append(err)
+
+    workers = [threading.Thread(target=work) for _ in range(max(1, min(threads, len(items))))]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    if errors:
+        raise errors[0]
+    return out
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -189,8 +222,7 @@ def read(path: Path, threads: int = 2) -> tuple[dict[str, Any], list[np.ndarray]
                 return np.frombuffer(raw, dtype).reshape(shape)  # read-only, no copy
 
             try:
-                with ThreadPoolExecutor(threads) as pool:
-                    arrays = list(pool.map(decompress, enumerate(header["arrays"])))
+                arrays = parallel_map(decompress, list(enumerate(header["arrays"])), threads)
             finally:
                 view.release()
     return header["meta"], arrays

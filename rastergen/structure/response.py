@@ -82,18 +82,21 @@ def global_response(
     models = {d: nonlinear_model(spec, d) for d in ("x", "y")}
     with (
         progress_.task(f"{spec.name}: global analysis", 2, "direction", enabled=progress) as bar,
-        ThreadPoolExecutor(max_workers=2) as pool,  # each direction in its own process
+        # each direction's time history and its bare frame's modes in processes of their
+        # own, all at once: most of a small building's analysis is process start-up
+        ThreadPoolExecutor(max_workers=4) as pool,
     ):
         futures = {
             pool.submit(run_time_history, m, motion, None, timeout_s): d for d, m in models.items()
         }
+        modes = {d: pool.submit(analyse_elastic, m.frame, 3) for d, m in models.items()}
         histories: dict[str, TimeHistory] = {}
         for f in as_completed(futures):
             histories[futures[f]] = f.result()
             bar.update(done=",".join(sorted(histories)))
     out = {}
-    for d, m in models.items():
-        elastic = analyse_elastic(m.frame, 3)
+    for d in models:
+        elastic = modes[d].result()
         out[d] = DirectionResponse(
             d, histories[d].periods, elastic.periods, elastic.shapes, histories[d]
         )
