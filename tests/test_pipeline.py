@@ -75,9 +75,14 @@ def test_the_run_makes_each_artefact_once_and_times_each_stage_apart(run):
     # both surveys' scenes share one meshes tuple: a renderer keeps its upload
     assert run.survey_scene(0).meshes is run.survey_scene(1).meshes
     seconds = run.timing.seconds
-    assert {"global analysis", "local analysis", "damage", "materials", "prepare", "cameras"} <= set(
-        seconds
-    )
+    assert {
+        "global analysis",
+        "local analysis",
+        "damage",
+        "materials",
+        "prepare",
+        "cameras",
+    } <= set(seconds)
     # no stage's timer runs inside another's: together they fit in the wall time
     assert sum(seconds.values()) <= run.wall_s * 1.01 + 0.01
 

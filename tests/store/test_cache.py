@@ -5,9 +5,9 @@ cap evicts the least recently used; an unwritable folder is named."""
 from __future__ import annotations
 
 import logging
+import os
 import subprocess
 import sys
-import os
 import time
 from pathlib import Path
 
@@ -16,7 +16,6 @@ import pytest
 from rastergen.errors import EnvironmentProblem
 from rastergen.spec import RunConfig
 from rastergen.store.cache import SUFFIX, SceneCache, model_revision, scene_key
-
 
 BASE = {
     "seed": 3,
