@@ -55,11 +55,13 @@ def quickstart(tmp_path_factory, panel_cache) -> Path:
     return path
 
 
-def run_pair(command: list[str], tmp: Path) -> tuple[Path, Path]:
-    """``rastergen <command> --out <tmp>/run<seed>`` in two concurrent processes with
-    different ``PYTHONHASHSEED``; returns the two output folders."""
+def run_pair(
+    command: list[str], tmp: Path, seeds: tuple[str, ...] = HASH_SEEDS
+) -> tuple[Path, ...]:
+    """``rastergen <command> --out <tmp>/run<seed>`` in concurrent processes, one per
+    ``PYTHONHASHSEED`` of ``seeds``; returns their output folders."""
     procs = []
-    for seed in HASH_SEEDS:
+    for seed in seeds:
         out = tmp / f"run{seed}"
         log = open(tmp / f"run{seed}.log", "w+", encoding="utf-8")  # noqa: SIM115
         env = {**os.environ, "PYTHONHASHSEED": seed}
@@ -92,7 +94,7 @@ def run_pair(command: list[str], tmp: Path) -> tuple[Path, Path]:
                 proc.wait()
             log.close()
     assert not failures, f"rastergen {' '.join(command)} failed:\n" + "\n".join(failures)
-    return procs[0][1], procs[1][1]
+    return tuple(p[1] for p in procs)
 
 
 def files_of(folder: Path) -> list[str]:
@@ -146,16 +148,26 @@ def assert_same_files(a: Path, b: Path) -> None:
 
 
 def test_generate_quickstart_gives_the_same_bytes_in_two_processes(tmp_path, quickstart):
-    a, b = run_pair(["generate", str(quickstart)], tmp_path)
+    """Both processes start on an empty scene cache: one prepares the building while the
+    other waits for its entry and reads it; a third run opens it warm. Made, read
+    after waiting, and read warm: the same bytes."""
+    cache = ["--cache-dir", str(tmp_path / "scenes")]
+    a, b = run_pair(["generate", str(quickstart), *cache], tmp_path)
     assert_same_files(a, b)
+    assert len(list((tmp_path / "scenes").glob("*.rgscene"))) == 1
+    (warm,) = run_pair(["generate", str(quickstart), *cache], tmp_path, ("3",))
+    assert_same_files(a, warm)
     # the whole dataset is there: 30 frames, each with its label and depth files
     assert len((a / "manifest.jsonl").read_text(encoding="utf-8").splitlines()) == 30
     assert len(list((a / "depth").glob("*.png"))) == 30
 
 
 def test_render_damaged_quickstart_gives_the_same_bytes_in_two_processes(tmp_path, quickstart):
-    a, b = run_pair(["render", str(quickstart), "--damaged"], tmp_path)
+    cache = ["--cache-dir", str(tmp_path / "scenes")]
+    a, b = run_pair(["render", str(quickstart), "--damaged", *cache], tmp_path)
     assert_same_files(a, b)
+    (warm,) = run_pair(["render", str(quickstart), "--damaged", *cache], tmp_path, ("3",))
+    assert_same_files(a, warm)
     assert cv2.imread(str(a / "frame_instance.png"), cv2.IMREAD_UNCHANGED).shape == (360, 640)
 
 
@@ -163,5 +175,5 @@ def test_render_damaged_quickstart_gives_the_same_bytes_in_two_processes(tmp_pat
 def test_render_preset_gives_the_same_bytes_in_two_processes(tmp_path, preset):
     config = tmp_path / f"{preset}.yaml"
     config.write_text(yaml.safe_dump({"seed": 1, "building": preset}), encoding="utf-8")
-    a, b = run_pair(["render", str(config)], tmp_path)
+    a, b = run_pair(["render", str(config), "--no-cache"], tmp_path)
     assert_same_files(a, b)

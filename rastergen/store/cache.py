@@ -2,7 +2,7 @@
 
 An entry's key is a digest of what the scene is made from (``scene_key``): the
 resolved config without its ``render`` and ``dataset`` sections (cameras, image sizes
-and surveys do not change a scene), the ground motion file's bytes when the motion
+and surveys do not change a scene) and the FE panel cache's folder, the ground motion file's bytes when the motion
 comes from a file, the building index, whether it is damaged and in its city, and the
 model revision (``model_revision``: rastergen's version and a digest of its source
 code, so an upgrade or a code change never reads an entry an older model made).
@@ -115,6 +115,7 @@ def scene_key(
     resolved = config.model_dump(mode="json")
     resolved.pop("render", None)
     resolved.pop("dataset", None)
+    resolved["structure"]["local"].pop("cache_dir", None)  # where panels are kept, not what
     motion = config.structure.ground_motion
     motion_bytes = ""
     if damaged and motion.source == "file" and motion.file:

@@ -56,6 +56,7 @@ def test_the_key_follows_every_input_of_the_scene_and_nothing_else():
         "the image size": _key(render__width=640),
         "the camera": _key(render__camera={"hfov_deg": 40.0}),
         "the surveys": _key(dataset__surveys=[{"plan": {"kind": "ground", "views": 3}}]),
+        "the panel cache folder": _key(structure__local={"cache_dir": "/elsewhere"}),
     }
     for what, key in unchanged.items():
         assert key == base, what
