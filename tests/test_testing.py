@@ -35,9 +35,9 @@ def test_the_testbed_cameras_look_at_damage_on_walls(rastergen_testbed, rasterge
         damaged = label_mask(frame, "crack") | label_mask(frame, "spall")
         assert damaged.any()
         assert label_mask(frame, "wall").mean() > 0.3
-        # a perfect detector passes, an empty one fails saying why
-        assert_detects(label_mask(frame, "crack") | label_mask(frame, "spall"), frame, "spall"
-                       if not label_mask(frame, "crack").any() else "crack", recall=1.0)  # fmt: skip
+        # a perfect detector passes
+        what = "crack" if label_mask(frame, "crack").any() else "spall"
+        assert_detects(label_mask(frame, what), frame, what, recall=1.0, precision=1.0)
     states = [row["damage_state"] for row in rastergen_testbed.damage]
     assert max(states) >= 2  # the testbed holds heavy damage to look at
     with pytest.raises(KeyError, match="allowed"):
