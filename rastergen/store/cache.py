@@ -4,8 +4,9 @@ An entry's key is a digest of what the scene is made from (``scene_key``): the
 resolved config without its ``render`` and ``dataset`` sections (cameras, image sizes
 and surveys do not change a scene) and without the FE panel cache's folder, the ground
 motion file's bytes when the motion comes from a file, the building index, whether it
-is damaged and in its city, and the model revision (``model_revision``: rastergen's version and a digest of its source
-code, so an upgrade or a code change never reads an entry an older model made).
+is damaged and in its city, and the model revision (``model_revision``: rastergen's
+version and a digest of the code that makes scenes, so an upgrade or a code change
+never reads an entry an older model made).
 
 Folder: ``--cache-dir``, else ``$RASTERGEN_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/rastergen/scenes`` (``~/.cache/rastergen/scenes``). Size cap:
