@@ -124,15 +124,20 @@ def float_depth_texture(ctx: moderngl.Context, size: tuple[int, int]) -> moderng
 
 
 def upload_levels(
-    tex: moderngl.Texture, levels: tuple[np.ndarray, ...], components: int, srgb: bool
+    tex: moderngl.Texture,
+    levels: tuple[np.ndarray, ...],
+    components: int,
+    srgb: bool,
+    internal_format: int | None = None,
 ) -> None:
     """Specify mip levels 1, 2, ... of ``tex`` (level 0 already uploaded) from
     ``levels`` (uint8, GL orientation), as they are: moderngl uploads level 0 only and
-    would make the others with ``glGenerateMipmap``. The context must be current."""
+    would make the others with ``glGenerateMipmap``. ``internal_format`` a compressed
+    format: the driver compresses each level. The context must be current."""
     gl = _functions()
     tex.use(location=0)  # bound to unit 0's GL_TEXTURE_2D: the target of the calls below
     gl.pixel_storei(_GL_UNPACK_ALIGNMENT, 1)
-    internal = 0x8C43 if srgb else _GL_SIZED[components]  # GL_SRGB8_ALPHA8
+    internal = internal_format or (0x8C43 if srgb else _GL_SIZED[components])  # SRGB8_ALPHA8
     fmt = _GL_FORMATS[components]
     for k, level in enumerate(levels, start=1):
         a = np.ascontiguousarray(level, np.uint8)

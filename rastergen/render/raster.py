@@ -75,7 +75,16 @@ class _Group:
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
 
 
-def _texture(ctx: moderngl.Context, data: TextureData, anisotropy: float) -> moderngl.Texture:
+#: block compression of the surface map (normal xy, roughness, metal) that llvmpipe
+#: compresses on upload; measured by ``tools/bench_compression.py`` and off by default
+#: (docs/store.md: every variant made frames slower). The base map is never compressed:
+#: its alpha holds the damage labels, which stay exact.
+SURFACE_COMPRESSION = {"none": None, "s3tc": 0x83F3, "bptc": 0x8E8C}  # DXT5, BPTC UNORM
+
+
+def _texture(
+    ctx: moderngl.Context, data: TextureData, anisotropy: float, surface: int | None = None
+) -> moderngl.Texture:
     """A GL texture of ``data`` with its mip levels uploaded as they are: no mipmap
     generation on the GL. The crack offsets are fetched texel by texel (nearest, one
     level); the base map is sRGB with anisotropic filtering where it shows (colour);
@@ -85,14 +94,13 @@ def _texture(ctx: moderngl.Context, data: TextureData, anisotropy: float) -> mod
     w, h = data.size
     comps = 1 if level0.ndim == 2 else level0.shape[2]
     srgb = data.kind == "base"
-    tex = ctx.texture(
-        (w, h), comps, level0, alignment=1, internal_format=_SRGB8_ALPHA8 if srgb else None
-    )
+    internal = _SRGB8_ALPHA8 if srgb else (surface if data.kind == "surface" else None)
+    tex = ctx.texture((w, h), comps, level0, alignment=1, internal_format=internal)
     if data.kind == "crack":
         tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         tex.repeat_x = tex.repeat_y = False
         return tex
-    upload_levels(tex, data.levels[1:], comps, srgb)
+    upload_levels(tex, data.levels[1:], comps, srgb, internal)
     tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
     tex.anisotropy = anisotropy if srgb else 1.0
     return tex
@@ -102,14 +110,19 @@ class _GpuScene:
     """A scene's buffers and textures on one context, made from its ``UploadPlan``."""
 
     def __init__(
-        self, ctx: moderngl.Context, scene: Scene, plan: UploadPlan, anisotropy: float
+        self,
+        ctx: moderngl.Context,
+        scene: Scene,
+        plan: UploadPlan,
+        anisotropy: float,
+        surface: int | None = None,
     ) -> None:
         self.ctx, self.uid = ctx, scene.uid
         # the geometry and textures depend on the meshes only: a scene that keeps the
         # meshes tuple and changes its sun or sky reuses this upload
         self.meshes = scene.meshes
         self._sh: tuple | None = None
-        self.textures = [_texture(ctx, t, anisotropy) for t in plan.textures]
+        self.textures = [_texture(ctx, t, anisotropy, surface) for t in plan.textures]
         self.texture_bytes = plan.texture_bytes  # resident bytes (with mipmaps)
 
         def get(i: int | None) -> moderngl.Texture | None:
@@ -247,6 +260,7 @@ class RasterRenderer:
         anisotropy: float = 8.0,
         texture_pages: bool = True,
         depth_ties: str = "first",
+        surface_compression: str = "none",
     ):
         """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
@@ -255,7 +269,16 @@ class RasterRenderer:
         ``depth_ties``: which of two fragments at exactly equal depth the label pass
         keeps, ``"first"`` (drawn first; depth test ``>``, the default) or ``"last"``
         (``>=``). Two renders that differ only in it differ exactly at the pixels that
-        depend on a depth tie: the tie detector of ``tests/render/test_ties.py``."""
+        depend on a depth tie: the tie detector of ``tests/render/test_ties.py``.
+
+        ``surface_compression``: "none" (the default), "s3tc" or "bptc": the surface
+        maps compressed by the driver on upload, for ``tools/bench_compression.py``."""
+        if surface_compression not in SURFACE_COMPRESSION:
+            raise RenderError(
+                f"surface_compression: {surface_compression!r}; allowed: "
+                + ", ".join(repr(k) for k in SURFACE_COMPRESSION)
+            )
+        self.surface_compression = surface_compression
         if depth_ties not in _DEPTH_TIES:
             raise RenderError(f"depth_ties: {depth_ties!r}; allowed: 'first', 'last'")
         self.depth_ties = depth_ties
@@ -352,7 +375,8 @@ class RasterRenderer:
                 or plan.largest_texture > self.ctx.info["GL_MAX_TEXTURE_SIZE"]
             ):
                 plan = plan_upload(scene.meshes, self.texture_pages)
-            self._scene = _GpuScene(self.ctx, scene, plan, self.anisotropy)
+            surface = SURFACE_COMPRESSION[self.surface_compression]
+            self._scene = _GpuScene(self.ctx, scene, plan, self.anisotropy, surface)
         return self._scene
 
     def prepare(self, scene: Scene) -> None:
