@@ -24,6 +24,7 @@ nav:
   - Rendering: rendering.md
   - The Cycles backend: cycles.md
   - Dataset generation: dataset.md
+  - Prepared scenes: store.md
   - Benchmarks: benchmarks.md
   - Development: development.md
 validation:

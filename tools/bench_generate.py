@@ -34,7 +34,7 @@ STAGES = (
     "local analysis",
     "damage",
     "materials",
-    "scene",
+    "prepare",
     "cameras",
     "upload",
     "render",

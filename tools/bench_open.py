@@ -37,6 +37,7 @@ DEFAULT = ["configs/quickstart.yaml", "configs/buildings/corner-1.yaml"]
 
 
 def child_open(config: str, cache_dir: str | None) -> dict:
+    # the first labelled frame of a config, in this process
     """One open, in this process: prints nothing, returns its timings."""
     from rastergen import pipeline
     from rastergen.cameras.from_spec import camera_from_options
@@ -68,16 +69,16 @@ def child_open(config: str, cache_dir: str | None) -> dict:
 
 def child_plugin(cache_dir: str) -> dict:
     """The plugin's scene: prepare and 10 labelled 320x240 frames."""
-    from rastergen.testing import TestScene
+    from rastergen.testing import Testbed
 
     t_import = time.time()
-    scene = TestScene.open(cache_dir=Path(cache_dir))
-    cams = scene.cameras(10, 320, 240)
-    frames = [scene.render(c, ("instance", "damage", "depth")) for c in cams]
+    bed = Testbed.open(cache_dir=Path(cache_dir))
+    cams = (bed.cameras(10, 320, 240) + bed.views())[:10]
+    frames = [bed.render(c, ("instance", "damage", "depth")) for c in cams]
     done = time.time()
-    scene.close()
-    assert all(f.arrays["instance"].any() for f in frames)
-    return {"done": done, "imported": t_import, "stages": scene.timing.seconds}
+    bed.close()
+    assert len(frames) == 10 and all(f.arrays["instance"].any() for f in frames)
+    return {"done": done, "imported": t_import, "stages": bed.timing.seconds}
 
 
 def spawn(args: list[str]) -> dict:
