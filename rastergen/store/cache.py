@@ -181,6 +181,7 @@ class SceneCache:
         one line; the bad file is removed so that it is made again)."""
         path = self.path(key)
         try:
+            seen = path.stat()  # the file read: a rebuilt one renamed in since is kept
             meta, arrays = container.read(path)
             scene = decode(meta["scene"], arrays)
         except FileNotFoundError:
@@ -190,7 +191,9 @@ class SceneCache:
             reason = err.reason if isinstance(err, container.CorruptEntry) else repr(err)
             log.warning("scene cache: entry %s is %s (%s); preparing it again", key, what, reason)
             with contextlib.suppress(OSError):
-                path.unlink()
+                now = path.stat()
+                if (now.st_ino, now.st_dev) == (seen.st_ino, seen.st_dev):
+                    path.unlink()
             return None
         with contextlib.suppress(OSError):
             os.utime(path)  # used now: least-recently-used eviction goes by this
