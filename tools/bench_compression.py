@@ -4,14 +4,18 @@ uncompressed maps measured in the same run.
 Lists the compressed texture formats the GL exposes (S3TC, RGTC, BPTC, ETC2, ASTC) and
 whether the driver compresses each on upload. Then, on the damaged quickstart scene
 (prepared-scene cache), per variant of the surface map (normal xy, roughness, metal):
-upload seconds, resident texture bytes, the median frame time at 1920x1080 and
-640x360 over UAV views (every pass), and the RGB error against the uncompressed render
-(mean absolute difference, share of pixels within 8 levels) beside the texture-page
+upload seconds, the median frame time at 1920x1080 and 640x360 over UAV views (every
+pass; every variant open at once, timed in interleaved rounds), and the RGB error
+against the uncompressed render (mean absolute difference, share of pixels within 8
+levels) beside the texture-page
 test's tolerance (> 99 % within 8 levels, mean < 0.5). Labels are compared too: they
 must stay exact. The base map is not compressed in any variant: its alpha holds the
-damage labels. Not a test.
+damage labels. S3TC and BPTC are compressed by the driver on upload; ETC2 (etcpak) and
+ASTC 4x4 (astc-encoder, fastest preset), which llvmpipe decodes but cannot encode, are
+compressed on the CPU at upload (``rastergen.render.compress``; the upload column
+includes the encoding) and uploaded with ``glCompressedTexImage2D``. Not a test.
 
-    python tools/bench_compression.py [--frames 8]
+    python tools/bench_compression.py [--frames 8] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -67,7 +71,7 @@ def formats_table() -> None:
     ctx.release()
 
 
-def variants(frames: int) -> None:
+def variants(frames: int, rounds: int) -> None:
     from rastergen import pipeline
     from rastergen.render import RasterRenderer
     from rastergen.store.cache import SceneCache
@@ -77,52 +81,57 @@ def variants(frames: int) -> None:
     run = pipeline.BuildingRun(config, base_dir=path.parent, cache=SceneCache())
     scene = run.survey_scene(0)
     views = run.views[0][:frames]
-    rows, ref = [], {}
-    print(
-        f"\n{'surface map':<12}{'upload s':>9}{'MB':>7}{'1080p ms':>10}{'360p ms':>9}"
-        f"{'mean |dRGB|':>13}{'<= 8 levels':>13}{'labels':>8}"
-    )
-    for variant in ("none", "s3tc", "bptc"):
-        out = {}
-        with RasterRenderer(surface_compression=variant) as r:
+    variants_ = ("none", "s3tc", "bptc", "etc2", "astc")
+    sizes = ((1920, 1080), (640, 360))
+    cams = {size: [_resized(v.camera, *size) for v in views] for size in sizes}
+    renderers, upload = {}, {}
+    try:
+        for variant in variants_:
+            r = renderers[variant] = RasterRenderer(surface_compression=variant)
             t = time.perf_counter()
             r.prepare(scene)
-            upload = time.perf_counter() - t
-            stats = r.scene_stats(scene)
-            for w, h in ((1920, 1080), (640, 360)):
-                cams = [_resized(v.camera, w, h) for v in views]
-                r.render(scene, cams[0])
-                times, got = [], []
-                for c in cams:
-                    t = time.perf_counter()
-                    got.append(r.render(scene, c))
-                    times.append(time.perf_counter() - t)
-                out[(w, h)] = (statistics.median(times) * 1000, got)
-        if variant == "none":
-            ref = out
-        frames_1080 = out[(1920, 1080)][1]
-        base_1080 = ref[(1920, 1080)][1]
+            upload[variant] = time.perf_counter() - t
+        # frame times in interleaved rounds: every variant once per round
+        times = {(v, size): [] for v in variants_ for size in sizes}
+        frames = {}
+        for _ in range(rounds):
+            for variant, r in renderers.items():
+                for size in sizes:
+                    r.render(scene, cams[size][0])  # warm-up
+                    got = []
+                    for c in cams[size]:
+                        t = time.perf_counter()
+                        got.append(r.render(scene, c))
+                        times[(variant, size)].append(time.perf_counter() - t)
+                    frames[(variant, size)] = got
+    finally:
+        for r in renderers.values():
+            r.close()
+    print(
+        f"\n{'surface map':<12}{'upload s':>9}{'1080p ms':>10}{'360p ms':>9}"
+        f"{'mean |dRGB|':>13}{'<= 8 levels':>13}{'labels':>8}"
+    )
+    base = frames[("none", sizes[0])]
+    for variant in variants_:
+        got = frames[(variant, sizes[0])]
         diffs = [
-            np.abs(a["rgb"].astype(int) - b["rgb"]).max(-1)
-            for a, b in zip(frames_1080, base_1080, strict=True)
+            np.abs(a["rgb"].astype(int) - b["rgb"]).max(-1) for a, b in zip(got, base, strict=True)
         ]
         mean = float(np.mean([d.mean() for d in diffs]))
         within = float(np.mean([(d <= 8).mean() for d in diffs]))
         exact = all(
             np.array_equal(a[p], b[p])
-            for a, b in zip(frames_1080, base_1080, strict=True)
+            for a, b in zip(got, base, strict=True)
             for p in ("instance", "damage", "damage_state", "depth")
         )
-        rows.append(variant)
+        ms = [statistics.median(times[(variant, size)]) * 1000 for size in sizes]
         print(
-            f"{variant:<12}{upload:>9.2f}{stats['texture_bytes'] / 2**20:>7.0f}"
-            f"{out[(1920, 1080)][0]:>10.0f}{out[(640, 360)][0]:>9.1f}{mean:>13.3f}"
-            f"{100 * within:>12.2f}%{'exact' if exact else 'DIFFER':>8}"
+            f"{variant:<12}{upload[variant]:>9.2f}{ms[0]:>10.0f}{ms[1]:>9.1f}"
+            f"{mean:>13.3f}{100 * within:>12.2f}%{'exact' if exact else 'DIFFER':>8}"
         )
     print(
         "\nreference = 'none' (uncompressed RGBA8 surface maps), same run; tolerance of "
-        "tests/render/test_pages.py: > 99 % within 8 levels and mean < 0.5. MB counts "
-        "uncompressed bytes (the renderer's own tally)."
+        "tests/render/test_pages.py: > 99 % within 8 levels and mean < 0.5."
     )
 
 
@@ -139,9 +148,10 @@ def _resized(camera, width: int, height: int):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved timing rounds")
     args = parser.parse_args()
     formats_table()
-    variants(args.frames)
+    variants(args.frames, args.rounds)
 
 
 if __name__ == "__main__":

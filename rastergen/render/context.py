@@ -78,6 +78,7 @@ class _GL:
         self.get_tex_level_parameteriv = proc("glGetTexLevelParameteriv", u, i, u, p)
         self.clip_control = proc("glClipControl", u, u)
         self.tex_parameteri = proc("glTexParameteri", u, u, i)
+        self.compressed_tex_image_2d = proc("glCompressedTexImage2D", u, i, u, i, i, i, i, p)
         self.pixel_storei = proc("glPixelStorei", u, i)
 
 
@@ -144,6 +145,21 @@ def upload_levels(
         h, w = a.shape[:2]
         gl.tex_image_2d(_GL_TEXTURE_2D, k, internal, w, h, 0, fmt, _GL_UNSIGNED_BYTE, a.ctypes.data)
     gl.tex_parameteri(_GL_TEXTURE_2D, _GL_TEXTURE_MAX_LEVEL, len(levels))
+
+
+def upload_compressed_levels(
+    tex: moderngl.Texture, blocks: list[bytes], sizes: list[tuple[int, int]], internal: int
+) -> None:
+    """Specify every mip level of ``tex`` as compressed ``blocks`` (level 0 first) of
+    ``sizes`` (width, height) in format ``internal``. The context must be current."""
+    gl = _functions()
+    tex.use(location=0)
+    for k, (data, (w, h)) in enumerate(zip(blocks, sizes, strict=True)):
+        buf = ctypes.create_string_buffer(data, len(data))
+        gl.compressed_tex_image_2d(
+            _GL_TEXTURE_2D, k, internal, w, h, 0, len(data), ctypes.addressof(buf)
+        )
+    gl.tex_parameteri(_GL_TEXTURE_2D, _GL_TEXTURE_MAX_LEVEL, len(blocks) - 1)
 
 
 def create_context() -> moderngl.Context:

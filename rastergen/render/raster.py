@@ -28,11 +28,14 @@ from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.sky import sh_irradiance
 from rastergen.labels import PAPER_COMPONENT_LUT
+from rastergen.render.compress import FORMATS as COMPRESS_FORMATS
+from rastergen.render.compress import encoder
 from rastergen.render.context import (
     HeapTrimmer,
     clip_depth_zero_to_one,
     create_context,
     float_depth_texture,
+    upload_compressed_levels,
     upload_levels,
 )
 from rastergen.render.distortion import DistortionWarp, distortion_warp
@@ -75,15 +78,16 @@ class _Group:
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
 
 
-#: block compression of the surface map (normal xy, roughness, metal) that llvmpipe
-#: compresses on upload; measured by ``tools/bench_compression.py`` and off by default
-#: (docs/store.md: every variant made frames slower). The base map is never compressed:
-#: its alpha holds the damage labels, which stay exact.
-SURFACE_COMPRESSION = {"none": None, "s3tc": 0x83F3, "bptc": 0x8E8C}  # DXT5, BPTC UNORM
+#: block compression of the surface map (normal xy, roughness, metal): formats the
+#: driver compresses on upload (S3TC DXT5, BPTC) and formats encoded on the CPU
+#: (ETC2, ASTC 4x4: ``rastergen.render.compress``). Measured by
+#: ``tools/bench_compression.py``; off by default (docs/store.md, "Block compression").
+#: The base map is never compressed: its alpha holds the damage labels, which stay exact.
+SURFACE_COMPRESSION = {"none": None, "s3tc": 0x83F3, "bptc": 0x8E8C, "etc2": None, "astc": None}
 
 
 def _texture(
-    ctx: moderngl.Context, data: TextureData, anisotropy: float, surface: int | None = None
+    ctx: moderngl.Context, data: TextureData, anisotropy: float, variant: str = "none"
 ) -> moderngl.Texture:
     """A GL texture of ``data`` with its mip levels uploaded as they are: no mipmap
     generation on the GL. The crack offsets are fetched texel by texel (nearest, one
@@ -94,13 +98,24 @@ def _texture(
     w, h = data.size
     comps = 1 if level0.ndim == 2 else level0.shape[2]
     srgb = data.kind == "base"
-    internal = _SRGB8_ALPHA8 if srgb else (surface if data.kind == "surface" else None)
+    surface = SURFACE_COMPRESSION[variant] if data.kind == "surface" else None
+    internal = _SRGB8_ALPHA8 if srgb else surface
+    encode = encoder(variant) if variant in COMPRESS_FORMATS and data.kind == "surface" else None
     tex = ctx.texture((w, h), comps, level0, alignment=1, internal_format=internal)
     if data.kind == "crack":
         tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         tex.repeat_x = tex.repeat_y = False
         return tex
-    upload_levels(tex, data.levels[1:], comps, srgb, internal)
+    if encode is not None and data.kind == "surface":
+        # every level replaced by its blocks (glCompressedTexImage2D redefines them)
+        upload_compressed_levels(
+            tex,
+            [encode(level) for level in data.levels],
+            [(a.shape[1], a.shape[0]) for a in data.levels],
+            COMPRESS_FORMATS[variant],
+        )
+    else:
+        upload_levels(tex, data.levels[1:], comps, srgb, internal)
     tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
     tex.anisotropy = anisotropy if srgb else 1.0
     return tex
@@ -115,14 +130,14 @@ class _GpuScene:
         scene: Scene,
         plan: UploadPlan,
         anisotropy: float,
-        surface: int | None = None,
+        compression: str = "none",
     ) -> None:
         self.ctx, self.uid = ctx, scene.uid
         # the geometry and textures depend on the meshes only: a scene that keeps the
         # meshes tuple and changes its sun or sky reuses this upload
         self.meshes = scene.meshes
         self._sh: tuple | None = None
-        self.textures = [_texture(ctx, t, anisotropy, surface) for t in plan.textures]
+        self.textures = [_texture(ctx, t, anisotropy, compression) for t in plan.textures]
         self.texture_bytes = plan.texture_bytes  # resident bytes (with mipmaps)
 
         def get(i: int | None) -> moderngl.Texture | None:
@@ -271,8 +286,9 @@ class RasterRenderer:
         (``>=``). Two renders that differ only in it differ exactly at the pixels that
         depend on a depth tie: the tie detector of ``tests/render/test_ties.py``.
 
-        ``surface_compression``: "none" (the default), "s3tc" or "bptc": the surface
-        maps compressed by the driver on upload, for ``tools/bench_compression.py``."""
+        ``surface_compression``: "none" (the default), "s3tc" or "bptc" (the surface
+        maps compressed by the driver on upload), "etc2" or "astc" (encoded on the CPU
+        at upload: the ``compression`` extra); see ``tools/bench_compression.py``."""
         if surface_compression not in SURFACE_COMPRESSION:
             raise RenderError(
                 f"surface_compression: {surface_compression!r}; allowed: "
@@ -375,8 +391,9 @@ class RasterRenderer:
                 or plan.largest_texture > self.ctx.info["GL_MAX_TEXTURE_SIZE"]
             ):
                 plan = plan_upload(scene.meshes, self.texture_pages)
-            surface = SURFACE_COMPRESSION[self.surface_compression]
-            self._scene = _GpuScene(self.ctx, scene, plan, self.anisotropy, surface)
+            self._scene = _GpuScene(
+                self.ctx, scene, plan, self.anisotropy, self.surface_compression
+            )
         return self._scene
 
     def prepare(self, scene: Scene) -> None:
