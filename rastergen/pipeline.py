@@ -18,6 +18,9 @@ seed streams (``config.building_seeds(k)`` and their children) and returns a pla
 artefact; ``BuildingRun`` chains them for one building of a config (what ``render``,
 ``damage``, ``generate``, the benchmarks and the tests need), so the analyse ->
 damage -> texture chain exists once. ``Timing`` with ``stage`` times the stages.
+``BuildingRun(..., cache=SceneCache())`` opens the building's prepared scene from the
+prepared-scene store (``rastergen.store``) when it is there, skipping every stage up to
+the upload, and stores it otherwise.
 
 Every command of the CLI, the dataset generator and the benchmarks call these.
 """
