@@ -202,17 +202,17 @@ class SceneCache:
     def save(self, key: str, scene: PreparedScene, label: dict[str, Any]) -> int | None:
         """Write entry ``key``; returns its size, or None when the disk refused it (said
         in one line; nothing partial is left)."""
-        meta, arrays = encode(scene)
         try:
+            meta, arrays = encode(scene)
             size = container.write(
                 self.path(key), {"scene": meta, "label": label, "created": time.time()}, arrays
             )
-        except OSError as err:
+        except (OSError, TypeError, ValueError) as err:  # a full disk, or data JSON refuses
             log.warning(
                 "scene cache: could not write entry %s in %s (%s); going on without it",
                 key,
                 self.root,
-                err.strerror or err,
+                getattr(err, "strerror", None) or err,
             )
             return None
         self.evict(keep=key)
