@@ -374,7 +374,8 @@ class BuildingRun:
 
     def record(self) -> dict[str, Any]:
         """What a dataset keeps of the building: spec, seed, and when damaged the ground
-        motion, peak drifts and damage table (kept in the prepared scene)."""
+        motion, peak drifts, the periods and convergence of the global analysis per
+        direction, and the damage table (kept in the prepared scene)."""
         return dict(self.prepared.record)
 
     def _record(self) -> dict[str, Any]:
@@ -387,6 +388,15 @@ class BuildingRun:
             out["ground_motion"] = {"name": motion.name, "pga_g": float(motion.pga)}
             out["peak_drift"] = {
                 d: [float(x) for x in v] for d, v in self.response.peak_drift().items()
+            }
+            g = self.response.global_
+            out["response"] = {  # what the damage came from, per direction
+                d.direction: {
+                    "periods_s": [float(x) for x in d.periods],
+                    "converged": bool(d.history.converged),
+                    "message": d.history.message,
+                }
+                for d in (g.x, g.y)
             }
             out["damage"] = damage_table(self.damage)
         return out
