@@ -31,6 +31,7 @@ from rastergen.errors import ConfigError, RastergenError
 from rastergen.generate import generate
 from rastergen.geometry import Building
 from rastergen.geometry.export import export_glb, summary
+from rastergen.memory import set_huge_pages
 from rastergen.render import renderer_for
 from rastergen.render.preview import render_preview
 from rastergen.resources import config_path
@@ -463,6 +464,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     progress.configure_logging(args.verbose)
+    huge = set_huge_pages(False)  # the whole command: rastergen.memory
+    try:
+        return _run(args)
+    finally:
+        if huge is not None:
+            set_huge_pages(huge)
+
+
+def _run(args: argparse.Namespace) -> int:
     func: Callable[[argparse.Namespace], int] = args.func
     try:
         return func(args)

@@ -43,6 +43,7 @@ from rastergen.damage.building import ComponentDamage, damage_building, damage_t
 from rastergen.errors import ConfigError
 from rastergen.geometry import Building, build_building
 from rastergen.materials.compose import textured_meshes
+from rastergen.memory import small_pages
 from rastergen.render.upload import plan_upload
 from rastergen.scene.building import ground_mesh, plain_meshes
 from rastergen.scene.city import City, city
@@ -333,8 +334,12 @@ class BuildingRun:
     def prepared(self) -> PreparedScene:
         """The building in its context, ready to render: from the cache when it holds
         this scene, made (and stored) otherwise."""
-        if self.cache is None:
-            return self._prepare()
+        with small_pages():  # gigabytes of short-lived arrays (rastergen.memory)
+            if self.cache is None:
+                return self._prepare()
+            return self._from_cache(self.cache)
+
+    def _from_cache(self, cache: SceneCache) -> PreparedScene:
         label = {
             "building": self.config.dataset_building_spec(self.k).name,
             "index": self.k,
@@ -342,7 +347,7 @@ class BuildingRun:
             "city": self.in_city,
             "seed": self.config.building_seeds(self.k).label,
         }
-        return self.cache.get_or_make(self.key, self._prepare, label, self.timing.stage)
+        return cache.get_or_make(self.key, self._prepare, label, self.timing.stage)
 
     def _prepare(self) -> PreparedScene:
         meshes, building = self.meshes, self.building
