@@ -222,8 +222,11 @@ def cmd_prepare(args: argparse.Namespace) -> int:
     config = pipeline.load_config(args.config)
     cache = SceneCache(Path(args.cache_dir) if args.cache_dir else None)
     damaged = config.dataset.damaged if config.dataset is not None else True
-    for k in range(config.building_count()):
-        run = pipeline.BuildingRun(config, k, damaged, Path(args.config).parent, cache=cache)
+    runs = [
+        pipeline.BuildingRun(config, k, damaged, Path(args.config).parent, cache=cache)
+        for k in range(config.building_count())
+    ]
+    for run in runs:
         t0 = time.perf_counter()
         had = cache.path(run.key).exists()
         run.prepared  # noqa: B018 - read or made and stored
@@ -233,8 +236,8 @@ def cmd_prepare(args: argparse.Namespace) -> int:
             f"{dt:.1f} s ({run.key})"
         )
     cache.wait()
-    for k in range(config.building_count()):
-        path = cache.path(pipeline.BuildingRun(config, k, damaged, Path(args.config).parent).key)
+    for run in runs:
+        path = cache.path(run.key)
         if path.exists():
             _say(f"  {path} ({path.stat().st_size / 2**20:.0f} MB)")
     return 0

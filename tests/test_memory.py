@@ -18,11 +18,21 @@ def test_small_pages_switches_the_advice_off_and_back():
             set_huge_pages(before)
 
 
-def test_the_command_line_restores_the_setting(capsys):
+def test_the_command_line_runs_without_huge_pages_and_restores_them(monkeypatch, capsys):
+    import rastergen.cli as cli
+
+    seen = []
+
+    def presets(args):  # what the command sees while it runs
+        seen.append(set_huge_pages(False))
+        return 0
+
+    monkeypatch.setattr(cli, "cmd_presets", presets)
     before = set_huge_pages(True)
     try:
         assert main(["presets"]) == 0
-        assert set_huge_pages(True) is True
+        assert seen == [False]  # off inside the command
+        assert set_huge_pages(True) is True  # on again after
     finally:
         if before is not None:
             set_huge_pages(before)

@@ -37,7 +37,6 @@ DEFAULT = ["configs/quickstart.yaml", "configs/buildings/corner-1.yaml"]
 
 
 def child_open(config: str, cache_dir: str | None) -> dict:
-    # the first labelled frame of a config, in this process
     """One open, in this process: prints nothing, returns its timings."""
     from rastergen import pipeline
     from rastergen.cameras.from_spec import camera_from_options

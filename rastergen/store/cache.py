@@ -218,15 +218,6 @@ class SceneCache:
         self.evict(keep=key)
         return size
 
-    @contextlib.contextmanager
-    def lock(self, key: str) -> Iterator[None]:
-        """Hold the entry's lock file (exclusive, across processes)."""
-        fh = self._acquire(key)
-        try:
-            yield
-        finally:
-            self._release(fh)
-
     def get_or_make(
         self,
         key: str,
@@ -289,13 +280,14 @@ class SceneCache:
             fh.close()
 
     # -- listing and pruning -------------------------------------------------------------
-    def entries(self) -> list[EntryInfo]:
-        """Every complete entry, least recently used first."""
+    def entries(self, labels: bool = True) -> list[EntryInfo]:
+        """Every complete entry, least recently used first; ``labels`` False leaves the
+        headers unread (size and last use only, as eviction needs)."""
         out = []
         for path in self.root.glob(f"*{SUFFIX}"):
             try:
                 st = path.stat()
-                label = container.read_header(path)["meta"].get("label", {})
+                label = container.read_header(path)["meta"].get("label", {}) if labels else {}
             except (OSError, container.CorruptEntry):
                 label = {"unreadable": True}
                 try:
@@ -306,7 +298,7 @@ class SceneCache:
         return sorted(out, key=lambda e: (e.used, e.key))
 
     def total_bytes(self) -> int:
-        return sum(e.size for e in self.entries())
+        return sum(e.size for e in self.entries(labels=False))
 
     def remove(self, key: str) -> bool:
         """Remove entry ``key`` unless a process holds its lock; True when removed."""
@@ -333,7 +325,7 @@ class SceneCache:
             with contextlib.suppress(OSError):
                 if now - tmp.stat().st_mtime > _STALE_TMP_S:
                     tmp.unlink()
-        entries = self.entries()
+        entries = self.entries(labels=False)
         total = sum(e.size for e in entries)
         removed = []
         for e in entries:

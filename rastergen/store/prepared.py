@@ -292,7 +292,7 @@ def _decode_material(m: dict[str, Any], arrays: list[np.ndarray], view: Any) -> 
         float(m["metallic"]),
     )
     make: Any = Material
-    if pending:  # a placeholder array until first use (``None`` would read as "no map")
+    if pending:  # an empty stand-in until first use (``None`` would read as "no map")
         make = _StoredMaterial
         maps.update({k: _UNSET for k in pending})
     material: Material = make(*args, **maps, **({"_pending": pending} if pending else {}))
