@@ -207,6 +207,51 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Score many flight plans of one building (the config's sweep section) by coverage
+    at the target GSD, crack recall, flight time and blur; tables, plans and a report
+    (resumable)."""
+    from rastergen.sweep import run_sweep
+    from rastergen.sweep.report import console_table, top_plans
+
+    config = pipeline.load_config(args.config)
+    if config.sweep is None:
+        raise ConfigError(["sweep: missing; a config for 'sweep' needs a sweep section"])
+    out = Path(args.out)
+    result = run_sweep(
+        config,
+        Path(args.config),
+        out,
+        args.resume,
+        args.force,
+        workers=args.workers,
+        cache=_cache(args),
+    )
+    rows = [r.row for r in result.results]
+    feasible = sum(bool(r.get("feasible")) for r in rows)
+    rate = f", {result.scored / result.seconds:.2f} plans/s" if result.scored else ""
+    _say(
+        f"{result.plans} plans in {out} ({feasible} feasible; {result.scored} scored in "
+        f"{result.seconds:.1f} s{rate})"
+    )
+    top = top_plans(rows, config.sweep.top)
+    if top:
+        _say(f"top {len(top)} by coverage at {config.sweep.targets.gsd_mm} mm/px:")
+        _say(console_table(rows, top))
+    _say(f"  report: {out / 'report.html'}; table: {out / 'sweep.csv'}")
+    return 0
+
+
+def _workers(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number") from None
+    if not 1 <= v <= 256:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed: 1..256")
+    return v
+
+
 def _cache(args: argparse.Namespace) -> SceneCache | None:
     """The prepared-scene cache the options ask for (None with ``--no-cache``)."""
     if getattr(args, "no_cache", False):
@@ -433,6 +478,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _cache_options(p)
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("sweep", help=cmd_sweep.__doc__, description=cmd_sweep.__doc__)
+    p.add_argument("config", help="run config YAML with a 'sweep' section")
+    p.add_argument("--out", required=True, help="sweep folder (created if missing)")
+    p.add_argument(
+        "--resume", action="store_true", help="complete an interrupted sweep of the same config"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace a sweep of another config in --out"
+    )
+    p.add_argument(
+        "--workers",
+        type=_workers,
+        help="worker processes, one renderer each (default: one per core; 1 with --no-cache)",
+    )
+    _cache_options(p)
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("prepare", help=cmd_prepare.__doc__, description=cmd_prepare.__doc__)
     p.add_argument("config", help="run config YAML")

@@ -237,9 +237,8 @@ def views(
             plan_views(
                 survey.plan,
                 building.bounds(),
-                config.render.camera,
-                config.render.width,
-                config.render.height,
+                survey.camera or config.render.camera,
+                *(survey.size or (config.render.width, config.render.height)),
                 rng,
                 obstacles=obstacles,
                 base_dir=base_dir,

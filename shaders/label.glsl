@@ -39,6 +39,7 @@ uniform sampler2D u_damage;  // base map: damage class per texel in its alpha
 uniform bool u_has_damage;
 uniform bool u_cut;           // spall and rebar texels are holes (SceneMesh.cut)
 uniform bool u_inside;        // inside a spall: spall unless rebar (SceneMesh.inside_spall)
+uniform uint u_only_scene;    // 0: every mesh; else only meshes of this scene class
 in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -54,6 +55,7 @@ layout(location = LOC_NORMALS) out vec4 out_normal;  // world-space unit normal 
 layout(location = LOC_SCENE) out uint out_scene;            // scene class id (R8UI)
 
 void main() {
+    if (u_only_scene != 0u && v_ids.w != u_only_scene) discard;
     uint damage = DAMAGE_NONE;
     if (u_has_damage) {
         damage = damage_at(u_damage, v_uv);  // nearest by construction

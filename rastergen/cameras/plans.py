@@ -116,6 +116,7 @@ def _survey(plan: UavSurvey, bounds: np.ndarray, rng: np.random.Generator) -> li
             az = np.radians(plan.start_azimuth_deg + j * 360.0 / n + offset + jitter[i, j])
             eye = np.array([centre[0] + radius * np.cos(az), centre[1] + radius * np.sin(az), alt])
             yaw, pitch = _direction_angles(eye, target)
+            pitch = pitch if plan.pitch_deg is None else plan.pitch_deg
             poses.append((float(eye[0]), float(eye[1]), float(eye[2]), yaw, pitch, 0.0))
     return poses
 
@@ -137,13 +138,21 @@ def _facade_pass(plan: FacadePass, bounds: np.ndarray, probe: Camera) -> list[Po
     poses: list[Pose] = []
     for name in plan.facades:
         f = _facade(bounds, name)
-        half = f.half_width + plan.margin_m
+        lo, hi = -f.half_width, f.half_width  # along the facade, from its middle
+        if plan.span_m is not None:
+            if plan.span_m[0] >= 2 * f.half_width:
+                raise PlanError(
+                    f"plan {plan.name!r} (facade_pass): span_m: {plan.span_m} starts beyond "
+                    f"the {name} facade's width {2 * f.half_width:.3f} m"
+                )
+            lo, hi = lo + plan.span_m[0], min(hi, lo + plan.span_m[1])
+        half = (hi - lo) / 2 + plan.margin_m
         n_a = _grid(2 * half, fw, step_a)
-        along = (np.arange(n_a) - (n_a - 1) / 2) * step_a
+        along = (lo + hi) / 2 + (np.arange(n_a) - (n_a - 1) / 2) * step_a
         for j, z in enumerate(rows):
             for s in along if j % 2 == 0 else along[::-1]:
                 xy = f.centre + f.normal * plan.standoff_m + f.right * s
-                poses.append((float(xy[0]), float(xy[1]), float(z), f.yaw_deg, 0.0, 0.0))
+                poses.append((float(xy[0]), float(xy[1]), float(z), f.yaw_deg, plan.pitch_deg, 0.0))
     return poses
 
 

@@ -246,6 +246,83 @@ def read_qgc_plan(path: str | Path, default_pitch_deg: float = 0.0) -> list[dict
     return [waypoint(p) for p in read_qgc(Path(path), default_pitch_deg)[0]]
 
 
+_TAKEOFF, _RETURN, _IMAGE_CAPTURE = 22, 20, 2000  # MAV_CMD_NAV_TAKEOFF, _RETURN_TO_LAUNCH, ...
+
+
+def _item(k: int, command: int, params: list[float | None], frame: int = 2) -> Item:
+    return {
+        "type": "SimpleItem",
+        "autoContinue": True,
+        "command": command,
+        "doJumpId": k,
+        "frame": frame,
+        "params": list(params),
+    }
+
+
+def qgc_mission(
+    poses: Sequence[Pose],
+    home: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    speed_m_s: float | None = None,
+) -> dict[str, Json]:
+    """A QGroundControl ``.plan`` document flying ``poses`` (local metres around the world
+    origin, which sits at ``home`` = latitude, longitude, altitude AMSL): a takeoff, per
+    pose a NAV_WAYPOINT (heading, relative altitude), a MOUNT_CONTROL with the gimbal
+    pitch and an IMAGE_START_CAPTURE of one photo, then return to launch. ``read_qgc``
+    reads it back to the same poses (the equirectangular conversion both ways)."""
+    lat0, lon0, alt0 = home
+    items: list[Json] = []
+    k = 1
+    first_z = float(poses[0][2]) if poses else 10.0
+    items.append(_item(k, _TAKEOFF, [0, 0, 0, None, lat0, lon0, first_z], frame=3))
+    for x, y, z, yaw, pitch, _roll in poses:
+        lat = lat0 + math.degrees(float(y) / EARTH_RADIUS_M)
+        lon = lon0 + math.degrees(float(x) / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
+        heading = (90.0 - float(yaw)) % 360.0
+        k += 1
+        nav = _item(k, _NAV_WAYPOINT, [0, 0, 0, heading, lat, lon, float(z)], frame=3)
+        nav |= {"AMSLAltAboveTerrain": None, "Altitude": float(z), "AltitudeMode": 1}
+        items.append(nav)
+        k += 1
+        items.append(_item(k, 205, [float(pitch), 0, 0, 0, 0, 0, 2]))  # MAV_MOUNT_MODE_MAVLINK
+        k += 1
+        items.append(_item(k, _IMAGE_CAPTURE, [0, 0, 1, None, None, None, None]))
+    k += 1
+    items.append(_item(k, _RETURN, [0, 0, 0, 0, 0, 0, 0]))
+    mission: dict[str, Json] = {
+        "firmwareType": 12,  # PX4; ArduPilot reads these commands too
+        "globalPlanAltitudeMode": 1,
+        "items": items,
+        "plannedHomePosition": [lat0, lon0, alt0],
+        "vehicleType": 2,
+        "version": 2,
+    }
+    if speed_m_s is not None:
+        mission["cruiseSpeed"] = mission["hoverSpeed"] = float(speed_m_s)
+    return {
+        "fileType": "Plan",
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "groundStation": "QGroundControl",
+        "mission": mission,
+        "rallyPoints": {"points": [], "version": 2},
+        "version": 1,
+    }
+
+
+def write_qgc_plan(
+    views: Sequence[View],
+    path: str | Path,
+    home: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    speed_m_s: float | None = None,
+) -> Path:
+    """Write the views as a QGroundControl ``.plan`` (``qgc_mission``); returns the path."""
+    poses = [(*v.camera.center, *angles_from_rotation(v.camera.R)) for v in views]
+    path = Path(path)
+    text = json.dumps(qgc_mission(poses, home, speed_m_s), indent=2)
+    path.write_text(text + "\n", encoding="utf-8")
+    return path
+
+
 # -- a waypoints plan -----------------------------------------------------------
 
 

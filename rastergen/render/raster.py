@@ -351,21 +351,30 @@ class RasterRenderer:
         self.close()
 
     # -- rendering -----------------------------------------------------------------------
-    def render(self, scene: Scene, camera: Camera, passes=PASSES) -> Frame:
+    def render(
+        self, scene: Scene, camera: Camera, passes=PASSES, only_scene_class: int = 0
+    ) -> Frame:
+        """``only_scene_class`` (a ``SCENE`` id; 0: every mesh) draws only the meshes of
+        that scene class in the label passes (the sweep's view of the building alone);
+        it needs passes without ``rgb``."""
         if self._ctx is None:
             raise RenderError("this renderer has been closed")
         passes = check_passes(passes, self.supported_passes)
+        if only_scene_class and "rgb" in passes:
+            raise RenderError("only_scene_class: label passes only; leave out 'rgb'")
         self._trimmer.tick()
         with self.ctx:  # current for this call, whatever other contexts the process has
-            return self._render(scene, camera, passes)
+            return self._render(scene, camera, passes, int(only_scene_class))
 
-    def _render(self, scene: Scene, camera: Camera, passes: tuple[str, ...]) -> Frame:
+    def _render(
+        self, scene: Scene, camera: Camera, passes: tuple[str, ...], only: int = 0
+    ) -> Frame:
         gpu = self._upload(scene)
         warp = self._warp(camera) if camera.distorted else None
         cam = warp.render_camera if warp else camera
         targets = self._targets_for((cam.width, cam.height))
         # the label pass always runs: it is the image pass's depth pre-pass too
-        arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"})
+        arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"}, only)
         if not arrays["depth"].any():
             raise RenderError(
                 f"camera at {np.round(camera.center, 2).tolist()} looking along "
@@ -429,7 +438,7 @@ class RasterRenderer:
         )
         return DistortionWarp(render, w.map_x, w.map_y)
 
-    def _label_pass(self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes) -> dict:
+    def _label_pass(self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes, only: int = 0) -> dict:
         ctx = self.ctx
         tg.label_fbo.use()
         tg.label_fbo.viewport = (0, 0, *tg.size)
@@ -441,6 +450,7 @@ class RasterRenderer:
         tg.label_fbo.depth_mask = True
         tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
         for name in ("label", "label_crack"):
+            _set(self.progs[name], "u_only_scene", only)
             _write_mat(self.progs[name], "u_view", cam.view_matrix())
             _write_mat(self.progs[name], "u_proj", cam.gl_projection(reversed_z=True))
         for g in gpu.groups:

@@ -33,6 +33,7 @@ from rastergen.spec.family import BuildingFamily, field_shape
 from rastergen.spec.plans import PLAN_KINDS
 from rastergen.spec.render import RenderOptions
 from rastergen.spec.structure import GroundMotionSpec, LocalOptions
+from rastergen.spec.sweep import SweepSpec
 
 
 class GeometryOptions(SpecModel):
@@ -59,6 +60,7 @@ class RunConfig(SpecModel):
     damage: DamageOptions = DamageOptions()
     scene: SceneOptions = SceneOptions()
     dataset: DatasetOptions | None = None
+    sweep: SweepSpec | None = None
 
     @model_validator(mode="after")
     def _one_source(self) -> RunConfig:

@@ -1,11 +1,13 @@
 """Dataset options of a run config: which buildings, which surveys, what is written.
 
 ``rastergen generate`` renders every survey's views of every building it names; the
-intrinsics, passes and exposure are the config's ``render`` section, the city and the
-lighting its ``scene`` section.
+intrinsics, passes and exposure are the config's ``render`` section (a survey may fly
+its own ``camera`` and image ``size``), the city and the lighting its ``scene`` section.
 """
 
 from __future__ import annotations
+
+from typing import Annotated
 
 from pydantic import Field, model_validator
 
@@ -13,6 +15,9 @@ from rastergen.spec.building import BuildingSpec, FieldProblem, SpecModel
 from rastergen.spec.city import CitySpec
 from rastergen.spec.lighting import LightingSpec
 from rastergen.spec.plans import PlanSpec
+from rastergen.spec.render import CameraSpec
+
+ImageSide = Annotated[int, Field(ge=16, le=8192)]
 
 
 class Survey(SpecModel):
@@ -22,6 +27,18 @@ class Survey(SpecModel):
     buildings: list[int] | None = Field(
         None, description="building indices (0-based, in dataset.buildings order); null: all"
     )
+    camera: CameraSpec | None = Field(
+        None, description="this survey's camera (sensor, lens); null: render.camera"
+    )
+    size: Annotated[list[ImageSide], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="[width, height] of this survey's images; null: render.width, height"
+    )
+
+    @model_validator(mode="after")
+    def _pose_free(self) -> Survey:
+        if self.camera is not None and (self.camera.look_at or self.camera.orbit):
+            raise FieldProblem("camera", "a survey's camera takes no pose (look_at, orbit)")
+        return self
 
 
 class SplitSpec(SpecModel):

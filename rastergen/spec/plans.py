@@ -107,7 +107,8 @@ class UavSurvey(SpecModel):
     altitudes spread evenly from ``lowest_fraction`` x H to H + ``top_margin_m``
     (H: building height). Each camera aims at the point of the building's vertical
     axis at its ring's altitude, clipped to the roof height: rings above the roof
-    look down at the roof edge.
+    look down at the roof edge. ``pitch_deg`` fixes the gimbal pitch instead (the yaw
+    still faces the axis).
     """
 
     kind: Literal["uav_survey"] = "uav_survey"
@@ -136,6 +137,9 @@ class UavSurvey(SpecModel):
     azimuth_jitter_deg: float = Field(
         0.0, ge=0, le=90, description="uniform random azimuth jitter (+-, degrees, seeded)"
     )
+    pitch_deg: float | None = Field(
+        None, ge=-90, le=90, description="gimbal pitch (deg, + up); null: aim at the axis"
+    )
 
     @model_validator(mode="after")
     def _checks(self) -> UavSurvey:
@@ -154,7 +158,9 @@ class FacadePass(SpecModel):
     ``(1 - side_overlap)`` footprint heights. Both grids are centred on the covered
     band, so every optical axis meets it (the images overshoot its edges by under one
     spacing). Tracks run bottom up, alternating direction (serpentine); tracks are
-    raised together where the lowest camera would be below 0.3 m.
+    raised together where the lowest camera would be below 0.3 m. ``pitch_deg`` tilts
+    the camera up or down (the spacing stays that of a level camera); ``span_m`` covers
+    only part of each facade's width (clipped to the facade).
     """
 
     kind: Literal["facade_pass"] = "facade_pass"
@@ -175,6 +181,14 @@ class FacadePass(SpecModel):
     z_max_m: float | None = Field(
         None, gt=0, le=2000, description="top of the covered band (m); null: the roof"
     )
+    pitch_deg: float = Field(
+        0.0, ge=-89, le=89, description="gimbal pitch (deg, + up); 0 looks level at the facade"
+    )
+    span_m: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        None,
+        description="[from, to] part of each facade's width to cover, metres from its left "
+        "end as the camera sees it; null: the whole width",
+    )
 
     @model_validator(mode="after")
     def _checks(self) -> FacadePass:
@@ -182,6 +196,8 @@ class FacadePass(SpecModel):
         _check_unique(list(self.facades), "facades")
         if self.z_max_m is not None and self.z_max_m <= self.z_min_m:
             raise FieldProblem("z_max_m", f"{self.z_max_m} <= z_min_m {self.z_min_m}")
+        if self.span_m is not None and not 0 <= self.span_m[0] < self.span_m[1] <= 2000:
+            raise FieldProblem("span_m", f"{self.span_m}; allowed: 0 <= from < to <= 2000")
         return self
 
     @property

@@ -114,8 +114,8 @@ def scene_key(
 ) -> str:
     """The key of building ``k``'s prepared scene (see the module docstring)."""
     resolved = config.model_dump(mode="json")
-    resolved.pop("render", None)
-    resolved.pop("dataset", None)
+    for section in ("render", "dataset", "sweep"):  # how it is seen, not what it is
+        resolved.pop(section, None)
     resolved["structure"]["local"].pop("cache_dir", None)  # where panels are kept, not what
     motion = config.structure.ground_motion
     motion_bytes = ""
@@ -127,6 +127,8 @@ def scene_key(
     data = {
         "config": resolved,
         "building": k,
+        # the building itself: from dataset.buildings (popped above) when listed there
+        "spec": config.dataset_building_spec(k).model_dump(mode="json"),
         "damaged": damaged,
         "context": context,
         "motion_file": motion_bytes,

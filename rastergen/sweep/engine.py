@@ -1,0 +1,363 @@
+"""The sweep engine: plans -> views -> scores, with long-lived renderers, resumable.
+
+``SweepSession`` holds what scoring needs and keeps it open across plans: the
+building's prepared scene (from the prepared-scene store), one raster renderer, the
+building's surface samples with their inspectable part marked, and a ``Scorer``.
+``score_plan`` turns one set of axis values into a row of the sweep table. Every plan
+flies the same seeded jitter (``config.building_seeds(k).child("sweep", "views")``:
+common random numbers, so that two plans differ only by their axes).
+
+``run_sweep`` scores a config's sweep into a folder: ``surface.npz`` (the samples,
+made once), ``results/<plan>.json`` (one per scored plan, written atomically: a killed
+sweep keeps every finished plan and ``resume`` scores only the others), then the
+tables and the report (``rastergen.sweep.report``). With ``workers`` > 1 each worker
+process opens its own session from the scene store (one renderer per core); results
+are ordered by plan number, never by finishing order, so the tables are the same bytes
+for any number of workers and after any interruption.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rastergen import progress as progress_
+from rastergen.cameras.plans import plan_views
+from rastergen.cameras.poses import PlanError, View, angles_from_rotation
+from rastergen.dataset.folder import config_hash
+from rastergen.dataset.writer import atomic_write
+from rastergen.errors import ConfigError, RastergenError
+from rastergen.pipeline import BuildingRun
+from rastergen.render import RasterRenderer
+from rastergen.spec import RunConfig
+from rastergen.spec.sweep import SweepSpec, apply_axes
+from rastergen.store.cache import SceneCache
+from rastergen.sweep.flight import blur_px, flight_cost, slowest_shutter_s
+from rastergen.sweep.metrics import plan_metrics, visible_names
+from rastergen.sweep.score import PlanAccumulator, Scorer, exterior_only, mark_exterior, overlaps
+from rastergen.sweep.surface import Surface, sample_surface
+
+FORMAT = 1
+_SURFACE_FIELDS = [
+    "points",
+    "normals",
+    "area",
+    "instance",
+    "cls",
+    "facade",
+    "damage",
+    "state",
+    "crack_points",
+    "crack_normals",
+    "crack_width_mm",
+    "crack_length_m",
+    "crack_instance",
+    "crack_state",
+    "exterior",
+    "crack_exterior",
+]
+
+
+def sweep_spec(config: RunConfig) -> SweepSpec:
+    if config.sweep is None:
+        raise ConfigError(["sweep: missing; a config for 'sweep' needs a sweep section"])
+    return config.sweep
+
+
+def plan_ids(count: int) -> list[str]:
+    width = max(4, len(str(count - 1)))
+    return [f"p{i:0{width}d}" for i in range(count)]
+
+
+# -- the surface file -----------------------------------------------------------------
+def save_surface(surface: Surface, path: Path, digest: str) -> None:
+    comps = json.dumps({str(k): list(v) for k, v in sorted(surface.components.items())})
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **surface.arrays(), components=np.array(comps), digest=np.array(digest))
+
+    atomic_write(path, write)
+
+
+def load_surface(path: Path, digest: str) -> Surface | None:
+    """The surface saved at ``path`` for ``digest``; None when absent or for another."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["digest"]) != digest:
+                return None
+            arrays = {k: z[k] for k in _SURFACE_FIELDS}
+            comps = json.loads(str(z["components"]))
+    except (OSError, KeyError, ValueError):
+        return None
+    components = {int(k): (str(v[0]), int(v[1]), int(v[2])) for k, v in comps.items()}
+    return Surface(**arrays, components=components)
+
+
+# -- one session --------------------------------------------------------------------
+@dataclass
+class PlanResult:
+    index: int
+    row: dict[str, Any]
+    poses: list[list[float]]  # x, y, z, yaw, pitch, roll per view
+    visible: list[str]  # damaged components whose damage is visible
+
+    def to_json(self) -> dict[str, Any]:
+        return {"index": self.index, "row": self.row, "poses": self.poses, "visible": self.visible}
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> PlanResult:
+        return cls(int(d["index"]), dict(d["row"]), list(d["poses"]), list(d["visible"]))
+
+
+class SweepSession:
+    """A building ready to score plans on (module docstring)."""
+
+    def __init__(
+        self,
+        config: RunConfig,
+        base_dir: Path,
+        cache: SceneCache | None,
+        surface_path: Path | None = None,
+        digest: str = "",
+    ) -> None:
+        self.config, self.base_dir = config, base_dir
+        self.spec = sweep_spec(config)
+        k = self.spec.scoring.building
+        if k >= config.building_count():
+            raise ConfigError(
+                [f"sweep.scoring.building: {k}; allowed: 0..{config.building_count() - 1}"]
+            )
+        damaged = config.dataset.damaged if config.dataset is not None else True
+        self.run = BuildingRun(config, k, damaged, base_dir, cache=cache)
+        self.scene = self.run.scene()
+        self.bounds = self.run.building.bounds()
+        town = self.run.city
+        self.obstacles = town.obstacles if town is not None else None
+        self.renderer = RasterRenderer()
+        self.renderer.prepare(self.scene)
+        surface = None if surface_path is None else load_surface(surface_path, digest)
+        if surface is None:
+            surface = sample_surface(self.scene.meshes, self.spec.scoring.spacing_m)
+            surface = mark_exterior(self.renderer, self.scene, surface)
+            if surface_path is not None:
+                save_surface(surface, surface_path, digest)
+        self.surface_all = surface
+        self.surface = exterior_only(surface)
+        self.scorer = Scorer(self.renderer, self.scene, self.surface, self.spec.scoring.width)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def views(self, values: dict[str, Any], pid: str) -> tuple[list[View], Any]:
+        """The views of the plan with axis ``values`` (raises ``PlanError``), and its
+        flight spec."""
+        plan, flight, cam, size = apply_axes(self.spec, values, self.config.render.camera)
+        plan = plan.model_copy(update={"name": pid})
+        w, h = size or (self.config.render.width, self.config.render.height)
+        rng = self.config.building_seeds(self.spec.scoring.building).child("sweep", "views").rng()
+        views = plan_views(
+            plan, self.bounds, cam, w, h, rng, obstacles=self.obstacles, base_dir=self.base_dir
+        )
+        return views, flight
+
+    def accumulate(self, views: list[View]) -> PlanAccumulator:
+        t = self.spec.targets
+        acc = PlanAccumulator(
+            len(self.surface),
+            len(self.surface.crack_width_mm),
+            t.gsd_mm,
+            math.cos(math.radians(t.max_incidence_deg)),
+        )
+        for v in views:
+            acc.add(self.scorer.see(v.camera))
+        return acc
+
+    def score_plan(self, index: int, pid: str, values: dict[str, Any]) -> PlanResult:
+        """One row of the sweep table; a plan that cannot be flown (a view inside the
+        building or an obstacle, too close, no view) is a row with ``feasible`` False and
+        the reason, never an error."""
+        t = self.spec.targets
+        row: dict[str, Any] = {"plan": pid, "kind": self.spec.plan.kind}
+        row |= {f"axis.{k}": _cell(v) for k, v in values.items()}
+        try:
+            views, flight = self.views(values, pid)
+            acc = self.accumulate(views)
+        except (PlanError, RastergenError) as err:
+            row |= {"feasible": False, "reason": str(err)}
+            return PlanResult(index, row, [], [])
+        row |= {"feasible": True, "reason": ""}
+        poses = [[*map(float, v.camera.center), *angles_from_rotation(v.camera.R)] for v in views]
+        centres = np.array([p[:3] for p in poses])
+        cost = flight_cost(centres, np.array([p[3] for p in poses]), flight)
+        row |= cost.row()
+        metrics = plan_metrics(self.surface, acc, t.views_per_point, t.detect_px, t.measure_px)
+        front, side = overlaps(acc.views)
+        row |= metrics
+        row["overlap_front"], row["overlap_side"] = front, side
+        fine = float(metrics["gsd_p5_mm"])
+        row["blur_px"] = blur_px(flight, fine)
+        row["blur_ok"] = bool(row["blur_px"] <= t.blur_px)
+        row["slowest_shutter_s"] = slowest_shutter_s(flight, fine, t.blur_px)
+        return PlanResult(index, row, poses, visible_names(self.surface, acc, t.detect_px))
+
+
+def _cell(v: Any) -> Any:
+    """An axis value as a table cell: lists as compact JSON."""
+    if isinstance(v, list | dict):
+        return json.dumps(v, separators=(",", ":"))
+    return v
+
+
+# -- worker processes ---------------------------------------------------------------
+_session: SweepSession | None = None
+
+
+def _init_worker(
+    config: RunConfig, base_dir: Path, cache_root: Path, surface: Path, digest: str
+) -> None:
+    global _session
+    progress_.set_enabled(False)
+    _session = SweepSession(config, base_dir, SceneCache(cache_root), surface, digest)
+
+
+def _work(job: tuple[int, str, dict[str, Any]]) -> dict[str, Any]:
+    assert _session is not None
+    return _session.score_plan(*job).to_json()
+
+
+# -- the sweep ----------------------------------------------------------------------
+@dataclass
+class SweepResult:
+    plans: int
+    scored: int  # plans scored by this run
+    seconds: float
+    results: list[PlanResult]
+    out: Path
+
+
+def _open_folder(out: Path, digest: str, resume: bool, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ConfigError([f"--out: {out} exists and is not a folder"])
+    if not out.exists() or not any(out.iterdir()):
+        return
+    meta_path = out / "sweep.json"
+    if not meta_path.is_file():
+        raise ConfigError(
+            [f"--out: {out} is not empty and holds no rastergen sweep; refusing to write there"]
+        )
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as err:
+        raise ConfigError([f"--out: {meta_path} is unreadable ({err})"]) from None
+    if force:
+        for name in ("results", "plans", "heatmaps"):
+            shutil.rmtree(out / name, ignore_errors=True)
+        for name in (
+            "sweep.json",
+            "surface.npz",
+            "sweep.csv",
+            "sweep.parquet",
+            "pareto.png",
+            "report.html",
+        ):
+            (out / name).unlink(missing_ok=True)
+        return
+    if meta.get("config_hash") != digest:
+        raise ConfigError(
+            [
+                f"--out: {out} holds the sweep of another config (hash {meta.get('config_hash')}, "
+                f"this one {digest}); use --force to replace it or another folder"
+            ]
+        )
+    if not resume:
+        raise ConfigError(
+            [
+                f"--out: {out} already holds this config's sweep; use --resume to complete "
+                "it or --force to start over"
+            ]
+        )
+
+
+def _done(out: Path, ids: list[str]) -> dict[int, PlanResult]:
+    found: dict[int, PlanResult] = {}
+    folder = out / "results"
+    for tmp in folder.glob(".*.tmp*"):  # what a killed run left half-written
+        tmp.unlink(missing_ok=True)
+    for i, pid in enumerate(ids):
+        path = folder / f"{pid}.json"
+        if path.is_file():
+            try:
+                found[i] = PlanResult.from_json(json.loads(path.read_text(encoding="utf-8")))
+            except (OSError, ValueError, KeyError):
+                continue  # unreadable: score it again
+    return found
+
+
+def run_sweep(
+    config: RunConfig,
+    config_path: Path,
+    out: Path,
+    resume: bool = False,
+    force: bool = False,
+    workers: int | None = None,
+    cache: SceneCache | None = None,
+    progress: bool = True,
+    report: bool = True,
+) -> SweepResult:
+    """Score every plan of ``config``'s sweep into ``out`` (module docstring)."""
+    from rastergen.sweep.report import write_outputs
+
+    spec = sweep_spec(config)
+    t0 = time.perf_counter()
+    digest = config_hash(config.model_dump(mode="json"))
+    _open_folder(out, digest, resume, force)
+    values = spec.expand(config.seed)
+    ids = plan_ids(len(values))
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"format": FORMAT, "config_hash": digest, "plans": len(ids)}
+    atomic_write(out / "sweep.json", lambda p: p.write_text(json.dumps(meta, indent=2) + "\n"))
+    done = _done(out, ids)
+    base_dir = Path(config_path).parent
+    session = SweepSession(config, base_dir, cache, out / "surface.npz", digest)
+    try:
+        pending = [(i, ids[i], values[i]) for i in range(len(ids)) if i not in done]
+        n_workers = 1 if cache is None else (workers or os.cpu_count() or 1)
+        n_workers = max(1, min(n_workers, len(pending)))
+
+        def keep(res: PlanResult) -> None:
+            path = out / "results" / f"{ids[res.index]}.json"
+            text = json.dumps(res.to_json(), sort_keys=True, allow_nan=True)
+            atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+            done[res.index] = res
+
+        with progress_.task(
+            "plans", total=len(ids), unit="plan", initial=len(done), enabled=progress
+        ) as bar:
+            if n_workers == 1:
+                for job in pending:
+                    keep(session.score_plan(*job))
+                    bar.update()
+            else:
+                assert cache is not None
+                ctx = multiprocessing.get_context("spawn")
+                args = (config, base_dir, cache.root, out / "surface.npz", digest)
+                with ctx.Pool(n_workers, initializer=_init_worker, initargs=args) as pool:
+                    for d in pool.imap_unordered(_work, pending):
+                        keep(PlanResult.from_json(d))
+                        bar.update()
+        results = [done[i] for i in range(len(ids))]
+        if report:
+            write_outputs(session, results, out)
+    finally:
+        session.close()
+    return SweepResult(len(ids), len(pending), time.perf_counter() - t0, results, out)
