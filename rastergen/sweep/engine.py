@@ -336,7 +336,7 @@ def run_sweep(
 
         def keep(res: PlanResult) -> None:
             path = out / "results" / f"{ids[res.index]}.json"
-            text = json.dumps(res.to_json(), sort_keys=True, allow_nan=True)
+            text = json.dumps(res.to_json(), allow_nan=True)  # key order: the columns
             atomic_write(path, lambda p: p.write_text(text + "\n", encoding="utf-8"))
             done[res.index] = res
 
