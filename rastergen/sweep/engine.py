@@ -47,24 +47,10 @@ from rastergen.sweep.score import PlanAccumulator, Scorer, exterior_only, mark_e
 from rastergen.sweep.surface import Surface, sample_surface
 
 FORMAT = 1
-_SURFACE_FIELDS = [
-    "points",
-    "normals",
-    "area",
-    "instance",
-    "cls",
-    "facade",
-    "damage",
-    "state",
-    "crack_points",
-    "crack_normals",
-    "crack_width_mm",
-    "crack_length_m",
-    "crack_instance",
-    "crack_state",
-    "exterior",
-    "crack_exterior",
-]
+_SURFACE_FIELDS = (
+    "points normals area instance cls facade damage state relief crack_points crack_normals "
+    "crack_width_mm crack_length_m crack_instance crack_state exterior crack_exterior"
+).split()
 
 
 def sweep_spec(config: RunConfig) -> SweepSpec:
@@ -156,6 +142,7 @@ class SweepSession:
         self.scorer = Scorer(self.renderer, self.scene, self.surface, self.spec.scoring.width)
 
     def close(self) -> None:
+        self.scorer.close()
         self.renderer.close()
 
     def views(self, values: dict[str, Any], pid: str) -> tuple[list[View], Any]:

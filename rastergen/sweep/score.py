@@ -1,8 +1,13 @@
 """Scoring views against the building's surface samples (``rastergen.sweep.surface``).
 
-A view is rendered by the raster backend's exact label pass (depth and instance, RGB
-off) at the scoring size; a surface sample is *seen* by it when it projects inside the
-image, faces the camera and nothing is in front of it at the pixel whose centre is
+A view is rendered at the scoring size by an occlusion pass (``rastergen.render.
+occlusion``: depth and instance of every mesh of the scene in one draw call, RGB off)
+that shows what the raster backend's exact label pass shows, except that spall reliefs
+(nine tenths of a damaged building's triangles, and so of a frame's vertex work) are
+left out and the holes they sit in are drawn closed: a relief sample (spall or exposed
+rebar) then counts as seen where its component's surface in front of it is, within
+``RELIEF_DEPTH_M`` (the rim of a spall hiding its own floor at grazing angles is not
+modelled). A surface sample is *seen* by a view when it projects inside the image, faces the camera and nothing is in front of it at the pixel whose centre is
 nearest its projection: that pixel shows nothing, or shows the sample's own component
 at a depth not nearer than the sample's less ``DEPTH_TOL_M`` plus the depth change
 across a pixel of its surface at its incidence, or shows another surface no nearer
@@ -24,14 +29,15 @@ At a seen sample, for the camera's full image (not the scoring size):
 
 ``PlanAccumulator`` keeps, per sample, the views that saw it, those at the target
 (GSD <= target, incidence <= limit) and the finest GSD; per crack sample the most
-pixels across. ``mark_exterior`` tells the inspectable surface: the samples seen, the
-building alone (``only_scene_class``), by far cameras from ``EXTERIOR_DIRECTIONS``
-around and above it at incidence under 80 degrees, where the pixel shows the sample's
-own face (``strict``: same component, normals within 25 degrees; so a face hidden a
-few mm behind another, as where a wall abuts a column or under a slab, is not
-inspectable, whatever the pixel size) (never from below: a building drawn
-alone is open at its base), and by cameras 1.5 m above the ground around it looking up
-(``EXTERIOR_GROUND_AZIMUTHS``: balcony soffits and overhangs).
+pixels across. ``mark_exterior`` tells the inspectable surface with the renderer's exact
+label pass of the building alone (``only_scene_class``): the samples seen from far
+cameras in ``EXTERIOR_DIRECTIONS`` around and above it (never from below: a building
+drawn alone is open at its base) and from cameras 1.5 m above the ground around it
+looking up (``EXTERIOR_GROUND_AZIMUTHS``: balcony soffits and overhangs), at incidence
+under 80 degrees, where the pixel shows the sample's own face (``strict``: same
+component, normals within 25 degrees; so a face hidden a few mm behind another, as
+where a wall abuts a column or under a slab, is not inspectable, whatever the pixel
+size).
 """
 
 from __future__ import annotations
@@ -44,12 +50,14 @@ import numpy as np
 from rastergen.cameras.pinhole import Camera, look_at
 from rastergen.labels import SceneClass
 from rastergen.render.frame import RenderError
+from rastergen.render.occlusion import OcclusionPass
 from rastergen.scene import Scene
 from rastergen.sweep.surface import Surface, facade_of
 
 DEPTH_TOL_M = 0.02
 EDGE_TOL_M = 0.005
 STRICT_NORMAL_DOT = 0.9
+RELIEF_DEPTH_M = 0.15
 EXTERIOR_INCIDENCE_DEG = 80.0
 #: (azimuth, elevation) degrees of the far cameras that tell the exterior
 EXTERIOR_DIRECTIONS = (
@@ -137,13 +145,22 @@ class Culler:
     spheres and, for flat groups, their plane: a view skips the groups outside its
     frustum or facing away from it before it looks at single samples."""
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray, instance: np.ndarray) -> None:
+    def __init__(
+        self,
+        points: np.ndarray,
+        normals: np.ndarray,
+        instance: np.ndarray,
+        slack: np.ndarray | None = None,
+    ) -> None:
         key = _group_key(instance, facade_of(normals))
         order = np.argsort(key, kind="stable")
         self.order = order
         self.points = np.ascontiguousarray(points[order], np.float64)
         self.normals = np.ascontiguousarray(normals[order], np.float64)
         self.instance = np.ascontiguousarray(instance[order])
+        # extra depth allowed behind the sample's own component (m): a relief sample lies
+        # up to a spall's depth behind the closed surface the occlusion pass draws
+        self.slack = np.zeros(len(order), np.float32) if slack is None else slack[order]
         # visibility works in float32 (mm at a km): half the memory traffic
         self.points32 = self.points.astype(np.float32)
         self.normals32 = self.normals.astype(np.float32)
@@ -201,7 +218,7 @@ class Culler:
         ``pass_``) sees, their cos(incidence)); ``strict``: see ``visible``."""
         cand = self.candidates(cam)
         pts, nrm, ins = self.points32[cand], self.normals32[cand], self.instance[cand]
-        idx, c = visible(cam, pass_, pts, nrm, ins, strict)
+        idx, c = visible(cam, pass_, pts, nrm, ins, strict, self.slack[cand])
         return self.order[cand[idx]], c
 
 
@@ -212,6 +229,7 @@ def visible(
     normals: np.ndarray,
     instance: np.ndarray,
     strict: bool = False,
+    slack: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(indices of the points of components ``instance`` that ``cam`` (the scoring camera
     whose label pass gave ``pass_``) sees, their cos(incidence)): module docstring;
@@ -238,11 +256,10 @@ def visible(
     pixel = z / cam.K[0, 0]  # a pixel's size across the ray, m
     # own component: the pixel centre sees its surface up to a pixel's depth change away;
     # another: a surface nearer than a pixel at 45 degrees hides the sample
-    tol = np.where(
-        same,
-        DEPTH_TOL_M + pixel * (1.0 + np.minimum(tan, 20.0)),
-        EDGE_TOL_M + pixel * np.minimum(tan, 1.0),
-    )
+    own = DEPTH_TOL_M + pixel * (1.0 + np.minimum(tan, 20.0))
+    if slack is not None:
+        own = own + slack[idx]
+    tol = np.where(same, own, EDGE_TOL_M + pixel * np.minimum(tan, 1.0))
     if strict:  # the pixel shows the sample's own face: same component, same facing
         assert pass_.normals is not None, "strict visibility needs the normals pass"
         same &= np.einsum("ij,ij->i", pass_.normals[py, px], normals[idx]) > STRICT_NORMAL_DOT
@@ -285,7 +302,10 @@ class Scorer:
     def __init__(self, renderer, scene: Scene, surface: Surface, score_width: int) -> None:
         self.renderer, self.scene, self.surface = renderer, scene, surface
         self.score_width = int(score_width)
-        self.cull = Culler(surface.points, surface.normals, surface.instance)
+        self.occlusion = OcclusionPass(renderer, [m for m in scene.meshes if not m.inside_spall])
+        relief = np.zeros(len(surface), bool) if surface.relief is None else surface.relief
+        slack = np.where(relief, RELIEF_DEPTH_M, 0.0).astype(np.float32)
+        self.cull = Culler(surface.points, surface.normals, surface.instance, slack)
         self.crack_cull = Culler(
             surface.crack_points, surface.crack_normals, surface.crack_instance
         )
@@ -296,7 +316,7 @@ class Scorer:
         """What ``camera`` sees of the surface (module docstring)."""
         s = self.surface
         cam = scoring_camera(camera, min(self.score_width, camera.width))
-        labels = render_labels(self.renderer, self.scene, cam)
+        labels = Labels(*self.occlusion.render(cam))
         idx, c = self.cull.visible(cam, labels)
         tan = (self.tangents[0][idx], self.tangents[1][idx])
         g = gsd_mm(camera, s.points[idx], s.normals[idx], tan)
@@ -304,6 +324,9 @@ class Scorer:
         ctan = (self.crack_tangents[0][cidx], self.crack_tangents[1][cidx])
         cg = gsd_mm(camera, s.crack_points[cidx], s.crack_normals[cidx], ctan)
         return Seen(idx, g, c, cidx, s.crack_width_mm[cidx] / cg, labels.depth, cam)
+
+    def close(self) -> None:
+        self.occlusion.release()
 
 
 def _group_key(instance: np.ndarray, facade: np.ndarray) -> np.ndarray:

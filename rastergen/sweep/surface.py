@@ -67,6 +67,7 @@ class Surface:
     crack_instance: np.ndarray  # (M,) int32
     crack_state: np.ndarray  # (M,) uint8 damage_state label id
     components: dict[int, tuple[str, int, int]] = field(default_factory=dict)
+    relief: np.ndarray | None = None  # (N,) bool: on a spall's relief mesh
     exterior: np.ndarray | None = None  # (N,) bool; None: not marked yet
     crack_exterior: np.ndarray | None = None  # (M,) bool
 
@@ -75,9 +76,21 @@ class Surface:
 
     def subset(self, keep: np.ndarray, crack_keep: np.ndarray) -> Surface:
         """The samples where ``keep`` (and crack samples where ``crack_keep``)."""
-        names = ("points", "normals", "area", "instance", "cls", "facade", "damage", "state")
+        names = (
+            "points",
+            "normals",
+            "area",
+            "instance",
+            "cls",
+            "facade",
+            "damage",
+            "state",
+            "relief",
+        )
         crack = ("points", "normals", "width_mm", "length_m", "instance", "state")
-        upd: dict[str, Any] = {n: getattr(self, n)[keep] for n in names}
+        upd: dict[str, Any] = {
+            n: None if getattr(self, n) is None else getattr(self, n)[keep] for n in names
+        }
         upd |= {f"crack_{n}": getattr(self, f"crack_{n}")[crack_keep] for n in crack}
         upd["exterior"] = None if self.exterior is None else self.exterior[keep]
         upd["crack_exterior"] = (
@@ -90,8 +103,10 @@ class Surface:
         out = {
             k: v
             for k, v in self.__dict__.items()
-            if isinstance(v, np.ndarray) and k not in ("exterior", "crack_exterior")
+            if isinstance(v, np.ndarray) and k not in ("exterior", "crack_exterior", "relief")
         }
+        if self.relief is not None:
+            out["relief"] = self.relief
         if self.exterior is not None and self.crack_exterior is not None:
             out["exterior"], out["crack_exterior"] = self.exterior, self.crack_exterior
         return out
@@ -285,6 +300,7 @@ def sample_surface(meshes, spacing_m: float = 0.05) -> Surface:
             "instance": np.full(k, mesh.instance_id, np.int32),
             "cls": np.full(k, mesh.component_class, np.uint8),
             "state": np.full(k, mesh.damage_state, np.uint8),
+            "relief": np.full(k, mesh.inside_spall, bool),
         }
         for key, v in s.items():
             parts.setdefault(key, []).append(v)
@@ -320,6 +336,7 @@ def sample_surface(meshes, spacing_m: float = 0.05) -> Surface:
         crack_instance=cat(cracks, "instance", (0,), np.int32),
         crack_state=cat(cracks, "state", (0,), np.uint8),
         components=components,
+        relief=cat(parts, "relief", (0,), bool),
     )
 
 

@@ -1,0 +1,148 @@
+"""Benchmark: ``rastergen sweep`` of 100 UAV survey plans of about 50 views on the
+quickstart building, against rendering the same views as full frames.
+
+The sweep: the quickstart config with a ``sweep:`` section drawn by Latin hypercube
+(``--plans`` plans, seed 1): a ``uav_survey`` with rings 3-5, 10-17 views per ring,
+standoff 5-14 m and gimbal pitch offsets (about 54 views per plan on average). Its
+prepared scene comes from the scene cache (made first if it is not there: "prepare").
+Rows, in this one command:
+
+* the whole sweep with ``--workers`` processes (default: one per core) and with one:
+  seconds, plans/s, scored views/s; each process opens the prepared scene and keeps
+  one renderer; the surface samples are made once per sweep folder ("surface" row);
+* the report (tables, plan files, Pareto figures, heat maps of the top 10 plans);
+* per view, in one process: scoring a view (label pass at the scoring width, depth and
+  instance, then visibility, GSD, crack pixels) against rendering the same view as a
+  full frame with every pass (RGB included) at the config's image size with the same
+  renderer: the reference.
+
+Not a test; timings on a shared 2-core machine are noisy: compare ratios of one run.
+
+    python tools/bench_sweep.py [--plans 100] [--workers 2] [--frames 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def sweep_config(folder: Path, plans: int) -> Path:
+    data = yaml.safe_load((ROOT / "configs" / "quickstart.yaml").read_text(encoding="utf-8"))
+    data["sweep"] = {
+        "plan": {"kind": "uav_survey"},
+        "axes": {
+            "rings": {"min": 3, "max": 5},
+            "views_per_ring": {"min": 10, "max": 17},
+            "standoff_m": {"min": 5.0, "max": 14.0},
+            "top_margin_m": {"min": 0.5, "max": 4.0},
+        },
+        "sampling": {"mode": "lhs", "samples": plans, "seed": 1},
+        "targets": {"gsd_mm": 20.0},
+    }
+    path = folder / "bench-sweep.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--plans", type=int, default=100)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--frames", type=int, default=60, help="views in the per-view rows")
+    args = parser.parse_args()
+
+    from rastergen import pipeline, progress
+    from rastergen.render import PASSES
+    from rastergen.store.cache import SceneCache
+    from rastergen.sweep.engine import SweepSession, run_sweep, sweep_spec
+    from rastergen.sweep.report import write_outputs
+
+    progress.set_enabled(False)
+    work = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    try:
+        path = sweep_config(work, args.plans)
+        config = pipeline.load_config(path)
+        cache = SceneCache()
+        t = time.perf_counter()
+        pipeline.BuildingRun(config, 0, base_dir=path.parent, cache=cache).prepared  # noqa: B018
+        prepare = time.perf_counter() - t
+
+        rows = []
+        for workers in dict.fromkeys([args.workers, 1]):
+            out = work / f"w{workers}"
+            t = time.perf_counter()
+            res = run_sweep(
+                config, path, out, workers=workers, cache=cache, progress=False, report=False
+            )
+            dt = time.perf_counter() - t
+            views = sum(int(r.row.get("images", 0)) for r in res.results)
+            rows.append((f"sweep, {workers} worker{'s' if workers > 1 else ''}", dt, res, views))
+
+        # the parts: a session (open + surface), the report, per-view costs
+        t = time.perf_counter()
+        session = SweepSession(config, path.parent, cache, work / "surface.npz", "bench")
+        t_open_surface = time.perf_counter() - t
+        t = time.perf_counter()
+        session2 = SweepSession(config, path.parent, cache, work / "surface.npz", "bench")
+        t_open = time.perf_counter() - t
+        session2.close()
+        t = time.perf_counter()
+        write_outputs(session, rows[0][2].results, work / "report")
+        t_report = time.perf_counter() - t
+
+        spec = sweep_spec(config)
+        views = []
+        for i, values in enumerate(spec.expand(config.seed)):
+            views += session.views(values, f"p{i:04d}")[0]
+            if len(views) >= args.frames:
+                break
+        views = views[: args.frames]
+        for v in views[:3]:  # warm both paths
+            session.scorer.see(v.camera)
+            session.renderer.render(session.scene, v.camera, PASSES)
+        score_ms, frame_ms = [], []
+        for v in views:  # interleaved: the machine's noise hits both alike
+            t = time.perf_counter()
+            session.scorer.see(v.camera)
+            score_ms.append((time.perf_counter() - t) * 1000)
+            t = time.perf_counter()
+            session.renderer.render(session.scene, v.camera, PASSES)
+            frame_ms.append((time.perf_counter() - t) * 1000)
+        session.close()
+
+        n = len(rows[0][2].results)
+        total_views = rows[0][3]
+        w, h = config.render.width, config.render.height
+        print(
+            f"rastergen sweep, quickstart building: {n} uav_survey plans (LHS), "
+            f"{total_views} views ({total_views / max(n, 1):.0f} per plan), scoring width "
+            f"{spec.scoring.width} px, {os.cpu_count()} cores\n"
+        )
+        print(f"  {'':<22}{'seconds':>9}{'plans/s':>9}{'views/s':>9}")
+        for name, dt, _, nviews in rows:
+            print(f"  {name:<22}{dt:9.1f}{n / dt:9.2f}{nviews / dt:9.1f}")
+        print(f"  {'prepare (cache)':<22}{prepare:9.1f}")
+        print(f"  {'open + surface':<22}{t_open_surface:9.1f}   (once per sweep folder)")
+        print(f"  {'open (surface saved)':<22}{t_open:9.1f}   (each worker)")
+        print(f"  {'report':<22}{t_report:9.1f}   (tables, plans, figures, 10 heat maps)")
+        s, f = statistics.median(score_ms), statistics.median(frame_ms)
+        print(f"\nper view, one process, median of {len(views)} views (ms):")
+        print(f"  {'scored':<40}{s:8.1f}{f / s:8.1f}x")
+        print(f"  {f'full frame, every pass, {w}x{h}':<40}{f:8.1f}     ref")
+        print("\nreference = full frames of the same views with the same renderer, this run")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
