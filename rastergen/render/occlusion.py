@@ -27,32 +27,53 @@ from rastergen.render.frame import RenderError
 from rastergen.render.shaders import load_program, uniform
 
 
+def merge_meshes(meshes: Sequence[SceneMesh]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices (V, 3) float32, faces (F, 3) uint32, instance id per vertex (V,) uint32)
+    of ``meshes`` as one mesh."""
+    if not meshes:
+        raise RenderError("occlusion pass: no meshes to draw")
+    offsets = np.cumsum([0] + [len(m.vertices) for m in meshes])
+    return (
+        np.concatenate([np.asarray(m.vertices, np.float32) for m in meshes]),
+        np.concatenate(
+            [
+                np.asarray(m.faces, np.uint32) + np.uint32(o)
+                for m, o in zip(meshes, offsets, strict=False)
+            ]
+        ),
+        np.concatenate([np.full(len(m.vertices), m.instance_id, np.uint32) for m in meshes]),
+    )
+
+
 class OcclusionPass:
     """Depth and instance of ``meshes`` from any camera (module docstring)."""
 
-    def __init__(self, renderer, meshes: Sequence[SceneMesh]) -> None:
-        if not meshes:
-            raise RenderError("occlusion pass: no meshes to draw")
+    def __init__(
+        self, renderer, vertices: np.ndarray, faces: np.ndarray, instance: np.ndarray
+    ) -> None:
+        """``vertices`` (V, 3) world positions, ``faces`` (F, 3) indices into them,
+        ``instance`` (V,) the instance id of each vertex's mesh (``of_meshes``)."""
+        if not len(faces):
+            raise RenderError("occlusion pass: no triangles to draw")
         self.renderer = renderer
         ctx: moderngl.Context = renderer.ctx
-        pos, ids, faces, base = [], [], [], 0
-        for m in meshes:
-            pos.append(np.asarray(m.vertices, np.float32))
-            ids.append(np.full(len(m.vertices), m.instance_id, np.uint32))
-            faces.append(np.asarray(m.faces, np.uint32) + np.uint32(base))
-            base += len(m.vertices)
-        vertices = np.zeros(base, dtype=[("p", np.float32, 3), ("i", np.uint32)])
-        vertices["p"], vertices["i"] = np.concatenate(pos), np.concatenate(ids)
-        index = np.concatenate(faces).reshape(-1)
+        data = np.zeros(len(vertices), dtype=[("p", np.float32, 3), ("i", np.uint32)])
+        data["p"], data["i"] = vertices, instance
+        index = np.ascontiguousarray(faces, np.uint32).reshape(-1)
         self.triangles = len(index) // 3
         with ctx:
             self.prog = load_program(ctx, "occlusion.glsl")
-            self.vbo = ctx.buffer(vertices.tobytes())
+            self.vbo = ctx.buffer(data.tobytes())
             self.ibo = ctx.buffer(index.tobytes())
             self.vao = ctx.vertex_array(
                 self.prog, [(self.vbo, "3f 1u", "in_position", "in_instance")], self.ibo, 4
             )
         self._targets: tuple | None = None  # (size, depth texture, targets, fbo)
+
+    @classmethod
+    def of_meshes(cls, renderer, meshes: Sequence[SceneMesh]) -> OcclusionPass:
+        """The pass drawing ``meshes`` (each with its ``instance_id``)."""
+        return cls(renderer, *merge_meshes(meshes))
 
     def _fbo(self, size: tuple[int, int]):
         if self._targets is None or self._targets[0] != size:

@@ -177,6 +177,11 @@ class SceneCache:
     def path(self, key: str) -> Path:
         return self.root / f"{key}{SUFFIX}"
 
+    def sidecar(self, key: str, name: str) -> Path:
+        """A file that belongs to entry ``key`` (e.g. a sweep's surface samples of the
+        scene): removed with the entry, not counted in its size."""
+        return self.root / f"{key}.{name}"
+
     # -- reading and making ------------------------------------------------------------
     def load(self, key: str) -> PreparedScene | None:
         """The entry ``key``, or None when there is none or it cannot be read (said in
@@ -312,6 +317,9 @@ class SceneCache:
                 return False  # being made or read by another process
             try:
                 self.path(key).unlink(missing_ok=True)
+                for side in self.root.glob(f"{key}.*"):  # its sidecars (and the lock)
+                    if side != lock:
+                        side.unlink(missing_ok=True)
                 lock.unlink(missing_ok=True)
             finally:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_UN)

@@ -7,13 +7,14 @@ building's surface samples with their inspectable part marked, and a ``Scorer``.
 flies the same seeded jitter (``config.building_seeds(k).child("sweep", "views")``:
 common random numbers, so that two plans differ only by their axes).
 
-``run_sweep`` scores a config's sweep into a folder: ``surface.npz`` (the samples,
-made once), ``results/<plan>.json`` (one per scored plan, written atomically: a killed
-sweep keeps every finished plan and ``resume`` scores only the others), then the
-tables and the report (``rastergen.sweep.report``). With ``workers`` > 1 each worker
-process opens its own session from the scene store (one renderer per core); results
-are ordered by plan number, never by finishing order, so the tables are the same bytes
-for any number of workers and after any interruption.
+``run_sweep`` scores a config's sweep into a folder: the surface samples (made once per
+building and spacing, kept beside the prepared scene in the scene cache, or in the
+folder as ``surface.npz`` without a cache), ``results/<plan>.json`` (one per scored
+plan, written atomically: a killed sweep keeps every finished plan and ``resume``
+scores only the others), then the tables and the report (``rastergen.sweep.report``).
+With ``workers`` > 1 each worker process opens its own session from the scene store
+(one renderer per core); results are ordered by plan number, never by finishing order,
+so the tables are the same bytes for any number of workers and after any interruption.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import os
 import shutil
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +40,8 @@ from rastergen.dataset.writer import atomic_write
 from rastergen.errors import ConfigError, RastergenError
 from rastergen.pipeline import BuildingRun
 from rastergen.render import RasterRenderer
+from rastergen.render.occlusion import OcclusionPass, merge_meshes
+from rastergen.scene import Scene
 from rastergen.spec import RunConfig
 from rastergen.spec.sweep import SweepSpec, apply_axes
 from rastergen.store.cache import SceneCache
@@ -47,10 +51,25 @@ from rastergen.sweep.score import PlanAccumulator, Scorer, exterior_only, mark_e
 from rastergen.sweep.surface import Surface, sample_surface
 
 FORMAT = 1
-_SURFACE_FIELDS = (
-    "points normals area instance cls facade damage state relief crack_points crack_normals "
-    "crack_width_mm crack_length_m crack_instance crack_state exterior crack_exterior"
-).split()
+_SURFACE_FIELDS = [
+    "points",
+    "normals",
+    "area",
+    "instance",
+    "cls",
+    "facade",
+    "damage",
+    "state",
+    "relief",
+    "crack_points",
+    "crack_normals",
+    "crack_width_mm",
+    "crack_length_m",
+    "crack_instance",
+    "crack_state",
+    "exterior",
+    "crack_exterior",
+]
 
 
 def sweep_spec(config: RunConfig) -> SweepSpec:
@@ -65,28 +84,49 @@ def plan_ids(count: int) -> list[str]:
 
 
 # -- the surface file -----------------------------------------------------------------
-def save_surface(surface: Surface, path: Path, digest: str) -> None:
+@dataclass(frozen=True)
+class Occluders:
+    """What the occlusion pass draws (``rastergen.render.occlusion``): every mesh of the
+    scene but the spall reliefs, as one vertex array, one face array and per-vertex
+    instance ids."""
+
+    vertices: np.ndarray  # (V, 3) float32
+    faces: np.ndarray  # (F, 3) uint32
+    instance: np.ndarray  # (V,) uint32
+
+    @classmethod
+    def of(cls, meshes) -> Occluders:
+        return cls(*merge_meshes([m for m in meshes if not m.inside_spall]))
+
+
+def save_surface(surface: Surface, occluders: Occluders, path: Path, digest: str) -> None:
+    """The surface samples and the occluders of one building, in one ``.npz``."""
     comps = json.dumps({str(k): list(v) for k, v in sorted(surface.components.items())})
+    occ = {f"occ_{k}": getattr(occluders, k) for k in ("vertices", "faces", "instance")}
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as fh:
-            np.savez(fh, **surface.arrays(), components=np.array(comps), digest=np.array(digest))
+            np.savez(
+                fh, **surface.arrays(), **occ, components=np.array(comps), digest=np.array(digest)
+            )
 
     atomic_write(path, write)
 
 
-def load_surface(path: Path, digest: str) -> Surface | None:
-    """The surface saved at ``path`` for ``digest``; None when absent or for another."""
+def load_surface(path: Path, digest: str) -> tuple[Surface, Occluders] | None:
+    """What ``save_surface`` wrote at ``path`` for ``digest``; None when absent or for
+    another digest."""
     try:
         with np.load(path, allow_pickle=False) as z:
             if str(z["digest"]) != digest:
                 return None
             arrays = {k: z[k] for k in _SURFACE_FIELDS}
+            occ = Occluders(*(z[f"occ_{k}"] for k in ("vertices", "faces", "instance")))
             comps = json.loads(str(z["components"]))
     except (OSError, KeyError, ValueError):
         return None
     components = {int(k): (str(v[0]), int(v[1]), int(v[2])) for k, v in comps.items()}
-    return Surface(**arrays, components=components)
+    return Surface(**arrays, components=components), occ
 
 
 # -- one session --------------------------------------------------------------------
@@ -125,21 +165,34 @@ class SweepSession:
             )
         damaged = config.dataset.damaged if config.dataset is not None else True
         self.run = BuildingRun(config, k, damaged, base_dir, cache=cache)
-        self.scene = self.run.scene()
         self.bounds = self.run.building.bounds()
         town = self.run.city
         self.obstacles = town.obstacles if town is not None else None
         self.renderer = RasterRenderer()
-        self.renderer.prepare(self.scene)
-        surface = None if surface_path is None else load_surface(surface_path, digest)
-        if surface is None:
-            surface = sample_surface(self.scene.meshes, self.spec.scoring.spacing_m)
-            surface = mark_exterior(self.renderer, self.scene, surface)
+        # scoring needs the surface samples and the occluders' geometry only: the
+        # prepared scene (textures and all) is opened just to make them, once per
+        # building and spacing, and for heat maps (``scene``)
+        saved = None if surface_path is None else load_surface(surface_path, digest)
+        if saved is None:
+            scene = self.scene
+            surface = sample_surface(scene.meshes, self.spec.scoring.spacing_m)
+            surface = mark_exterior(self.renderer, scene, surface)
+            occluders = Occluders.of(scene.meshes)
             if surface_path is not None:
-                save_surface(surface, surface_path, digest)
+                save_surface(surface, occluders, surface_path, digest)
+        else:
+            surface, occluders = saved
         self.surface_all = surface
         self.surface = exterior_only(surface)
-        self.scorer = Scorer(self.renderer, self.scene, self.surface, self.spec.scoring.width)
+        occlusion = OcclusionPass(
+            self.renderer, occluders.vertices, occluders.faces, occluders.instance
+        )
+        self.scorer = Scorer(occlusion, self.surface, self.spec.scoring.width)
+
+    @cached_property
+    def scene(self) -> Scene:
+        """The building's prepared scene (opened on first use)."""
+        return self.run.scene()
 
     def close(self) -> None:
         self.scorer.close()
@@ -210,9 +263,17 @@ _session: SweepSession | None = None
 
 
 def _init_worker(
-    config: RunConfig, base_dir: Path, cache_root: Path, surface: Path, digest: str
+    config: RunConfig,
+    base_dir: Path,
+    cache_root: Path,
+    surface: Path,
+    digest: str,
+    workers: int,
 ) -> None:
     global _session
+    # llvmpipe rasterizes on as many threads as there are cores; with a worker per core
+    # that oversubscribes them (set LP_NUM_THREADS yourself to choose)
+    os.environ.setdefault("LP_NUM_THREADS", str(max(1, (os.cpu_count() or 1) // workers)))
     progress_.set_enabled(False)
     _session = SweepSession(config, base_dir, SceneCache(cache_root), surface, digest)
 
@@ -290,6 +351,32 @@ def _done(out: Path, ids: list[str]) -> dict[int, PlanResult]:
     return found
 
 
+def surface_revision() -> str:
+    """A digest of the code that makes surface samples (a change makes new files)."""
+    import hashlib
+
+    h = hashlib.sha256(str(FORMAT).encode())
+    for name in ("surface.py", "score.py"):
+        h.update((Path(__file__).parent / name).read_bytes())
+    return h.hexdigest()[:12]
+
+
+def surface_file(
+    config: RunConfig, base_dir: Path, cache: SceneCache | None, out: Path
+) -> tuple[Path, str]:
+    """Where the sweep's surface samples are kept, and their digest: beside the prepared
+    scene in the cache (every sweep of that building and spacing shares them), else in
+    the sweep folder."""
+    spec = sweep_spec(config)
+    k, spacing = spec.scoring.building, spec.scoring.spacing_m
+    damaged = config.dataset.damaged if config.dataset is not None else True
+    key = BuildingRun(config, k, damaged, base_dir).key
+    digest = f"{key}|{spacing!r}|{surface_revision()}"
+    if cache is None:
+        return out / "surface.npz", digest
+    return cache.sidecar(key, f"surface-{spacing:g}m-{surface_revision()}.npz"), digest
+
+
 def run_sweep(
     config: RunConfig,
     config_path: Path,
@@ -315,7 +402,8 @@ def run_sweep(
     atomic_write(out / "sweep.json", lambda p: p.write_text(json.dumps(meta, indent=2) + "\n"))
     done = _done(out, ids)
     base_dir = Path(config_path).parent
-    session = SweepSession(config, base_dir, cache, out / "surface.npz", digest)
+    surface, surface_digest = surface_file(config, base_dir, cache, out)
+    session = SweepSession(config, base_dir, cache, surface, surface_digest)
     try:
         pending = [(i, ids[i], values[i]) for i in range(len(ids)) if i not in done]
         n_workers = 1 if cache is None else (workers or os.cpu_count() or 1)
@@ -337,7 +425,7 @@ def run_sweep(
             else:
                 assert cache is not None
                 ctx = multiprocessing.get_context("spawn")
-                args = (config, base_dir, cache.root, out / "surface.npz", digest)
+                args = (config, base_dir, cache.root, surface, surface_digest, n_workers)
                 with ctx.Pool(n_workers, initializer=_init_worker, initargs=args) as pool:
                     for d in pool.imap_unordered(_work, pending):
                         keep(PlanResult.from_json(d))

@@ -7,14 +7,15 @@ that shows what the raster backend's exact label pass shows, except that spall r
 left out and the holes they sit in are drawn closed: a relief sample (spall or exposed
 rebar) then counts as seen where its component's surface in front of it is, within
 ``RELIEF_DEPTH_M`` (the rim of a spall hiding its own floor at grazing angles is not
-modelled). A surface sample is *seen* by a view when it projects inside the image, faces the camera and nothing is in front of it at the pixel whose centre is
-nearest its projection: that pixel shows nothing, or shows the sample's own component
-at a depth not nearer than the sample's less ``DEPTH_TOL_M`` plus the depth change
-across a pixel of its surface at its incidence, or shows another surface no nearer
-than the sample's depth less ``EDGE_TOL_M`` plus that change capped at 45 degrees (a
-coplanar neighbour, or the background at an edge; so a sample within a pixel of
-another component seen at a grazing angle may count as hidden: coverage errs low).
-Lens distortion is left out of scoring (the ideal pinhole's pixels).
+modelled). A surface sample is *seen* by a view when it projects inside the image,
+faces the camera and nothing is in front of it at the pixel whose centre is nearest
+its projection: that pixel shows nothing, or shows the sample's own component at a
+depth not nearer than the sample's less ``DEPTH_TOL_M`` plus the depth change across a
+pixel of its surface at its incidence, or shows another surface no nearer than the
+sample's depth less ``EDGE_TOL_M`` plus that change capped at 45 degrees (a coplanar
+neighbour, or the background at an edge; so a sample within a pixel of another
+component seen at a grazing angle may count as hidden: coverage errs low). Lens
+distortion is left out of scoring (the ideal pinhole's pixels).
 
 At a seen sample, for the camera's full image (not the scoring size):
 
@@ -297,12 +298,12 @@ def render_labels(
 
 
 class Scorer:
-    """Scores cameras against a surface with one long-lived renderer and scene."""
+    """Scores cameras against a surface with one long-lived occlusion pass."""
 
-    def __init__(self, renderer, scene: Scene, surface: Surface, score_width: int) -> None:
-        self.renderer, self.scene, self.surface = renderer, scene, surface
+    def __init__(self, occlusion: OcclusionPass, surface: Surface, score_width: int) -> None:
+        """``occlusion``: the scene's occluders (every mesh but the spall reliefs)."""
+        self.occlusion, self.surface = occlusion, surface
         self.score_width = int(score_width)
-        self.occlusion = OcclusionPass(renderer, [m for m in scene.meshes if not m.inside_spall])
         relief = np.zeros(len(surface), bool) if surface.relief is None else surface.relief
         slack = np.where(relief, RELIEF_DEPTH_M, 0.0).astype(np.float32)
         self.cull = Culler(surface.points, surface.normals, surface.instance, slack)

@@ -1,6 +1,6 @@
 """The occlusion pass shows what the exact label pass shows: the same depth and instance
 bit for bit at every pixel of the damaged testbed, except where the label pass sees a
-spall's relief (left out of the occlusion pass, its hole drawn closed)."""  # noqa: D400
+spall's relief (left out of the occlusion pass, its hole drawn closed)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ SPALL, REBAR = DAMAGE.by_name("spall").id, DAMAGE.by_name("rebar").id
 def test_the_occlusion_pass_equals_the_label_pass_outside_spall_reliefs(rastergen_testbed):
     bed = rastergen_testbed
     meshes = [m for m in bed.scene.meshes if not m.inside_spall]
-    occ = OcclusionPass(bed.renderer, meshes)
+    occ = OcclusionPass.of_meshes(bed.renderer, meshes)
     try:
         cams = (bed.cameras(3, 640, 360) + bed.views())[:8]
         checked = relief = closed = behind = 0
@@ -50,14 +50,12 @@ def test_the_occlusion_pass_equals_the_label_pass_outside_spall_reliefs(rasterge
         occ.release()
 
 
-def test_without_spalls_the_occlusion_pass_is_the_label_pass_bit_for_bit(
-    renderer, small_building
-):
+def test_without_spalls_the_occlusion_pass_is_the_label_pass_bit_for_bit(renderer, small_building):
     from rastergen.cameras import Camera, look_at
     from rastergen.scene.building import scene_from_building
 
     scene = scene_from_building(small_building)
-    occ = OcclusionPass(renderer, scene.meshes)
+    occ = OcclusionPass.of_meshes(renderer, scene.meshes)
     try:
         lo, hi = small_building.bounds()
         centre = (lo + hi) / 2

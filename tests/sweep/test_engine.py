@@ -53,7 +53,7 @@ def _rows(out: Path) -> list[dict]:
 
 
 def test_a_sweep_writes_its_tables_plans_and_report(swept):
-    cfg, out = swept
+    _, out = swept
     rows = _rows(out)
     assert [r["plan"] for r in rows] == [f"p{i:04d}" for i in range(8)]
     # grid order: the last axis varies fastest

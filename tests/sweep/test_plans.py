@@ -192,5 +192,5 @@ def test_a_survey_flies_its_own_camera_and_image_size(tmp_path):
     data["dataset"]["surveys"][1]["camera"]["look_at"] = {"eye": [0, 0, 0], "target": [1, 0, 0]}
     from rastergen.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="surveys.1.camera"):
+    with pytest.raises(ConfigError, match=r"surveys\.1\.camera"):
         parse_config(data)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from rastergen.cameras import Camera, look_at
+from rastergen.render.occlusion import OcclusionPass
 from rastergen.scene import Scene
 from rastergen.sweep.metrics import plan_metrics
 from rastergen.sweep.score import (
@@ -59,7 +60,8 @@ def wall(box_mesh):
 
 def _score(renderer, scene, cams, width, k=2, gsd_target=10.0, max_incidence_deg=89.0):
     surface = exterior_only(mark_exterior(renderer, scene, sample_surface(scene.meshes, 0.02)))
-    scorer = Scorer(renderer, scene, surface, width)
+    meshes = [m for m in scene.meshes if not m.inside_spall]
+    scorer = Scorer(OcclusionPass.of_meshes(renderer, meshes), surface, width)
     cos_limit = math.cos(math.radians(max_incidence_deg))
     acc = PlanAccumulator(len(surface), len(surface.crack_width_mm), gsd_target, cos_limit)
     for c in cams:
