@@ -25,6 +25,7 @@ nav:
   - The Cycles backend: cycles.md
   - Dataset generation: dataset.md
   - Prepared scenes: store.md
+  - Flight-path sweeps: sweep.md
   - Benchmarks: benchmarks.md
   - Development: development.md
 validation:

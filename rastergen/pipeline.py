@@ -233,12 +233,14 @@ def views(
             out.append([])
             continue
         rng = survey_seeds(config, k, survey.plan.name).child("views").rng()
+        width, height = survey.size or (config.render.width, config.render.height)
         out.append(
             plan_views(
                 survey.plan,
                 building.bounds(),
                 survey.camera or config.render.camera,
-                *(survey.size or (config.render.width, config.render.height)),
+                width,
+                height,
                 rng,
                 obstacles=obstacles,
                 base_dir=base_dir,

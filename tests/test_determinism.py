@@ -22,6 +22,7 @@ cache and both processes may analyse, and write, the same panels at the same tim
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -157,9 +158,23 @@ def test_generate_quickstart_gives_the_same_bytes_in_two_processes(tmp_path, qui
     assert len(list((tmp_path / "scenes").glob("*.rgscene"))) == 1
     (warm,) = run_pair(["generate", str(quickstart), *cache], tmp_path, ("3",))
     assert_same_files(a, warm)
-    # the whole dataset is there: 30 frames, each with its label and depth files
-    assert len((a / "manifest.jsonl").read_text(encoding="utf-8").splitlines()) == 30
-    assert len(list((a / "depth").glob("*.png"))) == 30
+    # the whole dataset is there: 55 frames, each with its label and depth files
+    lines = (a / "manifest.jsonl").read_text(encoding="utf-8").splitlines()
+    assert len(lines) == 55 and len(list((a / "depth").glob("*.png"))) == 55
+    # damage a user can see: components in DS0-DS3, and close-ups near enough that 2 mm
+    # cracks are over 3 px wide (GSD = depth / f on the facade they face) and show
+    damage = json.loads((a / "buildings" / "b00.json").read_text(encoding="utf-8"))["damage"]
+    assert {row["damage_state"] for row in damage} == {0, 1, 2, 3}
+    close = [json.loads(x) for x in lines if '"plan":"closeup"' in x]
+    assert len(close) == 25
+    cracked = 0
+    for entry in close:
+        depth = cv2.imread(str(a / entry["files"]["depth_mm"]), cv2.IMREAD_UNCHANGED)
+        fx = entry["camera"]["K"][0][0]
+        assert np.median(depth[depth > 0]) / fx <= 2.0 / 3.0  # mm per px
+        cracks = cv2.imread(str(a / entry["files"]["crack"]), cv2.IMREAD_UNCHANGED)
+        cracked += bool(cracks.any())
+    assert cracked >= 10
 
 
 def test_render_damaged_quickstart_gives_the_same_bytes_in_two_processes(tmp_path, quickstart):

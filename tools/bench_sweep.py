@@ -8,8 +8,9 @@ prepared scene comes from the scene cache (made first if it is not there: "prepa
 Rows, in this one command:
 
 * the whole sweep with ``--workers`` processes (default: one per core) and with one:
-  seconds, plans/s, scored views/s; each process opens the prepared scene and keeps
-  one renderer; the surface samples are made once per sweep folder ("surface" row);
+  seconds, plans/s, scored views/s; warm: the surface samples are made once per
+  building and spacing and kept in the scene cache ("open + surface" row: what a first
+  sweep of a building adds), each worker opens them and keeps one renderer;
 * the report (tables, plan files, Pareto figures, heat maps of the top 10 plans);
 * per view, in one process: scoring a view (label pass at the scoring width, depth and
   instance, then visibility, GSD, crack pixels) against rendering the same view as a
@@ -132,7 +133,7 @@ def main() -> None:
         for name, dt, _, nviews in rows:
             print(f"  {name:<22}{dt:9.1f}{n / dt:9.2f}{nviews / dt:9.1f}")
         print(f"  {'prepare (cache)':<22}{prepare:9.1f}")
-        print(f"  {'open + surface':<22}{t_open_surface:9.1f}   (once per sweep folder)")
+        print(f"  {'open + surface':<22}{t_open_surface:9.1f}   (once per building, then cached)")
         print(f"  {'open (surface saved)':<22}{t_open:9.1f}   (each worker)")
         print(f"  {'report':<22}{t_report:9.1f}   (tables, plans, figures, 10 heat maps)")
         s, f = statistics.median(score_ms), statistics.median(frame_ms)

@@ -106,9 +106,8 @@ def save_surface(surface: Surface, occluders: Occluders, path: Path, digest: str
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as fh:
-            np.savez(
-                fh, **surface.arrays(), **occ, components=np.array(comps), digest=np.array(digest)
-            )
+            arrays = {**surface.arrays(), **occ, "components": np.array(comps)}
+            np.savez(fh, digest=np.array(digest), **arrays)
 
     atomic_write(path, write)
 

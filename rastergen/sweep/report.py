@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from rastergen.cameras.poses import waypoint
+from rastergen.cameras.poses import Pose, waypoint
 from rastergen.cameras.waypoints import CSV_COLUMNS, qgc_mission
 from rastergen.dataset.writer import atomic_write
 from rastergen.spec.sweep import apply_axes
@@ -169,11 +169,11 @@ def write_plan_files(session: SweepSession, res: PlanResult, out: Path) -> None:
     text = head + yaml.safe_dump(doc, sort_keys=False)
     folder = out / "plans"
     atomic_write(folder / f"{pid}.yaml", lambda p: p.write_text(text, encoding="utf-8"))
-    poses = [tuple(float(x) for x in p) for p in res.poses]
+    poses: list[Pose] = [(p[0], p[1], p[2], p[3], p[4], p[5]) for p in res.poses]
     qgc = json.dumps(qgc_mission(poses, speed_m_s=flight.speed_m_s), indent=2) + "\n"
     atomic_write(folder / f"{pid}.plan", lambda p: p.write_text(qgc, encoding="utf-8"))
     lines = [",".join(CSV_COLUMNS)]
-    lines += [",".join(repr(v) for v in waypoint(p).values()) for p in poses]  # type: ignore[arg-type]
+    lines += [",".join(repr(v) for v in waypoint(p).values()) for p in poses]
     text_csv = "\n".join(lines) + "\n"
     atomic_write(folder / f"{pid}.csv", lambda p: p.write_text(text_csv, encoding="utf-8"))
 

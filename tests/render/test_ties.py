@@ -112,7 +112,7 @@ def test_the_quickstart_views_have_no_ties(renderer, last_wins, tmp_path_factory
     config = load_config(path, {"structure": {"local": {"cache_dir": str(cache)}}})
     run = BuildingRun(config, base_dir=path.parent)
     jobs = frame_jobs([run])
-    assert len(jobs) == 30
+    assert len(jobs) == 55  # UAV survey, ground views, close-ups
     counts = {}
     for job in jobs:
         scene = run.survey_scene(job.survey)
