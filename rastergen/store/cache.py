@@ -127,13 +127,14 @@ def scene_key(
     data = {
         "config": resolved,
         "building": k,
-        # the building itself: from dataset.buildings (popped above) when listed there
-        "spec": config.dataset_building_spec(k).model_dump(mode="json"),
         "damaged": damaged,
         "context": context,
         "motion_file": motion_bytes,
         "revision": revision if revision is not None else model_revision(),
     }
+    if config.dataset is not None and config.dataset.buildings is not None:
+        # the building itself, listed in the dataset section popped above
+        data["spec"] = config.dataset.buildings[k].model_dump(mode="json")
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 

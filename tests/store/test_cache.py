@@ -65,6 +65,17 @@ def test_the_key_follows_every_input_of_the_scene_and_nothing_else():
         scene_key(config, k, d, c, Path("."), "r1") for k in (0, 1) for d in (0, 1) for c in (0, 1)
     }
     assert len(keys) == 8  # building index, damaged, in its city
+    # buildings listed in the dataset section: each one's spec, not only its index
+    listed = {k: v for k, v in BASE.items() if k != "building"}
+    surveys = [{"plan": {"kind": "ground", "views": 3}}]
+
+    def listing(*stories: int) -> str:
+        specs = [{"name": f"b{s}", "stories": s, "bays_x": 2, "bays_y": 1} for s in stories]
+        data = {**listed, "dataset": {"buildings": specs, "surveys": surveys}}
+        return scene_key(RunConfig.model_validate(data), 0, True, True, Path("."), "r1")
+
+    assert listing(2, 3) == listing(2, 4)  # building 0 is the same
+    assert listing(2) != listing(3)
     assert len(model_revision()) == 16 and model_revision() == model_revision()
 
 
