@@ -79,6 +79,11 @@ class RunConfig(SpecModel):
                 self.dataset.check_indices(self.building_count())
             except FieldProblem as err:
                 raise FieldProblem(f"dataset.{err.path}", err.message) from None
+        if self.sweep is not None and self.sweep.scoring.building >= self.building_count():
+            raise FieldProblem(
+                "sweep.scoring.building",
+                f"{self.sweep.scoring.building}; allowed: 0..{self.building_count() - 1}",
+            )
         return self
 
     def building_count(self) -> int:

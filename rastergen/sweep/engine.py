@@ -157,11 +157,7 @@ class SweepSession:
     ) -> None:
         self.config, self.base_dir = config, base_dir
         self.spec = sweep_spec(config)
-        k = self.spec.scoring.building
-        if k >= config.building_count():
-            raise ConfigError(
-                [f"sweep.scoring.building: {k}; allowed: 0..{config.building_count() - 1}"]
-            )
+        k = self.spec.scoring.building  # checked against the buildings by the config
         damaged = config.dataset.damaged if config.dataset is not None else True
         self.run = BuildingRun(config, k, damaged, base_dir, cache=cache)
         self.bounds = self.run.building.bounds()
@@ -326,7 +322,7 @@ def _open_folder(out: Path, digest: str, resume: bool, force: bool) -> None:
                 f"this one {digest}); use --force to replace it or another folder"
             ]
         )
-    if not resume:
+    if not resume and any((out / "results").glob("p*.json")):
         raise ConfigError(
             [
                 f"--out: {out} already holds this config's sweep; use --resume to complete "

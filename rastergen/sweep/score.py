@@ -59,6 +59,7 @@ DEPTH_TOL_M = 0.02
 EDGE_TOL_M = 0.005
 STRICT_NORMAL_DOT = 0.9
 RELIEF_DEPTH_M = 0.15
+OVERLAP_TOL_M = 0.1
 EXTERIOR_INCIDENCE_DEG = 80.0
 #: (azimuth, elevation) degrees of the far cameras that tell the exterior
 EXTERIOR_DIRECTIONS = (
@@ -413,8 +414,10 @@ def exterior_only(surface: Surface) -> Surface:
 
 
 def overlap(a: Seen, b: Seen, step: int = 8) -> float:
-    """Share of the surface in view ``a`` (its depth, on a grid every ``step`` pixels)
-    that view ``b`` also sees (inside its image, not hidden in its depth)."""
+    """Share of what view ``a`` sees (its depth on a grid every ``step`` pixels, back-
+    projected: the building and its context) that view ``b`` also sees: inside ``b``'s
+    image, with ``b``'s depth at that pixel within ``OVERLAP_TOL_M`` + 2 % of the point's
+    depth (not hidden)."""
     cam = a.camera
     ys, xs = np.mgrid[step // 2 : cam.height : step, step // 2 : cam.width : step]
     z = a.depth[ys, xs]
@@ -440,7 +443,7 @@ def overlap(a: Seen, b: Seen, step: int = 8) -> float:
     inside = front & (px >= 0) & (px < cb.width) & (py >= 0) & (py < cb.height)
     found = np.zeros(len(z))
     found[inside] = b.depth[py[inside].astype(np.int64), px[inside].astype(np.int64)]
-    tol = DEPTH_TOL_M * 5 + zb * 0.02
+    tol = OVERLAP_TOL_M + zb * 0.02
     seen = inside & (found > 0) & (np.abs(found - zb) <= tol)
     return float(seen.mean())
 

@@ -195,6 +195,7 @@ def test_a_plan_with_a_view_inside_the_building_is_infeasible_not_an_error(tmp_p
         ({"axes": {"image_size": [[640, 0]]}}, "sweep.axes.image_size.0"),
         ({"sampling": {"mode": "lhs"}}, "sweep.sampling.samples: missing"),
         ({"axes": {"sensor": ["gopro"]}}, "sweep.axes.sensor.0: 'gopro'"),
+        ({"scoring": {"building": 3}}, "sweep.scoring.building: 3; allowed: 0..0"),
     ],
 )
 def test_bad_sweep_input_exits_2_naming_the_field(tmp_path, capsys, change, message):
