@@ -18,11 +18,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeAlias
 
+import pymap3d
+
 from rastergen.cameras.poses import PlanError, Pose, View, angles_from_rotation, waypoint
 from rastergen.spec.plans import WaypointsPlan
 
-#: WGS84 equatorial radius (m) for the equirectangular lat/lon -> metres approximation.
-EARTH_RADIUS_M = 6378137.0
 CSV_COLUMNS = ("x", "y", "z", "yaw", "pitch", "roll")
 _REQUIRED = ("x", "y", "z", "yaw", "pitch")
 _NAV_WAYPOINT = 16
@@ -185,7 +185,7 @@ def _mission(path: Path) -> Item:
 
 
 def _nav_row(item: Item, here: str, home: tuple[float, float, float], pitch: float) -> _Row:
-    lat0, lon0, alt0 = home
+    alt0 = home[2]
     heading, lat, lon, alt = _params(item, here, [3, 4, 5, 6])
     if lat is None or lon is None or alt is None:
         raise PlanError(f"{here}: params[4..6] (lat, lon, alt): null; allowed: numbers")
@@ -195,10 +195,9 @@ def _nav_row(item: Item, here: str, home: tuple[float, float, float], pitch: flo
     elif frame not in _FRAMES_RELATIVE:
         allowed = _FRAMES_RELATIVE + _FRAMES_ABSOLUTE
         raise PlanError(f"{here}: frame: {frame!r}; allowed: {allowed}")
-    x = EARTH_RADIUS_M * math.cos(math.radians(lat0)) * math.radians(lon - lon0)
-    y = EARTH_RADIUS_M * math.radians(lat - lat0)
+    x, y, z = local_from_geodetic(lat, lon, alt0 + alt, home)
     yaw = None if heading is None else 90.0 - heading
-    return _Row(x, y, alt, yaw, pitch)
+    return _Row(x, y, z, yaw, pitch)
 
 
 def read_qgc(path: Path, default_pitch_deg: float) -> tuple[list[Pose], list[str]]:
@@ -246,6 +245,25 @@ def read_qgc_plan(path: str | Path, default_pitch_deg: float = 0.0) -> list[dict
     return [waypoint(p) for p in read_qgc(Path(path), default_pitch_deg)[0]]
 
 
+def local_from_geodetic(
+    lat: float, lon: float, h: float, home: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """East, north, up metres of a WGS84 point (degrees, ellipsoidal height m) in the
+    local tangent plane at ``home`` (lat, lon, height): rastergen's x, y, z about the
+    home position (pymap3d's ``geodetic2enu``; exact both ways with ``geodetic_from_local``)."""
+    e, n, u = pymap3d.geodetic2enu(lat, lon, h, *home)
+    return float(e), float(n), float(u)
+
+
+def geodetic_from_local(
+    x: float, y: float, z: float, home: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    """Latitude, longitude (degrees) and height (m) of local x (east), y (north), z (up)
+    about ``home`` (``local_from_geodetic``'s inverse: pymap3d's ``enu2geodetic``)."""
+    lat, lon, h = pymap3d.enu2geodetic(x, y, z, *home)
+    return float(lat), float(lon), float(h)
+
+
 _TAKEOFF, _RETURN, _IMAGE_CAPTURE = 22, 20, 2000  # MAV_CMD_NAV_TAKEOFF, _RETURN_TO_LAUNCH, ...
 
 
@@ -269,19 +287,19 @@ def qgc_mission(
     origin, which sits at ``home`` = latitude, longitude, altitude AMSL): a takeoff, per
     pose a NAV_WAYPOINT (heading, relative altitude), a MOUNT_CONTROL with the gimbal
     pitch and an IMAGE_START_CAPTURE of one photo, then return to launch. ``read_qgc``
-    reads it back to the same poses (the equirectangular conversion both ways)."""
+    reads it back to the same poses (WGS84 geodetic <-> local ENU both ways)."""
     lat0, lon0, alt0 = home
     items: list[Json] = []
     k = 1
     first_z = float(poses[0][2]) if poses else 10.0
     items.append(_item(k, _TAKEOFF, [0, 0, 0, None, lat0, lon0, first_z], frame=3))
     for x, y, z, yaw, pitch, _roll in poses:
-        lat = lat0 + math.degrees(float(y) / EARTH_RADIUS_M)
-        lon = lon0 + math.degrees(float(x) / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
+        lat, lon, h = geodetic_from_local(float(x), float(y), float(z), home)
+        rel = h - alt0  # above home: the relative-altitude frame (3)
         heading = (90.0 - float(yaw)) % 360.0
         k += 1
-        nav = _item(k, _NAV_WAYPOINT, [0, 0, 0, heading, lat, lon, float(z)], frame=3)
-        nav |= {"AMSLAltAboveTerrain": None, "Altitude": float(z), "AltitudeMode": 1}
+        nav = _item(k, _NAV_WAYPOINT, [0, 0, 0, heading, lat, lon, rel], frame=3)
+        nav |= {"AMSLAltAboveTerrain": None, "Altitude": rel, "AltitudeMode": 1}
         items.append(nav)
         k += 1
         items.append(_item(k, 205, [float(pitch), 0, 0, 0, 0, 0, 2]))  # MAV_MOUNT_MODE_MAVLINK

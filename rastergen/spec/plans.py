@@ -251,11 +251,12 @@ class WaypointsPlan(SpecModel):
 
     CSV: a header naming ``x,y,z,yaw,pitch`` and optionally ``roll`` (any order),
     one pose per line (metres, degrees; conventions in the module docstring).
-    QGroundControl ``.plan``: every NAV_WAYPOINT (command 16) is a view; latitude and
-    longitude become local east (+x) and north (+y) metres around
-    ``plannedHomePosition`` (equirectangular approximation), altitude is above
-    home; the heading (params[3], clockwise from north; null: towards the next
-    waypoint) becomes yaw. A MOUNT_CONTROL (205) or GIMBAL_MANAGER_PITCHYAW (1000)
+    QGroundControl ``.plan``: every NAV_WAYPOINT (command 16) is a view; latitude,
+    longitude and altitude become local east (+x), north (+y) and up (+z) metres in the
+    WGS84 tangent plane at ``plannedHomePosition`` (pymap3d's ``geodetic2enu``; the
+    home's altitude is the plane's height, so only altitude differences matter); the
+    heading (params[3], clockwise from north; null: towards the next waypoint) becomes
+    yaw. A MOUNT_CONTROL (205) or GIMBAL_MANAGER_PITCHYAW (1000)
     item sets the gimbal pitch for the waypoint it follows and later ones, until
     the next such item; before any, ``default_pitch_deg``. ``origin`` is added to
     every imported position (both formats).

@@ -79,8 +79,12 @@ def qgc_item(command: int, params: list, frame: int = 3) -> dict:
 
 def test_qgc_plan_imports_local_coordinates_and_yaw(tmp_path, views_of):
     lat0, lon0, alt0 = 46.5, 7.25, 510.0
-    per_deg_lat = 6378137.0 * math.pi / 180
-    per_deg_lon = per_deg_lat * math.cos(math.radians(lat0))
+    # WGS84 radii of curvature at lat0 (closed form), at the waypoints' heights (about
+    # 520 m above the ellipsoid): metres per degree north and east
+    a, e2, h = 6378137.0, 6.69437999014e-3, alt0 + 13.5
+    w = math.sqrt(1 - e2 * math.sin(math.radians(lat0)) ** 2)
+    per_deg_lat = (a * (1 - e2) / w**3 + h) * math.pi / 180
+    per_deg_lon = (a / w + h) * math.cos(math.radians(lat0)) * math.pi / 180
     # east 20 m, south 10 m; then north 30 m and west 5 m
     p1 = (lat0 - 10 / per_deg_lat, lon0 + 20 / per_deg_lon)
     p2 = (lat0 + 30 / per_deg_lat, lon0 - 5 / per_deg_lon)
@@ -108,16 +112,17 @@ def test_qgc_plan_imports_local_coordinates_and_yaw(tmp_path, views_of):
     (tmp_path / "m.plan").write_text(json.dumps(mission))
     wps = read_qgc_plan(tmp_path / "m.plan", default_pitch_deg=-5.0)
     assert len(wps) == 2
-    assert (wps[0]["x"], wps[0]["y"], wps[0]["z"]) == pytest.approx((20, -10, 12), abs=1e-6)
+    # a few metres away the tangent plane and the radii agree to well under a mm
+    assert (wps[0]["x"], wps[0]["y"], wps[0]["z"]) == pytest.approx((20, -10, 12), abs=1e-3)
     assert wps[0]["yaw_deg"] == pytest.approx(60.0)  # 30 deg clockwise from north
     assert wps[0]["pitch_deg"] == pytest.approx(-25.0)  # from the following gimbal item
-    assert (wps[1]["x"], wps[1]["y"], wps[1]["z"]) == pytest.approx((-5, 30, 15), abs=1e-6)
+    assert (wps[1]["x"], wps[1]["y"], wps[1]["z"]) == pytest.approx((-5, 30, 15), abs=1e-3)
     assert wps[1]["pitch_deg"] == pytest.approx(-25.0)  # the gimbal keeps its pitch
     assert wps[1]["yaw_deg"] == pytest.approx(60.0)  # last, no heading: as the one before
     views = views_of(
         {"kind": "waypoints", "path": "m.plan", "origin": [6.0, 3.8, 0.0]}, base_dir=tmp_path
     )
-    np.testing.assert_allclose(views[0].camera.center, [26, -6.2, 12], atol=1e-6)
+    np.testing.assert_allclose(views[0].camera.center, [26, -6.2, 12], atol=1e-3)
     yaw, pitch = math.radians(60), math.radians(-25)
     np.testing.assert_allclose(
         views[0].camera.R[2],
@@ -183,3 +188,18 @@ def test_missing_or_malformed_waypoint_files(tmp_path, views_of):
     (tmp_path / "nohome.plan").write_text(json.dumps({"mission": {"items": []}}))
     with pytest.raises(PlanError, match="plannedHomePosition"):
         views_of({"kind": "waypoints", "path": "nohome.plan"}, base_dir=tmp_path)
+
+
+def test_geodetic_conversion_about_home_is_exact_both_ways():
+    """A kilometre from home the tangent plane is the truth (no equirectangular error of
+    centimetres): local -> WGS84 -> local returns the metres to a micrometre, and the
+    up axis dips under a level flight by the Earth's curvature (d^2 / 2R)."""
+    from rastergen.cameras.waypoints import geodetic_from_local, local_from_geodetic
+
+    home = (19.4326, -99.1332, 2240.0)  # Mexico City
+    for p in [(0.0, 0.0, 0.0), (1000.0, -250.0, 80.0), (-30.5, 12.25, 3.0)]:
+        back = local_from_geodetic(*geodetic_from_local(*p, home), home)
+        assert back == pytest.approx(p, abs=1e-6)
+    lat, lon, _ = geodetic_from_local(1000.0, 0.0, 0.0, home)
+    _, _, up = local_from_geodetic(lat, lon, home[2], home)  # 1 km east at home's height
+    assert up == pytest.approx(-(1000.0**2) / (2 * 6.38e6), rel=0.01)
