@@ -69,3 +69,23 @@ def test_without_spalls_the_occlusion_pass_is_the_label_pass_bit_for_bit(rendere
             assert (instance > 0).mean() > 0.2
     finally:
         occ.release()
+
+
+def test_only_one_scene_class_draws_that_class_alone(rastergen_testbed):
+    from rastergen.labels import SceneClass
+    from rastergen.render import RenderError
+
+    bed = rastergen_testbed
+    cam = bed.views()[0]
+    full = bed.renderer.render(bed.scene, cam, ("scene", "depth", "instance"))
+    alone = bed.renderer.render(
+        bed.scene, cam, ("scene", "depth", "instance"), only_scene_class=SceneClass.BUILDING
+    )
+    assert (full["scene"] != SceneClass.BUILDING).any()  # the view sees the city
+    assert set(np.unique(alone["scene"]).tolist()) <= {0, int(SceneClass.BUILDING)}
+    # where the full frame sees the building, the building alone is the same
+    b = full["scene"] == SceneClass.BUILDING
+    assert np.array_equal(alone["depth"][b], full["depth"][b])
+    assert np.array_equal(alone["instance"][b], full["instance"][b])
+    with pytest.raises(RenderError, match="only_scene_class"):
+        bed.renderer.render(bed.scene, cam, ("rgb",), only_scene_class=SceneClass.BUILDING)
