@@ -12,10 +12,12 @@ Rows, in this one command:
   building and spacing and kept in the scene cache ("open + surface" row: what a first
   sweep of a building adds), each worker opens them and keeps one renderer;
 * the report (tables, plan files, Pareto figures, heat maps of the top 10 plans);
-* per view, in one process: scoring a view (label pass at the scoring width, depth and
-  instance, then visibility, GSD, crack pixels) against rendering the same view as a
-  full frame with every pass (RGB included) at the config's image size with the same
-  renderer: the reference.
+* per view, in one process: scoring a view (occlusion pass at the scoring width, depth
+  and instance, then visibility, GSD, crack pixels) against rendering the same view as
+  a full frame with every pass (RGB included) at the config's image size with the same
+  renderer: the reference;
+* the scoring width against the metrics' accuracy: the first ``--accuracy-plans`` plans
+  scored at 160-480 px against 960 px.
 
 Not a test; timings on a shared 2-core machine are noisy: compare ratios of one run.
 
@@ -60,12 +62,15 @@ def main() -> None:
     parser.add_argument("--plans", type=int, default=100)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--frames", type=int, default=60, help="views in the per-view rows")
+    parser.add_argument(
+        "--accuracy-plans", type=int, default=10, help="plans in the scoring-width rows"
+    )
     args = parser.parse_args()
 
     from rastergen import pipeline, progress
     from rastergen.render import PASSES
     from rastergen.store.cache import SceneCache
-    from rastergen.sweep.engine import SweepSession, run_sweep, sweep_spec
+    from rastergen.sweep.engine import SweepSession, run_sweep, surface_file, sweep_spec
     from rastergen.sweep.report import write_outputs
 
     progress.set_enabled(False)
@@ -78,6 +83,15 @@ def main() -> None:
         pipeline.BuildingRun(config, 0, base_dir=path.parent, cache=cache).prepared  # noqa: B018
         prepare = time.perf_counter() - t
 
+        # the surface samples, made afresh (what a first sweep of a building adds), then
+        # kept in the cache for the sweeps below (warm) and opened by each worker
+        surface, digest = surface_file(config, path.parent, cache, work)
+        surface.unlink(missing_ok=True)
+        t = time.perf_counter()
+        session = SweepSession(config, path.parent, cache, surface, digest)
+        t_open_surface = time.perf_counter() - t
+        session.close()
+
         rows = []
         for workers in dict.fromkeys([args.workers, 1]):
             out = work / f"w{workers}"
@@ -89,14 +103,10 @@ def main() -> None:
             views = sum(int(r.row.get("images", 0)) for r in res.results)
             rows.append((f"sweep, {workers} worker{'s' if workers > 1 else ''}", dt, res, views))
 
-        # the parts: a session (open + surface), the report, per-view costs
+        # the parts: a session with the surface saved, the report, per-view costs
         t = time.perf_counter()
-        session = SweepSession(config, path.parent, cache, work / "surface.npz", "bench")
-        t_open_surface = time.perf_counter() - t
-        t = time.perf_counter()
-        session2 = SweepSession(config, path.parent, cache, work / "surface.npz", "bench")
+        session = SweepSession(config, path.parent, cache, surface, digest)
         t_open = time.perf_counter() - t
-        session2.close()
         t = time.perf_counter()
         write_outputs(session, rows[0][2].results, work / "report")
         t_report = time.perf_counter() - t
@@ -119,6 +129,37 @@ def main() -> None:
             t = time.perf_counter()
             session.renderer.render(session.scene, v.camera, PASSES)
             frame_ms.append((time.perf_counter() - t) * 1000)
+        # the scoring width against the metrics' accuracy: the first plans at each width
+        # against 960 px (differences in area or length fractions)
+        import math
+
+        from rastergen.sweep.metrics import plan_metrics
+        from rastergen.sweep.score import PlanAccumulator, Scorer
+
+        t_ = spec.targets
+        keys = ("coverage_seen", "coverage_gsd", "coverage_multi", "crack_detect")
+        widths = (160, 240, 320, 480, 960)
+        plans = []
+        for i, values in enumerate(spec.expand(config.seed)[: args.accuracy_plans]):
+            plans.append(session.views(values, f"p{i:04d}")[0])
+        metrics: dict[int, list[dict]] = {}
+        for w in widths:
+            scorer = Scorer(session.scorer.occlusion, session.surface, w)
+            metrics[w] = []
+            for plan in plans:
+                acc = PlanAccumulator(
+                    len(session.surface),
+                    len(session.surface.crack_width_mm),
+                    t_.gsd_mm,
+                    math.cos(math.radians(t_.max_incidence_deg)),
+                )
+                for v in plan:
+                    acc.add(scorer.see(v.camera), keep_view=False)
+                metrics[w].append(
+                    plan_metrics(
+                        session.surface, acc, t_.views_per_point, t_.detect_px, t_.measure_px
+                    )
+                )
         session.close()
 
         n = len(rows[0][2].results)
@@ -141,6 +182,17 @@ def main() -> None:
         print(f"  {'scored':<40}{s:8.1f}{f / s:8.1f}x")
         print(f"  {f'full frame, every pass, {w}x{h}':<40}{f:8.1f}     ref")
         print("\nreference = full frames of the same views with the same renderer, this run")
+        print(
+            f"\nscoring width vs accuracy, {len(plans)} plans: largest difference from 960 px "
+            "(fraction of the area or the crack length)"
+        )
+        print(f"  {'width':>6}" + "".join(f"{k:>16}" for k in keys))
+        for w in widths[:-1]:
+            diffs = [
+                max(abs(a[k] - b[k]) for a, b in zip(metrics[w], metrics[960], strict=True))
+                for k in keys
+            ]
+            print(f"  {w:>6}" + "".join(f"{d:16.4f}" for d in diffs))
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
