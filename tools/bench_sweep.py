@@ -131,10 +131,9 @@ def main() -> None:
             frame_ms.append((time.perf_counter() - t) * 1000)
         # the scoring width against the metrics' accuracy: the first plans at each width
         # against 960 px (differences in area or length fractions)
-        import math
 
         from rastergen.sweep.metrics import plan_metrics
-        from rastergen.sweep.score import PlanAccumulator, Scorer
+        from rastergen.sweep.score import Scorer
 
         t_ = spec.targets
         keys = ("coverage_seen", "coverage_gsd", "coverage_multi", "crack_detect")
@@ -147,14 +146,7 @@ def main() -> None:
             scorer = Scorer(session.scorer.occlusion, session.surface, w)
             metrics[w] = []
             for plan in plans:
-                acc = PlanAccumulator(
-                    len(session.surface),
-                    len(session.surface.crack_width_mm),
-                    t_.gsd_mm,
-                    math.cos(math.radians(t_.max_incidence_deg)),
-                )
-                for v in plan:
-                    acc.add(scorer.see(v.camera), keep_view=False)
+                acc = session.accumulate(plan, scorer, keep_views=False)
                 metrics[w].append(
                     plan_metrics(
                         session.surface, acc, t_.views_per_point, t_.detect_px, t_.measure_px

@@ -3,8 +3,9 @@
 Readers return poses (``rastergen.cameras.poses.Pose``) in file order, each with
 where it came from (file and line, or mission item) for error messages; formats and
 angle conventions are documented in ``rastergen.spec.plans.WaypointsPlan``.
-``write_waypoints_csv`` writes views back as a CSV that a ``waypoints`` plan reads
-to the same cameras. A malformed file raises ``PlanError`` naming the file, the line
+``write_waypoints_csv`` (``waypoints_csv`` for poses) writes views back as a CSV and
+``qgc_mission`` poses as a QGroundControl mission, each read back by a ``waypoints``
+plan to the same cameras. A malformed file raises ``PlanError`` naming the file, the line
 or item, the value and what is allowed.
 """
 
@@ -102,16 +103,24 @@ def read_waypoints_csv(path: str | Path) -> list[dict[str, float]]:
     return [waypoint(p) for p in read_csv(Path(path))[0]]
 
 
-def write_waypoints_csv(views: Sequence[View], path: str | Path) -> Path:
-    """Write the views' poses as a waypoint CSV (``x,y,z,yaw,pitch,roll``) that a
-    ``waypoints`` plan reads back to the same cameras; returns the path."""
-    path = Path(path)
+def waypoints_csv(poses: Sequence[Pose]) -> str:
+    """The text of a waypoint CSV (``x,y,z,yaw,pitch,roll``) of ``poses``."""
     lines = [",".join(CSV_COLUMNS)]
-    for v in views:
-        centre = v.camera.center
-        angles = angles_from_rotation(v.camera.R)
-        lines.append(",".join(repr(float(c)) for c in (*centre, *angles)))
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    lines += [",".join(repr(float(c)) for c in p) for p in poses]
+    return "\n".join(lines) + "\n"
+
+
+def view_pose(view: View) -> Pose:
+    """The pose (x, y, z, yaw, pitch, roll) of a view's camera."""
+    x, y, z = (float(c) for c in view.camera.center)
+    return (x, y, z, *angles_from_rotation(view.camera.R))
+
+
+def write_waypoints_csv(views: Sequence[View], path: str | Path) -> Path:
+    """Write the views' poses as a waypoint CSV that a ``waypoints`` plan reads back to
+    the same cameras; returns the path."""
+    path = Path(path)
+    path.write_text(waypoints_csv([view_pose(v) for v in views]), encoding="utf-8")
     return path
 
 
@@ -325,20 +334,6 @@ def qgc_mission(
         "rallyPoints": {"points": [], "version": 2},
         "version": 1,
     }
-
-
-def write_qgc_plan(
-    views: Sequence[View],
-    path: str | Path,
-    home: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    speed_m_s: float | None = None,
-) -> Path:
-    """Write the views as a QGroundControl ``.plan`` (``qgc_mission``); returns the path."""
-    poses = [(*v.camera.center, *angles_from_rotation(v.camera.R)) for v in views]
-    path = Path(path)
-    text = json.dumps(qgc_mission(poses, home, speed_m_s), indent=2)
-    path.write_text(text + "\n", encoding="utf-8")
-    return path
 
 
 # -- a waypoints plan -----------------------------------------------------------

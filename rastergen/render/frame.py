@@ -35,6 +35,10 @@ class RenderError(RastergenError):
     exit_code = 2
 
 
+class NothingInView(RenderError):
+    """The camera sees no scene geometry (a caller that expects empty views catches it)."""
+
+
 def check_passes(passes, supported: frozenset[str]) -> tuple[str, ...]:
     passes = tuple(passes)
     if not passes:

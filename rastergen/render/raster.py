@@ -39,7 +39,7 @@ from rastergen.render.context import (
     upload_levels,
 )
 from rastergen.render.distortion import DistortionWarp, distortion_warp
-from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
+from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
 from rastergen.render.upload import TextureData, UploadPlan, plan_upload
 from rastergen.scene import Scene
@@ -376,7 +376,7 @@ class RasterRenderer:
         # the label pass always runs: it is the image pass's depth pre-pass too
         arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"}, only)
         if not arrays["depth"].any():
-            raise RenderError(
+            raise NothingInView(
                 f"camera at {np.round(camera.center, 2).tolist()} looking along "
                 f"{np.round(camera.R[2], 3).tolist()} sees no scene geometry (the scene spans "
                 f"{np.round(gpu.bounds[0], 1).tolist()} to {np.round(gpu.bounds[1], 1).tolist()}"

@@ -34,7 +34,8 @@ import numpy as np
 
 from rastergen import progress as progress_
 from rastergen.cameras.plans import plan_views
-from rastergen.cameras.poses import PlanError, View, angles_from_rotation
+from rastergen.cameras.poses import PlanError, View
+from rastergen.cameras.waypoints import view_pose
 from rastergen.dataset.folder import config_hash
 from rastergen.dataset.writer import atomic_write
 from rastergen.errors import ConfigError, RastergenError
@@ -48,28 +49,9 @@ from rastergen.store.cache import SceneCache
 from rastergen.sweep.flight import blur_px, flight_cost, slowest_shutter_s
 from rastergen.sweep.metrics import plan_metrics, visible_names
 from rastergen.sweep.score import PlanAccumulator, Scorer, exterior_only, mark_exterior, overlaps
-from rastergen.sweep.surface import Surface, sample_surface
+from rastergen.sweep.surface import ARRAY_FIELDS, Surface, sample_surface
 
 FORMAT = 1
-_SURFACE_FIELDS = [
-    "points",
-    "normals",
-    "area",
-    "instance",
-    "cls",
-    "facade",
-    "damage",
-    "state",
-    "relief",
-    "crack_points",
-    "crack_normals",
-    "crack_width_mm",
-    "crack_length_m",
-    "crack_instance",
-    "crack_state",
-    "exterior",
-    "crack_exterior",
-]
 
 
 def sweep_spec(config: RunConfig) -> SweepSpec:
@@ -119,7 +101,7 @@ def load_surface(path: Path, digest: str) -> tuple[Surface, Occluders] | None:
         with np.load(path, allow_pickle=False) as z:
             if str(z["digest"]) != digest:
                 return None
-            arrays = {k: z[k] for k in _SURFACE_FIELDS}
+            arrays: dict[str, Any] = {k: z[k] if k in z.files else None for k in ARRAY_FIELDS}
             occ = Occluders(*(z[f"occ_{k}"] for k in ("vertices", "faces", "instance")))
             comps = json.loads(str(z["components"]))
     except (OSError, KeyError, ValueError):
@@ -177,7 +159,6 @@ class SweepSession:
                 save_surface(surface, occluders, surface_path, digest)
         else:
             surface, occluders = saved
-        self.surface_all = surface
         self.surface = exterior_only(surface)
         occlusion = OcclusionPass(
             self.renderer, occluders.vertices, occluders.faces, occluders.instance
@@ -205,7 +186,11 @@ class SweepSession:
         )
         return views, flight
 
-    def accumulate(self, views: list[View]) -> PlanAccumulator:
+    def accumulate(
+        self, views: list[View], scorer: Scorer | None = None, keep_views: bool = True
+    ) -> PlanAccumulator:
+        """The plan's sums over ``views``, scored by ``scorer`` (the session's by default);
+        ``keep_views`` keeps each view's result (the overlaps need them)."""
         t = self.spec.targets
         acc = PlanAccumulator(
             len(self.surface),
@@ -214,7 +199,7 @@ class SweepSession:
             math.cos(math.radians(t.max_incidence_deg)),
         )
         for v in views:
-            acc.add(self.scorer.see(v.camera))
+            acc.add((scorer or self.scorer).see(v.camera), keep_views)
         return acc
 
     def score_plan(self, index: int, pid: str, values: dict[str, Any]) -> PlanResult:
@@ -231,7 +216,7 @@ class SweepSession:
             row |= {"feasible": False, "reason": str(err)}
             return PlanResult(index, row, [], [])
         row |= {"feasible": True, "reason": ""}
-        poses = [[*map(float, v.camera.center), *angles_from_rotation(v.camera.R)] for v in views]
+        poses = [list(view_pose(v)) for v in views]
         centres = np.array([p[:3] for p in poses])
         cost = flight_cost(centres, np.array([p[3] for p in poses]), flight)
         row |= cost.row()

@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
-from rastergen.cameras.poses import Pose, waypoint
-from rastergen.cameras.waypoints import CSV_COLUMNS, qgc_mission
+from rastergen.cameras.poses import Pose
+from rastergen.cameras.waypoints import qgc_mission, waypoints_csv
 from rastergen.dataset.writer import atomic_write
 from rastergen.spec.sweep import apply_axes
 from rastergen.sweep.surface import FACADES, facade_of
@@ -172,9 +172,7 @@ def write_plan_files(session: SweepSession, res: PlanResult, out: Path) -> None:
     poses: list[Pose] = [(p[0], p[1], p[2], p[3], p[4], p[5]) for p in res.poses]
     qgc = json.dumps(qgc_mission(poses, speed_m_s=flight.speed_m_s), indent=2) + "\n"
     atomic_write(folder / f"{pid}.plan", lambda p: p.write_text(qgc, encoding="utf-8"))
-    lines = [",".join(CSV_COLUMNS)]
-    lines += [",".join(repr(v) for v in waypoint(p).values()) for p in poses]
-    text_csv = "\n".join(lines) + "\n"
+    text_csv = waypoints_csv(poses)
     atomic_write(folder / f"{pid}.csv", lambda p: p.write_text(text_csv, encoding="utf-8"))
 
 

@@ -50,7 +50,7 @@ import numpy as np
 
 from rastergen.cameras.pinhole import Camera, look_at
 from rastergen.labels import SceneClass
-from rastergen.render.frame import RenderError
+from rastergen.render.frame import NothingInView
 from rastergen.render.occlusion import OcclusionPass
 from rastergen.scene import Scene
 from rastergen.sweep.surface import Surface, facade_of
@@ -289,9 +289,7 @@ def render_labels(
     passes = ("depth", "instance", "normals") if normals else ("depth", "instance")
     try:
         f = renderer.render(scene, cam, passes, only_scene_class=only_scene_class)
-    except RenderError as err:
-        if "sees no scene geometry" not in str(err):
-            raise
+    except NothingInView:
         zero = np.zeros((cam.height, cam.width), np.float32)
         n = np.zeros((cam.height, cam.width, 3), np.float32) if normals else None
         return Labels(zero, zero.astype(np.uint16), n)

@@ -31,7 +31,7 @@ it by rendering the building alone from far around it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -76,40 +76,19 @@ class Surface:
 
     def subset(self, keep: np.ndarray, crack_keep: np.ndarray) -> Surface:
         """The samples where ``keep`` (and crack samples where ``crack_keep``)."""
-        names = (
-            "points",
-            "normals",
-            "area",
-            "instance",
-            "cls",
-            "facade",
-            "damage",
-            "state",
-            "relief",
-        )
-        crack = ("points", "normals", "width_mm", "length_m", "instance", "state")
-        upd: dict[str, Any] = {
-            n: None if getattr(self, n) is None else getattr(self, n)[keep] for n in names
-        }
-        upd |= {f"crack_{n}": getattr(self, f"crack_{n}")[crack_keep] for n in crack}
-        upd["exterior"] = None if self.exterior is None else self.exterior[keep]
-        upd["crack_exterior"] = (
-            None if self.crack_exterior is None else self.crack_exterior[crack_keep]
-        )
+        upd: dict[str, Any] = {}
+        for name in ARRAY_FIELDS:
+            v = getattr(self, name)
+            upd[name] = None if v is None else v[crack_keep if name.startswith("crack_") else keep]
         return replace(self, **upd)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Every array, by field name (for ``np.savez``)."""
-        out = {
-            k: v
-            for k, v in self.__dict__.items()
-            if isinstance(v, np.ndarray) and k not in ("exterior", "crack_exterior", "relief")
-        }
-        if self.relief is not None:
-            out["relief"] = self.relief
-        if self.exterior is not None and self.crack_exterior is not None:
-            out["exterior"], out["crack_exterior"] = self.exterior, self.crack_exterior
-        return out
+        """Every array that is set, by field name (for ``np.savez``)."""
+        return {n: getattr(self, n) for n in ARRAY_FIELDS if getattr(self, n) is not None}
+
+
+#: the per-sample array fields of ``Surface`` (crack samples: the ``crack_`` ones)
+ARRAY_FIELDS = tuple(f.name for f in fields(Surface) if f.name != "components")
 
 
 def facade_of(normals: np.ndarray) -> np.ndarray:
