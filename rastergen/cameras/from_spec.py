@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rastergen.cameras.pinhole import Camera, fov_intrinsics, look_at
-from rastergen.cameras.sensors import sensor_intrinsics
+from rastergen.cameras.pinhole import Camera, CameraError, fov_intrinsics, look_at
+from rastergen.cameras.sensors import SENSORS, sensor_intrinsics
 from rastergen.spec.render import CameraSpec, Orbit, RenderOptions
 
 
@@ -20,6 +20,46 @@ def intrinsics(spec: CameraSpec, width: int, height: int) -> np.ndarray:
     if spec.sensor is None:
         return fov_intrinsics(width, height, spec.hfov_deg)
     return sensor_intrinsics(spec.sensor, width, height, spec.focal_mm)
+
+
+def spec_hfov(spec: CameraSpec, width: int, height: int) -> float:
+    """The horizontal field of view (deg) of ``spec``'s camera at this image size."""
+    return float(np.degrees(2 * np.arctan((width / 2) / intrinsics(spec, width, height)[0, 0])))
+
+
+def hfov_range(spec: CameraSpec, width: int, height: int) -> tuple[float, float]:
+    """The narrowest and widest horizontal field of view (deg) ``spec``'s lens zooms to
+    at this image size (equal for a prime lens; any for a pinhole without a sensor)."""
+    if spec.sensor is None:
+        return 1.0 + 1e-6, 179.0 - 1e-6
+    lo, hi = SENSORS[spec.sensor].focal_range_mm
+    wide = spec.model_copy(update={"focal_mm": lo})
+    tele = spec.model_copy(update={"focal_mm": hi})
+    return spec_hfov(tele, width, height), spec_hfov(wide, width, height)
+
+
+def zoomed(spec: CameraSpec, width: int, height: int, hfov_deg: float | None) -> CameraSpec:
+    """``spec`` zoomed to a horizontal field of view of ``hfov_deg`` at this image size
+    (None: ``spec`` as it is): the pinhole's ``hfov_deg``, or the sensor's focal length
+    that gives it (``CameraError`` outside the lens's zoom range)."""
+    if hfov_deg is None:
+        return spec
+    if spec.sensor is None:
+        if not 1 < hfov_deg < 179:
+            raise CameraError(f"hfov: {hfov_deg}; allowed: 1 < hfov < 179 degrees")
+        return spec.model_copy(update={"hfov_deg": float(hfov_deg)})
+    narrow, wide = hfov_range(spec, width, height)
+    if not narrow - 1e-6 <= hfov_deg <= wide + 1e-6:
+        raise CameraError(
+            f"hfov: {hfov_deg:.4g} deg for {spec.sensor} at {width}x{height}; "
+            f"allowed: {narrow:.4g}..{wide:.4g} deg (its lens's zoom range)"
+        )
+    base = spec.model_copy(update={"focal_mm": None})
+    f0 = SENSORS[spec.sensor].focal_mm
+    fx0 = intrinsics(base, width, height)[0, 0]  # pixels at the default focal length
+    fx = (width / 2) / np.tan(np.radians(hfov_deg) / 2)
+    lo, hi = SENSORS[spec.sensor].focal_range_mm
+    return spec.model_copy(update={"focal_mm": float(np.clip(f0 * fx / fx0, lo, hi))})
 
 
 def camera_from_spec(

@@ -27,10 +27,10 @@ from rastergen.cameras.checks import (
     check_views,
     inside,
 )
-from rastergen.cameras.from_spec import camera_from_spec
-from rastergen.cameras.pinhole import Camera
+from rastergen.cameras.from_spec import camera_from_spec, zoomed
+from rastergen.cameras.pinhole import Camera, CameraError
 from rastergen.cameras.poses import PlanError, Pose, View, view_from_pose
-from rastergen.cameras.waypoints import plan_poses
+from rastergen.cameras.waypoints import Imported, plan_poses
 from rastergen.spec.plans import FacadePass, GroundViews, PlanSpec, UavSurvey, WaypointsPlan
 from rastergen.spec.render import CameraSpec
 
@@ -203,15 +203,19 @@ def _poses(
     size: tuple[int, int],
     rng: np.random.Generator,
     base_dir: Path | None,
-) -> tuple[list[Pose], list[str]]:
-    """The plan's poses and, for imported ones, where each came from."""
+) -> Imported:
+    """The plan's poses and, for imported ones, where each came from and their zoom."""
+
+    def made(poses: list[Pose]) -> Imported:
+        return Imported(poses, [], [None] * len(poses))
+
     if isinstance(plan, UavSurvey):
-        return _survey(plan, bounds, rng), []
+        return made(_survey(plan, bounds, rng))
     if isinstance(plan, FacadePass):  # spaced by the footprint of an image
         probe = camera_from_spec(camera, *size, np.eye(3), np.zeros(3))
-        return _facade_pass(plan, bounds, probe), []
+        return made(_facade_pass(plan, bounds, probe))
     if isinstance(plan, GroundViews):
-        return _ground(plan, bounds, rng), []
+        return made(_ground(plan, bounds, rng))
     if isinstance(plan, WaypointsPlan):
         return plan_poses(plan, base_dir)
     raise PlanError(f"plan kind: {getattr(plan, 'kind', plan)!r}; allowed: a PlanSpec")
@@ -240,15 +244,20 @@ def plan_views(
     """
     bounds, boxes = as_boxes(bounds, obstacles)
     check_plan(plan)
-    poses, where = _poses(plan, bounds, camera, (width, height), rng, base_dir)
+    got = _poses(plan, bounds, camera, (width, height), rng, base_dir)
+    poses, where = got.poses, got.where
     check_poses(plan, poses)
     views = []
     imported = isinstance(plan, WaypointsPlan)
     for i, pose in enumerate(poses):
-        view = view_from_pose(plan.name, i, pose, camera, width, height)
+        label = f" ({where[i]})" if where else ""
+        try:
+            spec = zoomed(camera, width, height, got.hfov[i])
+        except CameraError as err:
+            raise PlanError(f"plan {plan.name!r} view {i}{label}: {err}") from None
+        view = view_from_pose(plan.name, i, pose, spec, width, height)
         if not imported and any(inside(view.camera.center, box) for box in boxes):
             continue
-        label = f" ({where[i]})" if where else ""
         check_pose(plan, i, label, view.camera.center, bounds, boxes)
         views.append(view)
     check_views(plan, views)

@@ -1,8 +1,10 @@
-"""Waypoint files: CSV (``x,y,z,yaw,pitch[,roll]``) and QGroundControl ``.plan`` missions.
+"""Waypoint files: CSV (``x,y,z,yaw,pitch[,roll][,hfov]``) and QGroundControl ``.plan``
+missions.
 
-Readers return poses (``rastergen.cameras.poses.Pose``) in file order, each with
-where it came from (file and line, or mission item) for error messages; formats and
-angle conventions are documented in ``rastergen.spec.plans.WaypointsPlan``.
+Readers return ``Imported``: poses (``rastergen.cameras.poses.Pose``) in file order,
+where each came from (file and line, or mission item) for error messages, and each
+pose's zoom (horizontal field of view in degrees, None: the plan's camera); formats
+and angle conventions are documented in ``rastergen.spec.plans.WaypointsPlan``.
 ``write_waypoints_csv`` (``waypoints_csv`` for poses) writes views back as a CSV and
 ``qgc_mission`` poses as a QGroundControl mission, each read back by a ``waypoints``
 plan to the same cameras. A malformed file raises ``PlanError`` naming the file, the line
@@ -24,10 +26,12 @@ import pymap3d
 from rastergen.cameras.poses import PlanError, Pose, View, angles_from_rotation, waypoint
 from rastergen.spec.plans import WaypointsPlan
 
-CSV_COLUMNS = ("x", "y", "z", "yaw", "pitch", "roll")
+CSV_COLUMNS = ("x", "y", "z", "yaw", "pitch", "roll", "hfov")
 _REQUIRED = ("x", "y", "z", "yaw", "pitch")
 _NAV_WAYPOINT = 16
 _GIMBAL_COMMANDS = (205, 1000)  # MAV_CMD_DO_MOUNT_CONTROL, DO_GIMBAL_MANAGER_PITCHYAW
+_ZOOM = 531  # MAV_CMD_SET_CAMERA_ZOOM
+_ZOOM_HFOV = 4  # its zoom type ZOOM_TYPE_HORIZONTAL_FOV: params[1] is the horizontal FOV (deg)
 _FRAMES_RELATIVE = (3, 6, 10, 11)  # relative to home (terrain frames taken as relative)
 _FRAMES_ABSOLUTE = (0, 5)  # above mean sea level
 
@@ -35,6 +39,15 @@ _FRAMES_ABSOLUTE = (0, 5)  # above mean sea level
 Json: TypeAlias = "dict[str, Json] | list[Json] | str | int | float | bool | None"
 #: a mission item, a JSON object
 Item: TypeAlias = "dict[str, Json]"
+
+
+@dataclass
+class Imported:
+    """What a waypoint file holds: poses, where each came from, and each one's zoom."""
+
+    poses: list[Pose]
+    where: list[str]
+    hfov: list[float | None]  # horizontal field of view (deg); None: the plan's camera
 
 
 # -- CSV ------------------------------------------------------------------------
@@ -67,12 +80,12 @@ def _csv_header(path: Path, head_no: int, head: str) -> list[str]:
             problem = "a column appears twice"
         raise PlanError(
             f"{path}: line {head_no}: header {header}: {problem}; "
-            f"allowed: {', '.join(_REQUIRED)} and optionally roll, each once"
+            f"allowed: {', '.join(_REQUIRED)} and optionally roll, hfov, each once"
         )
     return header
 
 
-def _csv_pose(path: Path, n: int, header: list[str], line: str) -> Pose:
+def _csv_pose(path: Path, n: int, header: list[str], line: str) -> tuple[Pose, float | None]:
     row = next(csv.reader([line]))
     if len(row) != len(header):
         raise PlanError(f"{path}: line {n}: {len(row)} fields; the header has {len(header)}")
@@ -85,28 +98,48 @@ def _csv_pose(path: Path, n: int, header: list[str], line: str) -> Pose:
             )
         values[col] = v
     x, y, z, yaw, pitch = (values[c] for c in _REQUIRED)
-    return (x, y, z, yaw, pitch, values.get("roll", 0.0))
+    hfov = values.get("hfov")
+    if hfov is not None and not HFOV_MIN < hfov < HFOV_MAX:
+        raise PlanError(
+            f"{path}: line {n}: column 'hfov': {hfov}; allowed: {HFOV_MIN} < hfov < {HFOV_MAX}"
+        )
+    return (x, y, z, yaw, pitch, values.get("roll", 0.0)), hfov
 
 
-def read_csv(path: Path) -> tuple[list[Pose], list[str]]:
+#: a zoom's horizontal field of view (deg) lies strictly between these (as ``CameraSpec``)
+HFOV_MIN, HFOV_MAX = 1.0, 179.0
+
+
+def read_csv(path: Path) -> Imported:
     """Poses of a CSV waypoint file and where each came from (``name line n``)."""
     lines = [(n, line) for n, line in enumerate(_read_text(path).splitlines(), 1) if line.strip()]
     if not lines:
         raise PlanError(f"{path}: empty file; expected a header line {','.join(_REQUIRED)}[,roll]")
     header = _csv_header(path, *lines[0])
-    poses = [_csv_pose(path, n, header, line) for n, line in lines[1:]]
-    return poses, [f"{path.name} line {n}" for n, _ in lines[1:]]
+    rows = [_csv_pose(path, n, header, line) for n, line in lines[1:]]
+    where = [f"{path.name} line {n}" for n, _ in lines[1:]]
+    return Imported([r[0] for r in rows], where, [r[1] for r in rows])
 
 
 def read_waypoints_csv(path: str | Path) -> list[dict[str, float]]:
     """Poses of a CSV waypoint file (header ``x,y,z,yaw,pitch[,roll]``), in file order."""
-    return [waypoint(p) for p in read_csv(Path(path))[0]]
+    return [waypoint(p) for p in read_csv(Path(path)).poses]
 
 
-def waypoints_csv(poses: Sequence[Pose]) -> str:
-    """The text of a waypoint CSV (``x,y,z,yaw,pitch,roll``) of ``poses``."""
-    lines = [",".join(CSV_COLUMNS)]
-    lines += [",".join(repr(float(c)) for c in p) for p in poses]
+def waypoints_csv(poses: Sequence[Pose], hfov: Sequence[float | None] | None = None) -> str:
+    """The text of a waypoint CSV (``x,y,z,yaw,pitch,roll``) of ``poses``; with ``hfov``
+    holding a zoom (deg) also an ``hfov`` column, which then needs one for every pose."""
+    zoom = hfov is not None and any(h is not None for h in hfov)
+    lines = [",".join(CSV_COLUMNS if zoom else CSV_COLUMNS[:6])]
+    for i, p in enumerate(poses):
+        cells = [repr(float(c)) for c in p]
+        if zoom:
+            assert hfov is not None
+            h = hfov[i]
+            if h is None:
+                raise ValueError(f"pose {i}: no hfov; a CSV with an hfov column needs one per pose")
+            cells.append(repr(float(h)))
+        lines.append(",".join(cells))
     return "\n".join(lines) + "\n"
 
 
@@ -136,6 +169,7 @@ class _Row:
     z: float
     yaw: float | None
     pitch: float
+    hfov: float | None = None
 
 
 def _flatten(items: Json, loc: str) -> Iterator[tuple[str, Item]]:
@@ -209,16 +243,31 @@ def _nav_row(item: Item, here: str, home: tuple[float, float, float], pitch: flo
     return _Row(x, y, z, yaw, pitch)
 
 
-def read_qgc(path: Path, default_pitch_deg: float) -> tuple[list[Pose], list[str]]:
-    """Poses of a QGroundControl ``.plan`` mission and where each came from (item path)."""
+def read_qgc(path: Path, default_pitch_deg: float) -> Imported:
+    """Poses of a QGroundControl ``.plan`` mission, where each came from (item path) and
+    each one's zoom (a SET_CAMERA_ZOOM of type horizontal FOV sets it for the waypoint it
+    follows and the later ones, as a gimbal command sets the pitch)."""
     mission = _mission(path)
     home = _home(mission, path)
     rows: list[_Row] = []
     where: list[str] = []
     pitch = default_pitch_deg
+    hfov: float | None = None
     for here, item in _flatten(mission.get("items"), f"{path.name}: mission.items"):
         command = item.get("command")
-        if command in _GIMBAL_COMMANDS:
+        if command == _ZOOM:
+            kind, value = _params(item, here, [0, 1])
+            if kind != _ZOOM_HFOV:
+                continue  # steps or a range: no field of view to take from them
+            if value is None or not HFOV_MIN < value < HFOV_MAX:
+                raise PlanError(
+                    f"{here}: params[1] (horizontal FOV): {value!r}; "
+                    f"allowed: {HFOV_MIN} < hfov < {HFOV_MAX} degrees"
+                )
+            hfov = value
+            if rows:
+                rows[-1].hfov = value
+        elif command in _GIMBAL_COMMANDS:
             (p,) = _params(item, here, [0])
             if p is None:
                 raise PlanError(f"{here}: params[0] (gimbal pitch): null; allowed: a number")
@@ -226,9 +275,11 @@ def read_qgc(path: Path, default_pitch_deg: float) -> tuple[list[Pose], list[str
             if rows:
                 rows[-1].pitch = p
         elif command == _NAV_WAYPOINT:
-            rows.append(_nav_row(item, here, home, pitch))
+            row = _nav_row(item, here, home, pitch)
+            row.hfov = hfov
+            rows.append(row)
             where.append(here)
-    return _fill_yaw(rows), where
+    return Imported(_fill_yaw(rows), where, [r.hfov for r in rows])
 
 
 def _fill_yaw(rows: list[_Row]) -> list[Pose]:
@@ -251,7 +302,7 @@ def _fill_yaw(rows: list[_Row]) -> list[Pose]:
 
 def read_qgc_plan(path: str | Path, default_pitch_deg: float = 0.0) -> list[dict[str, float]]:
     """Poses of a QGroundControl ``.plan`` mission (local metres around the home position)."""
-    return [waypoint(p) for p in read_qgc(Path(path), default_pitch_deg)[0]]
+    return [waypoint(p) for p in read_qgc(Path(path), default_pitch_deg).poses]
 
 
 def local_from_geodetic(
@@ -291,18 +342,21 @@ def qgc_mission(
     poses: Sequence[Pose],
     home: tuple[float, float, float] = (0.0, 0.0, 0.0),
     speed_m_s: float | None = None,
+    hfov: Sequence[float | None] | None = None,
 ) -> dict[str, Json]:
     """A QGroundControl ``.plan`` document flying ``poses`` (local metres around the world
     origin, which sits at ``home`` = latitude, longitude, altitude AMSL): a takeoff, per
     pose a NAV_WAYPOINT (heading, relative altitude), a MOUNT_CONTROL with the gimbal
-    pitch and an IMAGE_START_CAPTURE of one photo, then return to launch. ``read_qgc``
-    reads it back to the same poses (WGS84 geodetic <-> local ENU both ways)."""
+    pitch, with ``hfov`` a SET_CAMERA_ZOOM to that horizontal field of view where it
+    changes, and an IMAGE_START_CAPTURE of one photo, then return to launch. ``read_qgc``
+    reads it back to the same poses and zooms (WGS84 geodetic <-> local ENU both ways)."""
     lat0, lon0, alt0 = home
     items: list[Json] = []
     k = 1
     first_z = float(poses[0][2]) if poses else 10.0
     items.append(_item(k, _TAKEOFF, [0, 0, 0, None, lat0, lon0, first_z], frame=3))
-    for x, y, z, yaw, pitch, _roll in poses:
+    zoom: float | None = None
+    for i, (x, y, z, yaw, pitch, _roll) in enumerate(poses):
         lat, lon, h = geodetic_from_local(float(x), float(y), float(z), home)
         rel = h - alt0  # above home: the relative-altitude frame (3)
         heading = (90.0 - float(yaw)) % 360.0
@@ -312,6 +366,11 @@ def qgc_mission(
         items.append(nav)
         k += 1
         items.append(_item(k, 205, [float(pitch), 0, 0, 0, 0, 0, 2]))  # MAV_MOUNT_MODE_MAVLINK
+        fov = None if hfov is None else hfov[i]
+        if fov is not None and fov != zoom:
+            k += 1
+            items.append(_item(k, _ZOOM, [_ZOOM_HFOV, float(fov), 0, 0, 0, 0, 0]))
+            zoom = fov
         k += 1
         items.append(_item(k, _IMAGE_CAPTURE, [0, 0, 1, None, None, None, None]))
     k += 1
@@ -339,9 +398,17 @@ def qgc_mission(
 # -- a waypoints plan -----------------------------------------------------------
 
 
-def plan_poses(plan: WaypointsPlan, base_dir: Path | None) -> tuple[list[Pose], list[str]]:
-    """The poses of a ``waypoints`` plan (its file, ``base_dir`` or the working directory
-    for a relative path, shifted by ``origin``) and where each came from."""
+def plan_poses(plan: WaypointsPlan, base_dir: Path | None) -> Imported:
+    """The poses of a ``waypoints`` plan (inline, or its file, ``base_dir`` or the working
+    directory for a relative path; shifted by ``origin``), where each came from and its
+    zoom."""
+    ox, oy, oz = plan.origin
+    if plan.poses is not None:
+        rows = [list(p) + [0.0] * (6 - len(p)) for p in plan.poses]  # roll defaults to 0
+        poses: list[Pose] = [(r[0] + ox, r[1] + oy, r[2] + oz, r[3], r[4], r[5]) for r in rows]
+        where = [f"poses[{i}]" for i in range(len(poses))]
+        return Imported(poses, where, [r[6] if len(r) > 6 else None for r in rows])
+    assert plan.path is not None  # one of path and poses: checked by the plan model
     path = Path(plan.path).expanduser()
     if not path.is_absolute():
         path = (base_dir or Path.cwd()) / path
@@ -349,11 +416,8 @@ def plan_poses(plan: WaypointsPlan, base_dir: Path | None) -> tuple[list[Pose], 
     if fmt == "auto":
         fmt = "qgc" if path.suffix.lower() == ".plan" else "csv"
     try:
-        if fmt == "qgc":
-            poses, where = read_qgc(path, plan.default_pitch_deg)
-        else:
-            poses, where = read_csv(path)
+        got = read_qgc(path, plan.default_pitch_deg) if fmt == "qgc" else read_csv(path)
     except PlanError as err:
         raise PlanError(f"plan {plan.name!r} (waypoints): path: {err}") from None
-    ox, oy, oz = plan.origin
-    return [(p[0] + ox, p[1] + oy, p[2] + oz, p[3], p[4], p[5]) for p in poses], where
+    got.poses = [(p[0] + ox, p[1] + oy, p[2] + oz, p[3], p[4], p[5]) for p in got.poses]
+    return got

@@ -36,6 +36,7 @@ and every generated view against ``least``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
@@ -53,6 +54,8 @@ PlanName = Annotated[
 Standoff = Annotated[float, Field(gt=0, le=1000, allow_inf_nan=False)]
 MinStandoff = Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+#: an inline waypoint: x, y, z, yaw, pitch and optionally roll and hfov
+InlinePose = Annotated[list[float], Field(min_length=5, max_length=7)]
 FacadeList = Annotated[list[Facade], Field(min_length=1, max_length=4)]
 
 
@@ -247,10 +250,13 @@ class GroundViews(SpecModel):
 
 
 class WaypointsPlan(SpecModel):
-    """Poses imported from a file (relative to the config's folder).
+    """Poses imported from a file (relative to the config's folder), or given inline.
 
-    CSV: a header naming ``x,y,z,yaw,pitch`` and optionally ``roll`` (any order),
-    one pose per line (metres, degrees; conventions in the module docstring).
+    Inline (``poses``): one list per view, ``[x, y, z, yaw, pitch]`` and optionally
+    ``roll`` and a zoom ``hfov`` (horizontal field of view, degrees; without it the
+    survey's camera); what ``rastergen tune`` saves as a plan YAML.
+    CSV: a header naming ``x,y,z,yaw,pitch`` and optionally ``roll`` and ``hfov`` (any
+    order), one pose per line (metres, degrees; conventions in the module docstring).
     QGroundControl ``.plan``: every NAV_WAYPOINT (command 16) is a view; latitude,
     longitude and altitude become local east (+x), north (+y) and up (+z) metres in the
     WGS84 tangent plane at ``plannedHomePosition`` (pymap3d's ``geodetic2enu``; the
@@ -258,13 +264,22 @@ class WaypointsPlan(SpecModel):
     heading (params[3], clockwise from north; null: towards the next waypoint) becomes
     yaw. A MOUNT_CONTROL (205) or GIMBAL_MANAGER_PITCHYAW (1000)
     item sets the gimbal pitch for the waypoint it follows and later ones, until
-    the next such item; before any, ``default_pitch_deg``. ``origin`` is added to
-    every imported position (both formats).
+    the next such item; before any, ``default_pitch_deg``. A SET_CAMERA_ZOOM (531) of
+    zoom type 4 (horizontal FOV, params[1] in degrees) sets the zoom the same way; other
+    zoom types are ignored. ``origin`` is added to every imported position (all forms).
     """
 
     kind: Literal["waypoints"] = "waypoints"
     name: PlanName = "waypoints"
-    path: str = Field(min_length=1, description="CSV or .plan file, relative to the config")
+    path: str | None = Field(
+        None, min_length=1, description="CSV or .plan file, relative to the config"
+    )
+    poses: list[InlinePose] | None = Field(
+        None,
+        min_length=1,
+        max_length=100_000,
+        description="inline views: [x, y, z, yaw, pitch(, roll(, hfov))] (m, degrees)",
+    )
     format: Literal["auto", "csv", "qgc"] = Field(
         "auto", description="auto: by extension (.plan: qgc, otherwise csv)"
     )
@@ -274,6 +289,19 @@ class WaypointsPlan(SpecModel):
     default_pitch_deg: float = Field(
         0.0, ge=-90, le=90, description="QGC: gimbal pitch before any gimbal command"
     )
+
+    @model_validator(mode="after")
+    def _one_source(self) -> WaypointsPlan:
+        if (self.path is None) == (self.poses is None):
+            raise FieldProblem("path", "give one of 'path' (a file) and 'poses' (inline)")
+        for i, pose in enumerate(self.poses or []):
+            if not all(math.isfinite(v) for v in pose):
+                raise FieldProblem(f"poses.{i}", f"{pose}; allowed: finite numbers")
+            if not -90 <= pose[4] <= 90:
+                raise FieldProblem(f"poses.{i}", f"pitch {pose[4]}; allowed: -90..90 degrees")
+            if len(pose) > 6 and not 1 < pose[6] < 179:
+                raise FieldProblem(f"poses.{i}", f"hfov {pose[6]}; allowed: 1 < hfov < 179")
+        return self
 
 
 PlanSpec = Annotated[

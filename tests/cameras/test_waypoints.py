@@ -203,3 +203,49 @@ def test_geodetic_conversion_about_home_is_exact_both_ways():
     lat, lon, _ = geodetic_from_local(1000.0, 0.0, 0.0, home)
     _, _, up = local_from_geodetic(lat, lon, home[2], home)  # 1 km east at home's height
     assert up == pytest.approx(-(1000.0**2) / (2 * 6.38e6), rel=0.01)
+
+
+# -- zoom: a horizontal field of view per waypoint ------------------------------
+
+
+def _hfov(view) -> float:
+    """The horizontal field of view (deg) of a view's camera, from its K."""
+    return math.degrees(2 * math.atan((view.camera.width / 2) / view.camera.K[0, 0]))
+
+
+def test_zoom_inline_csv_and_qgc_give_the_same_cameras(tmp_path, views_of):
+    from rastergen.cameras.waypoints import qgc_mission, waypoints_csv
+
+    poses = [(20.0, 3.0, 4.0, 180.0, -10.0, 0.0), (20.0, 6.0, 4.0, 180.0, -5.0, 0.0)]
+    zoom = [30.0, 45.0]
+    nikon = CameraSpec(sensor="nikon_d3300")
+    inline = views_of(
+        {"kind": "waypoints", "poses": [[*p, h] for p, h in zip(poses, zoom, strict=True)]},
+        camera=nikon,
+    )
+    (tmp_path / "z.csv").write_text(waypoints_csv(poses, zoom))
+    csv_views = views_of({"kind": "waypoints", "path": "z.csv"}, camera=nikon, base_dir=tmp_path)
+    mission = qgc_mission(poses, (47.0, 8.0, 400.0), hfov=zoom)
+    (tmp_path / "z.plan").write_text(json.dumps(mission))
+    qgc_views = views_of({"kind": "waypoints", "path": "z.plan"}, camera=nikon, base_dir=tmp_path)
+    for views in (inline, csv_views, qgc_views):
+        assert [round(_hfov(v), 6) for v in views] == zoom
+        np.testing.assert_allclose(views[1].camera.center, poses[1][:3], atol=1e-6)
+    # one SET_CAMERA_ZOOM (531, type 4: horizontal FOV) per change of zoom
+    zooms = [i["params"][:2] for i in mission["mission"]["items"] if i["command"] == 531]
+    assert zooms == [[4, 30.0], [4, 45.0]]
+
+
+def test_zoom_outside_the_lens_range_names_the_view_and_the_range(tmp_path, views_of):
+    # 18-55 mm; a 4:3 image crops the 23.5 x 15.6 mm sensor to 20.8 mm wide:
+    # 2 atan(10.4 / 55) = 21.42 .. 2 atan(10.4 / 18) = 60.04 deg
+    nikon = CameraSpec(sensor="nikon_d3300")
+    with pytest.raises(PlanError, match=r"view 0 \(poses\[0\]\): hfov: 80 deg .*21.42..60.04"):
+        views_of({"kind": "waypoints", "poses": [[20, 3, 4, 180, 0, 0, 80]]}, camera=nikon)
+    with pytest.raises(ValueError, match="one of 'path'"):
+        PLAN.validate_python({"kind": "waypoints"})
+    with pytest.raises(ValueError, match="hfov 200"):
+        PLAN.validate_python({"kind": "waypoints", "poses": [[0, 0, 1, 0, 0, 0, 200]]})
+    (tmp_path / "bad.csv").write_text("x,y,z,yaw,pitch,hfov\n20,3,4,180,0,0.5\n")
+    with pytest.raises(PlanError, match=r"bad.csv: line 2: column 'hfov': 0.5"):
+        views_of({"kind": "waypoints", "path": "bad.csv"}, base_dir=tmp_path)

@@ -128,7 +128,7 @@ def test_a_qgroundcontrol_mission_reads_back_to_its_poses(tmp_path):
     home = (37.8715, -122.2730, 80.0)  # Berkeley
     path = tmp_path / "m.plan"
     path.write_text(json.dumps(qgc_mission(poses, home, 3.0)), encoding="utf-8")
-    back, _ = read_qgc(path, 0.0)
+    back = read_qgc(path, 0.0).poses
     assert len(back) == 2
     for a, b in zip(poses, back, strict=True):
         assert b[:3] == pytest.approx(a[:3], abs=1e-6)
