@@ -242,6 +242,41 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Edit a flight path around the config's damaged building in the browser: live
+    raster view, coverage and crack recall as you drag, save as plan YAML, CSV or
+    QGroundControl .plan, and generate its dataset."""
+    from rastergen.tune import LOCAL_HOSTS, check_port, serve
+    from rastergen.tune.files import read_plan
+
+    config = pipeline.load_config(args.config)
+    check_port(args.host, args.port)
+    plan = read_plan(Path(args.plan)) if args.plan else None
+    workdir = Path(args.workdir)
+    if workdir.exists() and not workdir.is_dir():
+        raise ConfigError([f"--workdir: {workdir} exists and is not a folder"])
+    workdir.mkdir(parents=True, exist_ok=True)
+    if args.host not in LOCAL_HOSTS:
+        _say(
+            f"warning: --host {args.host}: the tuner is reachable from other machines; "
+            "it has no login, so anyone who reaches it can read and write its working folder"
+        )
+    _say(f"opening building {args.building or 0} of {args.config} (the first time: minutes)...")
+    serve(
+        config,
+        Path(args.config),
+        workdir,
+        _cache(args),
+        plan,
+        args.host,
+        args.port,
+        args.building,
+        args.min_standoff,
+        on_ready=lambda url: _say(f"rastergen tune: open {url}  (Ctrl-C stops)"),
+    )
+    return 0
+
+
 def _workers(text: str) -> int:
     try:
         v = int(text)
@@ -495,6 +530,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _cache_options(p)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("tune", help=cmd_tune.__doc__, description=cmd_tune.__doc__)
+    p.add_argument("config", help="run config YAML")
+    p.add_argument(
+        "--plan", help="start from this plan YAML (any kind), waypoint CSV or QGroundControl .plan"
+    )
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0: any free one)")
+    p.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine)"
+    )
+    p.add_argument(
+        "--workdir",
+        default=".",
+        help="the only folder the page reads and writes files in (default: the current one)",
+    )
+    p.add_argument("--building", type=int, help="building index (default: the sweep's, else 0)")
+    p.add_argument(
+        "--min-standoff",
+        type=_positive,
+        metavar="M",
+        help="least distance from the building (default: the start plan's min_standoff_m)",
+    )
+    _cache_options(p)
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("prepare", help=cmd_prepare.__doc__, description=cmd_prepare.__doc__)
     p.add_argument("config", help="run config YAML")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -84,8 +85,10 @@ class Progress:
         enabled: bool = True,
         buildings: list[int] | None = None,
         count: int = 1,
+        on_progress: Callable[[int, int], None] | None = None,
     ) -> None:
         self.total, self.done, self.made = total, done, 0
+        self.on_progress = on_progress
         self.todo, self.count = buildings or [], count  # building of each frame to make
         self.task = progress_.Task(
             self._desc(), total, "frame", initial=done, enabled=enabled, interval_s=5.0
@@ -103,6 +106,8 @@ class Progress:
         self.made += n
         self.task.set_description(self._desc())
         self.task.update(n)
+        if self.on_progress is not None:
+            self.on_progress(self.done, self.total)
         if self.done >= self.total:
             self.task.close()
 
@@ -122,9 +127,11 @@ def generate(
     force: bool = False,
     progress: bool = True,
     cache: SceneCache | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> GenerateResult:
     """Make (or complete) the dataset of ``config`` in ``out``; with ``cache``, each
-    building's prepared scene comes from (or goes to) the prepared-scene store."""
+    building's prepared scene comes from (or goes to) the prepared-scene store;
+    ``on_progress(done, total)`` is called after each frame written."""
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     resolved = config.model_dump(mode="json")
@@ -146,6 +153,7 @@ def generate(
         progress,
         [j.building for j in jobs if j.frame not in done],
         config.building_count(),
+        on_progress,
     )
     made = 0
     passes = render_passes(config)

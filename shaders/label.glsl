@@ -3,6 +3,8 @@
 // A label pixel is the label of the surface point seen at the pixel centre.
 // Variant CRACK: the mesh has a crack distance field (common/crack.glsl); a point in
 // a crack is labelled crack where the damage texture says nothing.
+// Variant DEPTH_ONLY: the depth target alone, at location 0 (a render that asks for no
+// label but depth, such as the image pass's depth pre-pass): the same depths and holes.
 // DAMAGE_* (label ids) and LOC_* (output locations, the order of the raster backend's
 // label targets) are #defines that the loader generates from rastergen.constants.
 
@@ -45,6 +47,14 @@ in vec3 v_normal;
 in vec2 v_uv;
 flat in uvec4 v_ids;
 flat in vec2 v_crack;
+#if defined(DEPTH_ONLY)
+layout(location = 0) out float out_depth;  // z along the optical axis, m (R32F)
+void main() {
+    if (u_only_scene != 0u && v_ids.w != u_only_scene) discard;
+    if (u_has_damage && u_cut && cut_here(u_damage, v_uv)) discard;
+    out_depth = v_zcam;
+}
+#else
 // one target per label, so that each reads back as a contiguous image
 layout(location = LOC_COMPONENT_CLASS) out uint out_class;  // component_class id (R8UI)
 layout(location = LOC_INSTANCE) out uint out_instance;      // instance id (R16UI)
@@ -76,4 +86,5 @@ void main() {
     out_normal = vec4(normalize(v_normal), 1.0);
     out_scene = v_ids.w;
 }
+#endif
 #endif

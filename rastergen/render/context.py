@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import sys
 from collections.abc import Callable
 
@@ -175,3 +176,29 @@ def create_context() -> moderngl.Context:
             f"or Ubuntu install: apt-get install {' '.join(DEBIAN_PACKAGES)}"
         ) from None
     return ctx
+
+
+@functools.lru_cache(maxsize=1)
+def _gl_finish():
+    """``glFinish`` of the current context through ctypes (None where EGL lacks it)."""
+    try:
+        egl = ctypes.CDLL("libEGL.so.1")
+        egl.eglGetProcAddress.restype = ctypes.c_void_p
+        egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+        address = egl.eglGetProcAddress(b"glFinish")
+    except (OSError, AttributeError):
+        return None
+    return ctypes.CFUNCTYPE(None)(address) if address else None
+
+
+def finish_without_gil() -> None:
+    """Wait for the current context's queued work with Python's GIL released.
+
+    moderngl holds the GIL for the whole of every call, also while a read-back waits
+    for llvmpipe's threads to finish the frame: every other Python thread (a writer,
+    a web server) stops for that time. ``glFinish`` called through ctypes, which
+    releases the GIL around foreign calls, does the waiting first; the read-back then
+    returns at once. The frame is the same; only the waiting is shared."""
+    finish = _gl_finish()
+    if finish is not None:
+        finish()

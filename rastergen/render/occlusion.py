@@ -22,7 +22,11 @@ import numpy as np
 
 from rastergen.cameras import Camera
 from rastergen.core.scene import SceneMesh
-from rastergen.render.context import clip_depth_zero_to_one, float_depth_texture
+from rastergen.render.context import (
+    clip_depth_zero_to_one,
+    finish_without_gil,
+    float_depth_texture,
+)
 from rastergen.render.frame import RenderError
 from rastergen.render.shaders import load_program, uniform
 
@@ -108,6 +112,7 @@ class OcclusionPass:
                 uniform(self.prog, name).write(np.ascontiguousarray(m.T, np.float32).tobytes())
             self.vao.render(moderngl.TRIANGLES)
             w, h = size
+            finish_without_gil()
             depth = np.frombuffer(z.read(), np.float32).reshape(h, w)
             instance = np.frombuffer(inst.read(), np.uint16).reshape(h, w)
         return depth, instance

@@ -34,6 +34,7 @@ from rastergen.render.context import (
     HeapTrimmer,
     clip_depth_zero_to_one,
     create_context,
+    finish_without_gil,
     float_depth_texture,
     upload_compressed_levels,
     upload_levels,
@@ -216,9 +217,12 @@ class _Targets:
         for t in self.labels.values():
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.label_fbo = ctx.framebuffer(list(self.labels.values()), self.depth)
+        # the depth target alone (label.glsl's DEPTH_ONLY variant)
+        self.depth_fbo = ctx.framebuffer([self.labels["depth"]], self.depth)
         self.color = ctx.texture(size, 4)
         self.owned: list[moderngl.Framebuffer | moderngl.Texture | moderngl.Renderbuffer] = [
             self.label_fbo,
+            self.depth_fbo,
             *self.labels.values(),
             self.color,
             self.depth,
@@ -308,6 +312,7 @@ class RasterRenderer:
         self.texture_pages = texture_pages
         self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "sky", "shadow")}
         self.progs["label_crack"] = load_program(self.ctx, "label.glsl", defines=("CRACK",))
+        self.progs["label_depth"] = load_program(self.ctx, "label.glsl", defines=("DEPTH_ONLY",))
         self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
         self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [(self._sky_vbo, "2f", "in_ndc")])
         self._pbr: dict[tuple[str, ...], moderngl.Program] = {}  # variants by defines
@@ -440,21 +445,30 @@ class RasterRenderer:
 
     def _label_pass(self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes, only: int = 0) -> dict:
         ctx = self.ctx
-        tg.label_fbo.use()
-        tg.label_fbo.viewport = (0, 0, *tg.size)
+        # no label asked for but depth (an image, the live view): the depth target alone
+        depth_only = set(passes) - {"rgb"} <= {"depth"}
+        fbo = tg.depth_fbo if depth_only else tg.label_fbo
+        fbo.use()
+        fbo.viewport = (0, 0, *tg.size)
         ctx.disable(moderngl.BLEND)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.front_face = "cw"  # window space mirrors the image (Camera.gl_projection)
         ctx.depth_func = _DEPTH_TIES[self.depth_ties]
         clip_depth_zero_to_one(True)
-        tg.label_fbo.depth_mask = True
-        tg.label_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
-        for name in ("label", "label_crack"):
+        fbo.depth_mask = True
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
+        for name in ("label", "label_crack", "label_depth"):
             _set(self.progs[name], "u_only_scene", only)
             _write_mat(self.progs[name], "u_view", cam.view_matrix())
             _write_mat(self.progs[name], "u_proj", cam.gl_projection(reversed_z=True))
+        # the crack field decides the damage label only (never depth or a hole): a render
+        # without the damage pass skips it (the same labels, fewer texture fetches)
+        cracks = "damage" in passes
         for g in gpu.groups:
-            prog = self.progs["label_crack" if g.crack is not None else "label"]
+            if depth_only:
+                prog = self.progs["label_depth"]
+            else:
+                prog = self.progs["label_crack" if g.crack is not None and cracks else "label"]
             has = g.damage is not None
             _set(prog, "u_has_damage", has)
             _set(prog, "u_cut", g.cut)
@@ -474,6 +488,7 @@ class RasterRenderer:
         dtypes = {"instance": np.uint16, "depth": np.float32, "normals": np.float32}
         wanted = set(passes) | ({"component_class"} if "component" in passes else set())
         out = {}
+        finish_without_gil()
         for name, tex in tg.labels.items():
             if name in wanted:
                 arr = np.frombuffer(tex.read(), dtypes.get(name, np.uint8))
@@ -566,6 +581,7 @@ class RasterRenderer:
             ctx.copy_framebuffer(tg.resolve_fbo, tg.rgb_fbo)
         w, h = tg.size
         fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
+        finish_without_gil()
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
 
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:

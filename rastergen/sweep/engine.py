@@ -44,7 +44,7 @@ from rastergen.render import RasterRenderer
 from rastergen.render.occlusion import OcclusionPass, merge_meshes
 from rastergen.scene import Scene
 from rastergen.spec import RunConfig
-from rastergen.spec.sweep import SweepSpec, apply_axes
+from rastergen.spec.sweep import ScoringSpec, SweepSpec, TargetSpec, apply_axes
 from rastergen.store.cache import SceneCache
 from rastergen.sweep.flight import blur_px, flight_cost, slowest_shutter_s
 from rastergen.sweep.metrics import plan_metrics, visible_names
@@ -126,8 +126,10 @@ class PlanResult:
         return cls(int(d["index"]), dict(d["row"]), list(d["poses"]), list(d["visible"]))
 
 
-class SweepSession:
-    """A building ready to score plans on (module docstring)."""
+class ScoringSession:
+    """A building ready to score views on: its prepared scene (opened on first use), one
+    raster renderer, the inspectable surface samples and a ``Scorer`` (module
+    docstring); what a sweep and the trajectory tuner (``rastergen.tune``) share."""
 
     def __init__(
         self,
@@ -136,10 +138,13 @@ class SweepSession:
         cache: SceneCache | None,
         surface_path: Path | None = None,
         digest: str = "",
+        *,
+        scoring: ScoringSpec,
+        targets: TargetSpec,
     ) -> None:
         self.config, self.base_dir = config, base_dir
-        self.spec = sweep_spec(config)
-        k = self.spec.scoring.building  # checked against the buildings by the config
+        self.scoring, self.targets = scoring, targets
+        k = scoring.building  # checked against the buildings by the config
         damaged = config.dataset.damaged if config.dataset is not None else True
         self.run = BuildingRun(config, k, damaged, base_dir, cache=cache)
         self.bounds = self.run.building.bounds()
@@ -152,7 +157,7 @@ class SweepSession:
         saved = None if surface_path is None else load_surface(surface_path, digest)
         if saved is None:
             scene = self.scene
-            surface = sample_surface(scene.meshes, self.spec.scoring.spacing_m)
+            surface = sample_surface(scene.meshes, scoring.spacing_m)
             surface = mark_exterior(self.renderer, scene, surface)
             occluders = Occluders.of(scene.meshes)
             if surface_path is not None:
@@ -163,7 +168,7 @@ class SweepSession:
         occlusion = OcclusionPass(
             self.renderer, occluders.vertices, occluders.faces, occluders.instance
         )
-        self.scorer = Scorer(occlusion, self.surface, self.spec.scoring.width)
+        self.scorer = Scorer(occlusion, self.surface, scoring.width)
 
     @cached_property
     def scene(self) -> Scene:
@@ -173,6 +178,49 @@ class SweepSession:
     def close(self) -> None:
         self.scorer.close()
         self.renderer.close()
+
+    def accumulate(
+        self, views: list[View], scorer: Scorer | None = None, keep_views: bool = True
+    ) -> PlanAccumulator:
+        """The plan's sums over ``views``, scored by ``scorer`` (the session's by default);
+        ``keep_views`` keeps each view's result (the overlaps need them)."""
+        acc = self.accumulator()
+        for v in views:
+            acc.add((scorer or self.scorer).see(v.camera), keep_views)
+        return acc
+
+    def accumulator(self) -> PlanAccumulator:
+        """An empty ``PlanAccumulator`` for this surface and the targets."""
+        t = self.targets
+        return PlanAccumulator(
+            len(self.surface),
+            len(self.surface.crack_width_mm),
+            t.gsd_mm,
+            math.cos(math.radians(t.max_incidence_deg)),
+        )
+
+
+class SweepSession(ScoringSession):
+    """A building ready to score a sweep's plans on (module docstring)."""
+
+    def __init__(
+        self,
+        config: RunConfig,
+        base_dir: Path,
+        cache: SceneCache | None,
+        surface_path: Path | None = None,
+        digest: str = "",
+    ) -> None:
+        self.spec = sweep_spec(config)
+        super().__init__(
+            config,
+            base_dir,
+            cache,
+            surface_path,
+            digest,
+            scoring=self.spec.scoring,
+            targets=self.spec.targets,
+        )
 
     def views(self, values: dict[str, Any], pid: str) -> tuple[list[View], Any]:
         """The views of the plan with axis ``values`` (raises ``PlanError``), and its
@@ -185,22 +233,6 @@ class SweepSession:
             plan, self.bounds, cam, w, h, rng, obstacles=self.obstacles, base_dir=self.base_dir
         )
         return views, flight
-
-    def accumulate(
-        self, views: list[View], scorer: Scorer | None = None, keep_views: bool = True
-    ) -> PlanAccumulator:
-        """The plan's sums over ``views``, scored by ``scorer`` (the session's by default);
-        ``keep_views`` keeps each view's result (the overlaps need them)."""
-        t = self.spec.targets
-        acc = PlanAccumulator(
-            len(self.surface),
-            len(self.surface.crack_width_mm),
-            t.gsd_mm,
-            math.cos(math.radians(t.max_incidence_deg)),
-        )
-        for v in views:
-            acc.add((scorer or self.scorer).see(v.camera), keep_views)
-        return acc
 
     def score_plan(self, index: int, pid: str, values: dict[str, Any]) -> PlanResult:
         """One row of the sweep table; a plan that cannot be flown (a view inside the
@@ -342,13 +374,17 @@ def surface_revision() -> str:
 
 
 def surface_file(
-    config: RunConfig, base_dir: Path, cache: SceneCache | None, out: Path
+    config: RunConfig,
+    base_dir: Path,
+    cache: SceneCache | None,
+    out: Path,
+    scoring: ScoringSpec | None = None,
 ) -> tuple[Path, str]:
-    """Where the sweep's surface samples are kept, and their digest: beside the prepared
-    scene in the cache (every sweep of that building and spacing shares them), else in
-    the sweep folder."""
-    spec = sweep_spec(config)
-    k, spacing = spec.scoring.building, spec.scoring.spacing_m
+    """Where the surface samples of ``scoring``'s building and spacing (default: the
+    sweep's) are kept, and their digest: beside the prepared scene in the cache (every
+    sweep and tuner of that building and spacing shares them), else in ``out``."""
+    scoring = scoring or sweep_spec(config).scoring
+    k, spacing = scoring.building, scoring.spacing_m
     damaged = config.dataset.damaged if config.dataset is not None else True
     key = BuildingRun(config, k, damaged, base_dir).key
     digest = f"{key}|{spacing!r}|{surface_revision()}"
