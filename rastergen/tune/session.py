@@ -470,6 +470,7 @@ class TuneSession:
                 if self._ui_stop:
                     return
                 job, self._sum_job = self._sum_job, None
+            assert job is not None
             path, seens, scored, t0 = job
             try:
                 self._publish(self.metrics.summarise(path, seens, scored, t0))
