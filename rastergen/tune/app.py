@@ -171,10 +171,10 @@ class TuneApp:
         lo, hi = self.session.bounds
         centre = (lo + hi) / 2
         self.server.initial_camera.position = tuple(
-            centre + np.array([-1.6, -1.9, 1.2]) * (hi - lo).max() * 1.6
+            centre + np.array([-0.9, -1.6, 0.9]) * float((hi - lo).max()) * 1.5
         )
         self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)  # a new tab starts on the building
         self.gizmo = sc.add_transform_controls(
             "/gizmo", scale=1.5, disable_rotations=True, depth_test=False
         )
