@@ -26,6 +26,7 @@ nav:
   - Dataset generation: dataset.md
   - Prepared scenes: store.md
   - Flight-path sweeps: sweep.md
+  - Trajectory tuner: tune.md
   - Benchmarks: benchmarks.md
   - Development: development.md
 validation:

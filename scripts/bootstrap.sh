@@ -4,6 +4,7 @@
 #
 #   RASTERGEN_VENV   where the virtual environment lives (default: .venv in the repo)
 #   RASTERGEN_EXTRAS pip extras to install, e.g. "test" (set by the calling script)
+#   RASTERGEN_SYSTEM_EXTRA more Debian packages, e.g. "chromium" (set by the calling script)
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -17,6 +18,11 @@ SYSTEM_PACKAGES=(python3 python3-venv libegl1 libgl1-mesa-dri libgbm1 libblas3 l
 CYCLES="${RASTERGEN_CYCLES:-0}"
 CYCLES_VENV="${RASTERGEN_CYCLES_VENV:-$ROOT/.venv-cycles}"
 CYCLES_PIP=("bpy==4.5.*" "numpy>=1.26,<2")
+# RASTERGEN_SYSTEM_EXTRA: more Debian packages the calling script needs (test.sh: chromium)
+if [ -n "${RASTERGEN_SYSTEM_EXTRA:-}" ]; then
+    read -r -a _extra <<< "$RASTERGEN_SYSTEM_EXTRA"
+    SYSTEM_PACKAGES+=("${_extra[@]}")
+fi
 if [ "$CYCLES" = "1" ]; then  # the libraries bpy's module links against
     SYSTEM_PACKAGES+=(libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libsm6 libice6 libxext6 libgl1)
 fi

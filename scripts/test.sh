@@ -3,7 +3,9 @@
 # Arguments go to pytest:  scripts/test.sh -k geometry
 set -euo pipefail
 # the tests of the Cycles backend run too: its environment is made if missing
-RASTERGEN_EXTRAS="test,docs" RASTERGEN_CYCLES="${RASTERGEN_CYCLES:-1}" source "$(dirname "$0")/bootstrap.sh"
+# Debian's Chromium for the tuner's browser test (tests/tune/test_browser.py, Playwright)
+RASTERGEN_EXTRAS="test,docs" RASTERGEN_CYCLES="${RASTERGEN_CYCLES:-1}" \
+    RASTERGEN_SYSTEM_EXTRA="chromium" source "$(dirname "$0")/bootstrap.sh"
 echo "== ruff" >&2
 ruff check rastergen tools tests
 ruff format --check rastergen tools tests
