@@ -94,6 +94,7 @@ class TuneApp:
         self._playing = threading.Event()
         self.frames_sent = 0
         self._frustums: list[Any] = []
+        self._path_lock = threading.Lock()
         self._send_cond = threading.Condition()
         self._send_image: np.ndarray | None = None
         self._closed = False
@@ -345,6 +346,10 @@ class TuneApp:
         return RED if i in bad.waypoints else YELLOW if i == sel else DARK
 
     def _on_path(self, changed: list[int], structural: bool) -> None:
+        with self._path_lock:  # the announcing thread and the constructor
+            self._draw_path(changed, structural)
+
+    def _draw_path(self, changed: list[int], structural: bool) -> None:
         s = self.session
         with s.lock:
             wps = list(s.path.waypoints)

@@ -215,3 +215,33 @@ def test_cli_serves_the_page_until_interrupted(tune_config, tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_play_flies_the_timeline_and_the_heat_map_colours_the_surface(app, tuner):
+    import numpy as np
+
+    from rastergen.tune.live import HEAT
+
+    c = Client(app.port)
+    try:
+        c.messages(0.5)
+        c.send(_update(_uuid(app.play), True))  # a click
+        time.sleep(1.5)
+        u = tuner.timeline
+        assert u is not None and u > 0
+        c.send(_update(_uuid(app.play), True))  # a second click stops it
+        time.sleep(0.5)
+        stopped = tuner.timeline
+        time.sleep(0.5)
+        assert tuner.timeline == stopped
+        cam = tuner.live_camera()
+        assert not np.allclose(cam.center, tuner.path.waypoints[0].position)
+    finally:
+        c.close()
+        tuner.select(0)
+    r = tuner.refresh_metrics()
+    colours = np.asarray(app.heat.colors)
+    # every sample's colour is its heat class's, and the facade pass reaches the target
+    want = np.array([col for _, col in HEAT], np.uint8)[r.heat[app._heat_idx]]
+    np.testing.assert_array_equal(colours, want)
+    assert (r.heat >= 2).any() and (r.heat == 0).any()
