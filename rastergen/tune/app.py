@@ -90,7 +90,6 @@ class TuneApp:
         self.port = self.server.get_port()
         self.host = host
         self._local = threading.local()  # set while the server itself updates a control
-        self._play: threading.Thread | None = None
         self._playing = threading.Event()
         self.frames_sent = 0
         self._frustums: list[Any] = []
@@ -113,6 +112,8 @@ class TuneApp:
     @property
     def url(self) -> str:
         host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
+        if ":" in host:  # an IPv6 address
+            host = f"[{host}]"
         return f"http://{host}:{self.port}/"
 
     def close(self) -> None:
@@ -298,8 +299,7 @@ class TuneApp:
             self._playing.clear()
             return
         self._playing.set()
-        self._play = threading.Thread(target=self._fly, daemon=True)
-        self._play.start()
+        threading.Thread(target=self._fly, name="rastergen-tune-play", daemon=True).start()
 
     def _fly(self) -> None:
         s = self.session
