@@ -24,6 +24,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -33,8 +34,12 @@ import viser
 import viser.transforms as vtf
 from PIL import Image
 
+from rastergen.cameras.poses import PlanError, angles_from_rotation
 from rastergen.core.colour import linear_to_srgb
+from rastergen.dataset.writer import atomic_write
 from rastergen.errors import RastergenError
+from rastergen.tune import files
+from rastergen.tune.files import MAX_FILE_BYTES
 from rastergen.tune.live import HEAT, LIVE_PASSES, Refresh, metrics_markdown
 from rastergen.tune.path import CURVE_SAMPLES, MAX_WAYPOINTS
 from rastergen.tune.session import JobState, TuneSession
@@ -177,9 +182,9 @@ class TuneApp:
         )
         self.server.initial_camera.look_at = tuple(centre)
         self.server.initial_camera.up = (0.0, 0.0, 1.0)  # a new tab starts on the building
-        self.gizmo = sc.add_transform_controls(
-            "/gizmo", scale=1.5, disable_rotations=True, depth_test=False
-        )
+        # the gizmo carries the selected camera's frame: drag to move it, turn a ring to
+        # aim it (yaw and pitch follow; roll stays 0, as everywhere in the tuner)
+        self.gizmo = sc.add_transform_controls("/gizmo", scale=1.5, depth_test=False)
         self.gizmo.on_update(self._guard(self._on_gizmo))
         surf = self.session.surface
         step = max(1, math.ceil(len(surf.points) / HEAT_POINTS))
@@ -257,6 +262,11 @@ class TuneApp:
             self.fname = gui.add_text("file", "path.plan", hint="inside the working folder")
             row = gui.add_button_group("file action", ("load", "save"))
             row.on_click(g(self._on_file))
+            self.upload = gui.add_upload_button(
+                "Upload a plan",
+                hint=".yaml, .csv or .plan, at most 4 MiB: kept in the working folder",
+            )
+            self.upload.on_upload(g(self._on_upload))
             lat, lon, alt = s.home
             self.home = gui.add_vector3("home lat/lon/alt", (lat, lon, alt), step=1e-6)
             self.home.on_update(g(lambda e: s.set_home(*self.home.value)))
@@ -274,7 +284,11 @@ class TuneApp:
 
     # -- events from the page ---------------------------------------------------------
     def _on_gizmo(self, event: Any) -> None:
-        self.session.move(self.session.selected, tuple(float(v) for v in self.gizmo.position))
+        s = self.session
+        R = vtf.SO3(np.asarray(self.gizmo.wxyz, np.float64)).as_matrix().T  # world -> camera
+        yaw, pitch, _roll = angles_from_rotation(R)
+        x, y, z = (float(v) for v in self.gizmo.position)
+        s.update(s.selected, x=x, y=y, z=z, yaw_deg=yaw, pitch_deg=pitch)
 
     def _on_edit(self, event: Any) -> None:
         s, what = self.session, event.target.value
@@ -293,6 +307,21 @@ class TuneApp:
         else:
             path = s.save(self.fname.value)
             self.saved.content = f"saved `{path.relative_to(s.workdir.resolve())}`"
+
+    def _on_upload(self, event: Any) -> None:
+        """An uploaded plan file: kept in the working folder under its base name (checked
+        like any name the page sends), then loaded."""
+        got = self.upload.value
+        if len(got.content) > MAX_FILE_BYTES:
+            raise PlanError(
+                f"{got.name}: {len(got.content)} bytes; allowed: at most {MAX_FILE_BYTES}"
+            )
+        name = Path(got.name).name
+        target = files.inside(self.session.workdir, name)
+        atomic_write(target, lambda p: p.write_bytes(got.content))
+        self.session.load(name)
+        _set(self.fname, name)
+        self.saved.content = f"uploaded and loaded `{name}`"
 
     def _on_play(self, event: Any) -> None:
         if self._playing.is_set():
@@ -389,6 +418,7 @@ class TuneApp:
                 )
             wp = wps[sel]
             self.gizmo.position = wp.position
+            self.gizmo.wxyz = _quat(s.path.camera_of(wp).R)
 
             def controls() -> None:
                 _set(self.index, sel)

@@ -245,3 +245,34 @@ def test_play_flies_the_timeline_and_the_heat_map_colours_the_surface(app, tuner
     want = np.array([col for _, col in HEAT], np.uint8)[r.heat[app._heat_idx]]
     np.testing.assert_array_equal(colours, want)
     assert (r.heat >= 2).any() and (r.heat == 0).any()
+
+
+def test_the_gizmo_moves_and_aims_the_selected_waypoint(app, tuner):
+    from rastergen.cameras.poses import rotation_from_angles
+    from rastergen.tune.app import _quat
+
+    c = Client(app.port)
+    try:
+        c.messages(0.5)
+        tuner.select(2)
+        tuner.settle()
+        R = rotation_from_angles(30.0, -20.0, 0.0)  # world -> camera
+        wxyz = [float(v) for v in _quat(R)]
+        c.send(
+            {
+                "type": "TransformControlsUpdateMessage",
+                "name": "/gizmo",
+                "wxyz": wxyz,
+                "position": [1.5, -9.0, 4.0],
+            }
+        )
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and tuner.path.waypoints[2].x != 1.5:
+            time.sleep(0.05)
+        wp = tuner.path.waypoints[2]
+        assert (wp.x, wp.y, wp.z) == (1.5, -9.0, 4.0)
+        assert wp.yaw_deg == pytest.approx(30.0, abs=1e-9)
+        assert wp.pitch_deg == pytest.approx(-20.0, abs=1e-9)
+    finally:
+        c.close()
+        tuner.start_label(tuner.starts[0].label)

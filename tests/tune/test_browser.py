@@ -183,10 +183,19 @@ def test_the_page_edits_a_waypoint_shows_its_view_and_saves_a_plan(page_app, bro
     assert back.poses[2][3] == pytest.approx(tuner.path.waypoints[2].yaw_deg, abs=1e-6)
     assert json.loads(target.read_text())["fileType"] == "Plan"
 
+    # upload a waypoint CSV from the page: kept in the working folder, then loaded
+    upload = tuner.workdir.parent / "upload-src"
+    upload.mkdir(exist_ok=True)
+    (upload / "two.csv").write_text("x,y,z,yaw,pitch\n2,-8,3,90,0\n6,-8,3,90,-10\n")
+    page.locator("input[type=file]").first.set_input_files(str(upload / "two.csv"))
+    _wait_for(lambda: len(tuner.path.waypoints) == 2, what="the uploaded path")
+    assert (tuner.workdir / "two.csv").read_text().startswith("x,y,z")
+    assert tuner.path.waypoints[1].pitch_deg == -10.0
+
     # a second tab shows the same state
     other = _open(browser, page_app.url)
-    expect(_control(other, page_app.index)).to_have_value("2")
-    expect(_control(other, page_app.fname)).to_have_value("from-page.plan")
+    expect(_control(other, page_app.index)).to_have_value("0")
+    expect(_control(other, page_app.fname)).to_have_value("two.csv")
 
     # a bad value typed into the page: an error in the page, the server keeps going
     _control(page, page_app.gsd).fill("-4")
