@@ -179,8 +179,12 @@ class TuneSession:
         self._sum_job: tuple[TunePath, list, int, float] | None = None
         threading.Thread(target=self._announcer, name="rastergen-tune-ui", daemon=True).start()
         threading.Thread(target=self._summer, name="rastergen-tune-sums", daemon=True).start()
-        self.start_from(first)
-        self.settle()
+        try:
+            self.start_from(first)  # a malformed --plan file raises here
+            self.settle()
+        except BaseException:
+            self.close()
+            raise
 
     # -- opening --------------------------------------------------------------------
     def _session_ref(self) -> ScoringSession:
