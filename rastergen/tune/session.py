@@ -519,7 +519,7 @@ class TuneSession:
         if not safe:
             raise PlanError(f"dataset name {name!r}; allowed: letters, digits, - and _")
         with self.lock:
-            if self.job.state == "running":
+            if self.job.state == "running" or (self._proc is not None and self._proc.is_alive()):
                 raise PlanError("a dataset is being generated; wait for it or stop it")
             config = self.dataset_config()
             out = self.workdir / "datasets" / safe
@@ -534,7 +534,7 @@ class TuneSession:
             proc.start()
             self._proc = proc
             self.job = JobState("running", 0, len(self.path.waypoints), str(out))
-        threading.Thread(target=self._watch, args=(proc, q), daemon=True).start()
+        threading.Thread(target=self._watch, args=(proc, q, self.job), daemon=True).start()
         self._emit_job()
         return out
 
@@ -545,38 +545,43 @@ class TuneSession:
             proc.terminate()
 
     def _emit_job(self) -> None:
+        with self.lock:
+            job = copy.copy(self.job)
         for cb in list(self.listeners.job):
-            cb(copy.copy(self.job))
+            cb(job)
 
-    def _watch(self, proc, q) -> None:
+    def _watch(self, proc, q, job: JobState) -> None:
+        """Follow one generation: its messages update ``job`` (the page sees it while it
+        is the current job), until its process has ended."""
         while True:
             try:
                 kind, a, b = q.get(timeout=0.25)
             except queue.Empty:
                 if not proc.is_alive():
                     with self.lock:
-                        if self.job.state == "running":
-                            self.job.state = "stopped" if proc.exitcode else "done"
-                            if proc.exitcode:
-                                self.job.message = f"stopped (exit {proc.exitcode})"
+                        if job.state == "running":  # ended without a word: killed
+                            job.state = "stopped"
+                            job.message = f"stopped (exit {proc.exitcode})"
                     self._emit_job()
                     return
                 continue
             with self.lock:
                 if kind == "progress":
-                    self.job.done, self.job.total = int(a), int(b)
+                    job.done, job.total = int(a), int(b)
                 elif kind == "done":
-                    self.job.state, self.job.message = "done", str(b)
+                    job.state, job.message = "done", str(b)
                 elif kind == "error":
-                    self.job.state, self.job.message = "failed", str(b)
+                    job.state, job.message = "failed", str(b)
             self._emit_job()
 
     def wait_dataset(self, timeout: float = 600.0) -> JobState:
+        """Wait until the current generation has ended and its process exited."""
         t0 = time.monotonic()
         while time.monotonic() - t0 < timeout:
             with self.lock:
-                if self.job.state != "running":
-                    return copy.copy(self.job)
+                proc, job = self._proc, copy.copy(self.job)
+            if job.state != "running" and (proc is None or not proc.is_alive()):
+                return job
             time.sleep(0.1)
         raise TimeoutError("the dataset did not finish in time")
 

@@ -145,12 +145,20 @@ def test_the_dataset_of_the_path_is_generated_in_the_background(tuner):
         with pytest.raises(PlanError, match="being generated"):
             tuner.start_dataset("again")
         job = tuner.wait_dataset(300)
+        assert job.state == "done", job.message
+        # another path under the same name: refused, the dataset left as it was
+        before = (out / "manifest.jsonl").read_text()
+        with tuner.lock:
+            tuner.path.replace_all(start[:2])
+        tuner.start_dataset("bg")
+        again = tuner.wait_dataset(300)
+        assert again.state == "failed" and "holds the dataset of another config" in again.message
+        assert (out / "manifest.jsonl").read_text() == before
     finally:
         tuner.listeners.job.remove(seen.append)
         with tuner.lock:
             tuner.path.replace_all(start)
-    assert job.state == "done", job.message
     lines = (out / "manifest.jsonl").read_text().splitlines()
     assert len(lines) == 3
-    assert [s.done for s in seen if s.state == "running"][-1] == 3  # progress reached the page
+    assert 3 in [s.done for s in seen if s.state == "running"]  # progress reached the page
     assert isinstance(start[0], Waypoint)
