@@ -515,14 +515,16 @@ class TuneSession:
     def start_dataset(self, name: str) -> Path:
         """Generate the dataset of this path into ``datasets/<name>`` of the working
         folder, in a background process (progress in ``job``; ``stop_dataset``)."""
-        safe = "".join(c for c in name.strip() if c.isalnum() or c in "-_")[:64]
-        if not safe:
-            raise PlanError(f"dataset name {name!r}; allowed: letters, digits, - and _")
+        safe = name.strip() if isinstance(name, str) else ""
+        if not safe or len(safe) > 64 or not all(c.isalnum() or c in "-_" for c in safe):
+            raise PlanError(f"dataset name {name!r}; allowed: 1 to 64 letters, digits, '-' and '_'")
+        out = self.workdir / "datasets" / safe
+        if not out.resolve().is_relative_to(self.workdir.resolve()):
+            raise PlanError(f"dataset {safe!r}: datasets/ leads outside the working folder")
         with self.lock:
             if self.job.state == "running" or (self._proc is not None and self._proc.is_alive()):
                 raise PlanError("a dataset is being generated; wait for it or stop it")
             config = self.dataset_config()
-            out = self.workdir / "datasets" / safe
             ctx = multiprocessing.get_context("spawn")
             q = ctx.Queue()
             root = None if self.cache is None else self.cache.root
@@ -533,8 +535,8 @@ class TuneSession:
             )
             proc.start()
             self._proc = proc
-            self.job = JobState("running", 0, len(self.path.waypoints), str(out))
-        threading.Thread(target=self._watch, args=(proc, q, self.job), daemon=True).start()
+            job = self.job = JobState("running", 0, len(self.path.waypoints), str(out))
+        threading.Thread(target=self._watch, args=(proc, q, job), daemon=True).start()
         self._emit_job()
         return out
 

@@ -144,6 +144,9 @@ def test_the_dataset_of_the_path_is_generated_in_the_background(tuner):
         out = tuner.start_dataset("bg")
         with pytest.raises(PlanError, match="being generated"):
             tuner.start_dataset("again")
+        for bad in ("../up", "a b", "", "x" * 65):
+            with pytest.raises(PlanError, match="allowed: 1 to 64 letters"):
+                tuner.start_dataset(bad)
         job = tuner.wait_dataset(300)
         assert job.state == "done", job.message
         # another path under the same name: refused, the dataset left as it was
