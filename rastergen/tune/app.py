@@ -310,7 +310,8 @@ class TuneApp:
 
     def _on_upload(self, event: Any) -> None:
         """An uploaded plan file: kept in the working folder under its base name (checked
-        like any name the page sends), then loaded."""
+        like any name the page sends; ``name-1.csv`` and so on where another file has the
+        name: nothing there is overwritten), then loaded."""
         got = self.upload.value
         if len(got.content) > MAX_FILE_BYTES:
             raise PlanError(
@@ -318,6 +319,11 @@ class TuneApp:
             )
         name = Path(got.name).name
         target = files.inside(self.session.workdir, name)
+        stem, suffix, k = target.stem, target.suffix, 0
+        while target.exists() and target.read_bytes() != got.content:  # never overwrite
+            k += 1
+            name = f"{stem}-{k}{suffix}"
+            target = files.inside(self.session.workdir, name)
         atomic_write(target, lambda p: p.write_bytes(got.content))
         self.session.load(name)
         _set(self.fname, name)

@@ -187,15 +187,18 @@ def test_the_page_edits_a_waypoint_shows_its_view_and_saves_a_plan(page_app, bro
     upload = tuner.workdir.parent / "upload-src"
     upload.mkdir(exist_ok=True)
     (upload / "two.csv").write_text("x,y,z,yaw,pitch\n2,-8,3,90,0\n6,-8,3,90,-10\n")
+    mine = "x,y,z,yaw,pitch\n0,-9,2,90,0\n"
+    (tuner.workdir / "two.csv").write_text(mine)  # a user's file of the same name
     page.locator("input[type=file]").first.set_input_files(str(upload / "two.csv"))
     _wait_for(lambda: len(tuner.path.waypoints) == 2, what="the uploaded path")
-    assert (tuner.workdir / "two.csv").read_text().startswith("x,y,z")
+    assert (tuner.workdir / "two.csv").read_text() == mine  # kept
+    assert (tuner.workdir / "two-1.csv").read_text().splitlines()[1] == "2,-8,3,90,0"
     assert tuner.path.waypoints[1].pitch_deg == -10.0
 
     # a second tab shows the same state
     other = _open(browser, page_app.url)
     expect(_control(other, page_app.index)).to_have_value("0")
-    expect(_control(other, page_app.fname)).to_have_value("two.csv")
+    expect(_control(other, page_app.fname)).to_have_value("two-1.csv")
 
     # a bad value typed into the page: an error in the page, the server keeps going
     _control(page, page_app.gsd).fill("-4")
