@@ -246,11 +246,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """Edit a flight path around the config's damaged building in the browser: live
     raster view, coverage and crack recall as you drag, save as plan YAML, CSV or
     QGroundControl .plan, and generate its dataset."""
-    from rastergen.tune import LOCAL_HOSTS, check_port, serve
+    from rastergen.tune import LOCAL_HOSTS, serve
     from rastergen.tune.files import read_plan
 
     config = pipeline.load_config(args.config)
-    check_port(args.host, args.port)
     plan = read_plan(Path(args.plan)) if args.plan else None
     workdir = Path(args.workdir)
     if workdir.exists() and not workdir.is_dir():

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rastergen.cameras.pinhole import Camera, CameraError, fov_intrinsics, look_at
+from rastergen.cameras.pinhole import Camera, CameraError, fov_intrinsics, hfov_deg, look_at
 from rastergen.cameras.sensors import SENSORS, sensor_intrinsics
 from rastergen.spec.render import CameraSpec, Orbit, RenderOptions
 
@@ -24,7 +24,7 @@ def intrinsics(spec: CameraSpec, width: int, height: int) -> np.ndarray:
 
 def spec_hfov(spec: CameraSpec, width: int, height: int) -> float:
     """The horizontal field of view (deg) of ``spec``'s camera at this image size."""
-    return float(np.degrees(2 * np.arctan((width / 2) / intrinsics(spec, width, height)[0, 0])))
+    return hfov_deg(intrinsics(spec, width, height), width)
 
 
 def hfov_range(spec: CameraSpec, width: int, height: int) -> tuple[float, float]:

@@ -160,6 +160,12 @@ def fov_intrinsics(width: int, height: int, hfov_deg: float) -> np.ndarray:
     return np.array([[fx, 0, (width - 1) / 2], [0, fx, (height - 1) / 2], [0, 0, 1.0]])
 
 
+def hfov_deg(K: np.ndarray, width: int) -> float:
+    """The horizontal field of view (deg) of intrinsics ``K`` across ``width`` pixels
+    (``fov_intrinsics``'s inverse)."""
+    return float(np.degrees(2 * np.arctan((width / 2) / K[0, 0])))
+
+
 def _validate(cam: Camera) -> None:
     if not (isinstance(cam.width, int | np.integer) and isinstance(cam.height, int | np.integer)):
         raise CameraError(f"image size: {cam.width}x{cam.height}; allowed: integers")

@@ -64,7 +64,7 @@ def serve(
     ``on_ready(url)`` is called once the page is up."""
     from rastergen.tune.app import TuneApp
 
-    check_port(host, port)
+    check_port(host, port)  # before the scene opens (minutes the first time)
     session = TuneSession(
         config, config_path, workdir, cache, plan, building, min_standoff_m=min_standoff_m
     )

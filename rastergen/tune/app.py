@@ -40,6 +40,7 @@ from rastergen.dataset.writer import atomic_write
 from rastergen.errors import RastergenError
 from rastergen.tune import files
 from rastergen.tune.files import MAX_FILE_BYTES
+from rastergen.tune.gl import Latest
 from rastergen.tune.live import HEAT, LIVE_PASSES, Refresh, metrics_markdown
 from rastergen.tune.path import CURVE_SAMPLES, MAX_WAYPOINTS
 from rastergen.tune.session import JobState, TuneSession
@@ -60,6 +61,11 @@ RED, YELLOW, DARK = (220, 30, 30), (250, 200, 0), (30, 30, 30)
 def _quat(R_world_to_cam: np.ndarray) -> np.ndarray:
     """viser's wxyz of a camera frame (OpenCV axes, as viser's frustums use)."""
     return vtf.SO3.from_matrix(np.asarray(R_world_to_cam, np.float64).T).wxyz
+
+
+def _vfov(cam) -> float:
+    """A camera's vertical field of view (radians), as viser's frustums take it."""
+    return 2 * math.atan((cam.height / 2) / cam.K[1, 1])
 
 
 def _mesh_visual(mesh) -> trimesh.Trimesh:
@@ -99,9 +105,9 @@ class TuneApp:
         self.frames_sent = 0
         self._frustums: list[Any] = []
         self._path_lock = threading.Lock()
-        self._send_cond = threading.Condition()
-        self._send_image: np.ndarray | None = None
-        self._closed = False
+        # encoding and sending happen on the sender thread: the OpenGL thread goes on
+        # with the next frame meanwhile (the newest image wins)
+        self._sender: Latest[np.ndarray] = Latest(self._send, "rastergen-tune-send")
         self._build_scene()
         self._build_gui()
         s = session.listeners
@@ -109,7 +115,6 @@ class TuneApp:
         s.live.append(self._on_live)
         s.metrics.append(self._on_metrics)
         s.job.append(self._on_job)
-        threading.Thread(target=self._sender, name="rastergen-tune-send", daemon=True).start()
         self._on_path(list(range(len(session.path.waypoints))), True)
         session.request_live()
         session.request_metrics(0.0)
@@ -123,14 +128,13 @@ class TuneApp:
 
     def close(self) -> None:
         self._playing.clear()
-        with self._send_cond:
-            self._closed = True
-            self._send_cond.notify()
+        self._sender.close()
         for lst in vars(self.session.listeners).values():
             for cb in list(lst):
                 if getattr(cb, "__self__", None) is self:
                     lst.remove(cb)
-        self.server.stop()
+        with self._path_lock:  # a page update under way ends before the server does
+            self.server.stop()
 
     # -- error handling --------------------------------------------------------------
     def _guard(self, fn: Callable[[Any], Any]) -> Callable[[Any], None]:
@@ -361,10 +365,9 @@ class TuneApp:
     def _frustum(self, i: int, wp, color) -> Any:
         s = self.session
         cam = s.path.camera_of(wp)
-        vfov = 2 * math.atan((cam.height / 2) / cam.K[1, 1])
         h = self.server.scene.add_camera_frustum(
             f"/path/wp{i:04d}",
-            fov=vfov,
+            fov=_vfov(cam),
             aspect=cam.width / cam.height,
             scale=0.5,
             color=color,
@@ -389,7 +392,8 @@ class TuneApp:
         with s.lock:
             wps = list(s.path.waypoints)
             bad, sel = s.problems, s.selected
-            curve = s.path.curve() if len(wps) > 1 else None
+            # the curve and its red segments change with edits only (not a selection)
+            curve = s.path.curve() if changed or structural else None
         sc = self.server.scene
         with self.server.atomic():
             if structural:  # indices moved: draw every frustum anew
@@ -401,14 +405,19 @@ class TuneApp:
                     cam = s.path.camera_of(wps[i])
                     h = self._frustums[i]
                     h.position, h.wxyz = wps[i].position, _quat(cam.R)
-                    h.fov = 2 * math.atan((cam.height / 2) / cam.K[1, 1])
+                    h.fov = _vfov(cam)
             for i, h in enumerate(self._frustums):
                 want = self._colour(i, bad, sel)
                 if tuple(h.color) != want:
                     h.color = want
             if curve is not None:
                 sc.add_spline_catmull_rom(
-                    "/path/curve", curve, tension=0.0, thickness=0.05, color=(20, 90, 220)
+                    "/path/curve",
+                    curve if len(curve) > 1 else np.repeat(curve, 2, axis=0),
+                    tension=0.0,
+                    thickness=0.05,
+                    color=(20, 90, 220),
+                    visible=len(curve) > 1,  # one waypoint: no path to draw
                 )
                 k = CURVE_SAMPLES
                 red = [
@@ -444,26 +453,11 @@ class TuneApp:
             self._quiet(controls)
 
     def _on_live(self, image: np.ndarray) -> None:
-        # encoding and sending happen on the sender thread: the OpenGL thread goes on
-        # with the next frame meanwhile (the newest image wins)
-        with self._send_cond:
-            self._send_image = image
-            self._send_cond.notify()
+        self._sender.put(image)
 
-    def _sender(self) -> None:
-        while True:
-            with self._send_cond:
-                while self._send_image is None and not self._closed:
-                    self._send_cond.wait()
-                if self._closed:
-                    return
-                image, self._send_image = self._send_image, None
-            assert image is not None
-            try:
-                self.live.image = image
-                self.frames_sent += 1
-            except Exception:  # a closed server: nothing to send to
-                log.debug("tuner: live image not sent", exc_info=True)
+    def _send(self, image: np.ndarray) -> None:
+        self.live.image = image
+        self.frames_sent += 1
 
     def _on_metrics(self, r: Refresh) -> None:
         self.metrics.content = metrics_markdown(r.metrics, self.session.targets) + (

@@ -139,8 +139,12 @@ def read_plan(file: Path) -> PlanSpec:
     except (OSError, UnicodeDecodeError) as err:
         raise PlanError(f"{file}: cannot read: {err}") from None
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data: Any = yaml.safe_load(text)
+        loader = yaml.SafeLoader(text)  # one parse: the nodes (for lines) and the data
+        try:
+            node = loader.get_single_node()
+            data: Any = None if node is None else loader.construct_document(node)
+        finally:
+            loader.dispose()
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"{file}: line {mark.line + 1}" if mark else str(file)

@@ -14,6 +14,8 @@ threads (the web server's callbacks, tests) hand it work:
   refreshes the metrics every second or so).
 
 Calls run first, then the newest live frame, then delayed work that is due.
+``Latest`` is the same newest-wins hand-over for work off that thread (sending frames,
+summing metrics).
 """
 
 from __future__ import annotations
@@ -33,6 +35,43 @@ log = logging.getLogger(__name__)
 
 #: delayed work this overdue runs before live frames
 STARVED_S = 1.0
+
+
+class Latest(Generic[T]):
+    """A thread that hands the newest item put to ``handle``: items put while it is busy
+    replace one another, so it never works through a backlog of stale ones (the tuner's
+    frame sender and its metric sums)."""
+
+    def __init__(self, handle: Callable[[T], Any], name: str) -> None:
+        self._handle = handle
+        self._cond = threading.Condition()
+        self._item: T | None = None
+        self._closed = False
+        threading.Thread(target=self._loop, name=name, daemon=True).start()
+
+    def put(self, item: T) -> None:
+        with self._cond:
+            self._item = item
+            self._cond.notify()
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify()
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                while self._item is None and not self._closed:
+                    self._cond.wait()
+                if self._closed:
+                    return
+                item, self._item = self._item, None
+            assert item is not None
+            try:
+                self._handle(item)
+            except Exception:  # one item's failure must not end the thread
+                log.exception("tuner: %s failed", threading.current_thread().name)
 
 
 class GLThread(Generic[S]):

@@ -111,11 +111,6 @@ class LiveMetrics:
         metrics = self.metrics(path, acc)
         return Refresh(metrics, scored, time.perf_counter() - t0, self.heat(acc))
 
-    def refresh(self, path: TunePath) -> Refresh:
-        """``score`` then ``summarise``, here."""
-        t0 = time.perf_counter()
-        return self.summarise(path, *self.score(path), t0)
-
     def metrics(self, path: TunePath, acc: PlanAccumulator) -> dict[str, float | int]:
         t = self.session.targets
         row: dict[str, float | int] = {"images": len(path.waypoints)}

@@ -27,7 +27,8 @@ import numpy as np
 from rastergen.cameras import Camera
 from rastergen.cameras.checks import EPS, MIN_CAMERA_HEIGHT
 from rastergen.cameras.from_spec import camera_from_spec, hfov_range, spec_hfov, zoomed
-from rastergen.cameras.poses import PlanError, Pose, View, rotation_from_angles
+from rastergen.cameras.pinhole import hfov_deg
+from rastergen.cameras.poses import PlanError, Pose, View, rotation_from_angles, waypoint
 from rastergen.spec.render import CameraSpec
 
 #: most waypoints a path may hold (a tuner session stays interactive)
@@ -121,7 +122,7 @@ class TunePath:
 
     def views(self, name: str = "tune") -> list[View]:
         return [
-            View(self.camera_of(wp), name, i, dict(zip(_KEYS, wp.pose(), strict=True)))
+            View(self.camera_of(wp), name, i, waypoint(wp.pose()))
             for i, wp in enumerate(self.waypoints)
         ]
 
@@ -247,7 +248,6 @@ class TunePath:
 
 
 _FIELDS = ("x", "y", "z", "yaw_deg", "pitch_deg", "hfov_deg")
-_KEYS = ("x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg")
 
 
 def waypoints_of(views: Sequence[View]) -> list[Waypoint]:
@@ -255,7 +255,7 @@ def waypoints_of(views: Sequence[View]) -> list[Waypoint]:
     out = []
     for v in views:
         w = v.waypoint
-        hfov = math.degrees(2 * math.atan((v.camera.width / 2) / v.camera.K[0, 0]))
+        hfov = hfov_deg(v.camera.K, v.camera.width)
         out.append(Waypoint(w["x"], w["y"], w["z"], w["yaw_deg"], w["pitch_deg"], hfov))
     return out
 

@@ -39,13 +39,13 @@ from rastergen.errors import ConfigError, RastergenError
 from rastergen.scene import Scene
 from rastergen.spec import RunConfig
 from rastergen.spec.dataset import Survey
-from rastergen.spec.plans import PlanSpec, WaypointsPlan
+from rastergen.spec.plans import PlanSpec, UavSurvey, WaypointsPlan
 from rastergen.spec.render import CameraSpec
 from rastergen.spec.sweep import FlightSpec, ScoringSpec, TargetSpec
 from rastergen.store.cache import SceneCache
 from rastergen.sweep.engine import ScoringSession, surface_file
 from rastergen.tune import files
-from rastergen.tune.gl import GLThread
+from rastergen.tune.gl import GLThread, Latest
 from rastergen.tune.live import LIVE_PASSES, LiveMetrics, Refresh, live_image
 from rastergen.tune.path import Problems, TunePath, Waypoint, problems, waypoints_of
 
@@ -175,10 +175,10 @@ class TuneSession:
         self._pending: list[Any] = [set(), False]
         self._ui_asked = self._ui_done = 0
         self._ui_stop = False
-        self._sums = threading.Condition()
-        self._sum_job: tuple[TunePath, list, int, float] | None = None
+        self._sums: Latest[tuple[TunePath, list, int, float]] = Latest(
+            lambda job: self._publish(self.metrics.summarise(*job)), "rastergen-tune-sums"
+        )
         threading.Thread(target=self._announcer, name="rastergen-tune-ui", daemon=True).start()
-        threading.Thread(target=self._summer, name="rastergen-tune-sums", daemon=True).start()
         try:
             self.start_from(first)  # a malformed --plan file raises here
             self.settle()
@@ -222,8 +222,6 @@ class TuneSession:
                 StartPlan(f"sweep: {p.name} ({p.kind})", p, render.camera, size, self.base_dir)
             )
         if not out:
-            from rastergen.spec.plans import UavSurvey
-
             out.append(StartPlan("uav_survey (default)", UavSurvey(), render.camera, size, None))
         return out
 
@@ -460,26 +458,9 @@ class TuneSession:
             with self.lock:
                 path = self.path.snapshot()
             seens, scored = self.metrics.score(path)
-            with self._sums:
-                self._sum_job = (path, seens, scored, t0)
-                self._sums.notify()
+            self._sums.put((path, seens, scored, t0))
 
         self.gl.later(score, delay_s)
-
-    def _summer(self) -> None:
-        while True:
-            with self._sums:
-                while self._sum_job is None and not self._ui_stop:
-                    self._sums.wait()
-                if self._ui_stop:
-                    return
-                job, self._sum_job = self._sum_job, None
-            assert job is not None
-            path, seens, scored, t0 = job
-            try:
-                self._publish(self.metrics.summarise(path, seens, scored, t0))
-            except Exception:
-                log.exception("tuner: summing the metrics failed")
 
     def _publish(self, r: Refresh) -> Refresh:
         self.last_refresh = r
@@ -592,8 +573,7 @@ class TuneSession:
         with self._ui:
             self._ui_stop = True
             self._ui.notify_all()
-        with self._sums:
-            self._sums.notify_all()
+        self._sums.close()
         self.gl.stop()
 
 

@@ -104,6 +104,7 @@ def test_an_edit_in_one_tab_reaches_the_state_and_the_other_tab(app, tuner):
     try:
         a.messages(1.5), b.messages(1.5)
         tuner.select(1)
+        tuner.settle()  # the page shows waypoint 1 before the tab edits it, as a user sees
         wp = tuner.path.waypoints[1]
         new = [wp.x + 0.5, wp.y - 0.25, wp.z + 0.75]
         a.send(_update(_uuid(app.pos), new))
