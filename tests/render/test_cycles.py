@@ -191,3 +191,43 @@ def test_the_worker_reads_the_shared_constants_from_the_scene_json(damaged_scene
     assert used <= set(sent)
     expected = {"CORNER_SLACK", "FOOT_SPREAD", "CRACK_ZERO", "CRACK_STEPS", "CRACK_ALBEDO"}
     assert used >= expected | {"DAMAGE_NONE", "DAMAGE_CRACK", "DAMAGE_SPALL", "DAMAGE_REBAR"}
+
+
+def _sun_from(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
+    """Unit vector towards a sun at a compass azimuth (from north, clockwise) and elevation."""
+    az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
+    return (float(np.sin(az) * np.cos(el)), float(np.cos(az) * np.cos(el)), float(np.sin(el)))
+
+
+def test_the_backends_agree_on_sunlit_and_shaded_walls_under_low_and_high_suns(
+    cycles, renderer, damaged_scene
+):
+    """One renderer per backend renders the same meshes under a high sun, a low one and
+    the high one again (as the surveys of one building follow each other): the mean
+    linear radiance of the sunlit south wall and of the shaded east wall agrees within
+    15 % (sunlit) and 25 % (shaded: sky light only, where Cycles' bounces from the
+    ground add what the raster backend's analytic ground term approximates).
+
+    A Cycles renderer that kept the first survey's sun for the next (the issue-17
+    finding: a south facade in sun under the raster backend and in shade under
+    Cycles) fails here on the low sun."""
+    from rastergen.core.colour import srgb_to_linear
+    from rastergen.scene import Scene, Sky, Sun
+
+    building, scene = damaged_scene
+    cam = _camera(building, (8.0, -10.0, 2.0), size=(240, 180), hfov=55.0)
+    walls = {"south (sunlit)": (0.0, -1.0, 0.0), "east (shaded)": (1.0, 0.0, 0.0)}
+    suns = {"high": _sun_from(200, 72), "low": _sun_from(200, 12)}
+    for name in ("high", "low", "high"):
+        lit = Scene(scene.meshes, Sun(suns[name], (3.2, 3.0, 2.7)), Sky(), scene.exposure)
+        ras, cyc = renderer.render(lit, cam), cycles.render(lit, cam)
+        for wall, normal in walls.items():
+            facing = (ras["normals"] @ np.asarray(normal, np.float32)) > 0.8  # normal maps
+            mask = facing & (ras["component_class"] == 4) & (ras["damage"] == 0)
+            inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+            inner &= cyc["component_class"] == 4
+            assert inner.sum() >= 200, (name, wall, int(inner.sum()))
+            r = srgb_to_linear(ras["rgb"][inner] / 255.0).mean(0)
+            c = srgb_to_linear(cyc["rgb"][inner] / 255.0).mean(0)
+            tol = 0.15 if "sunlit" in wall else 0.25
+            assert np.all(np.abs(c / r - 1) <= tol), (name, wall, r.round(3), c.round(3))

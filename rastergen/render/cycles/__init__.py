@@ -7,7 +7,9 @@ environment has numpy 2, so Blender lives in its own Python 3.11 environment and
 long-lived worker process (``worker.py``, bpy and numpy only) does the rendering; this
 process translates the ``Scene`` into files once per scene (meshes with their UVs and
 normals, every texture, the sky as an equirectangular radiance image, the sun) and
-sends the worker one camera per frame. The worker's Python is, in order:
+sends the worker one camera per frame; a scene with the same meshes under
+another sun or sky (the next survey) sends only the new sky and sun. The worker's
+Python is, in order:
 ``$RASTERGEN_BLENDER_PYTHON``, ``<repo>/.venv-cycles/bin/python`` (made by
 ``scripts/bootstrap.sh`` with ``RASTERGEN_CYCLES=1``), or this interpreter if it can
 import ``bpy``.
@@ -48,7 +50,7 @@ import numpy as np
 from rastergen.cameras import Camera
 from rastergen.constants import worker_constants
 from rastergen.core.colour import linear_to_srgb
-from rastergen.core.sky import sky_radiance
+from rastergen.core.sky import Sky, Sun, sky_radiance
 from rastergen.errors import EnvironmentProblem
 from rastergen.labels import PAPER_COMPONENT_LUT
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
@@ -171,16 +173,24 @@ def export_scene(scene: Scene, folder: Path) -> None:
         )
     # allow_pickle: the default, given so that numpy's type hints do not match **arrays to it
     np.savez(folder / "meshes.npz", allow_pickle=True, **arrays)
+    info = {"meshes": specs, **export_light(scene, folder), "constants": worker_constants()}
+    (folder / "scene.json").write_text(json.dumps(info))
+
+
+def export_light(scene: Scene, folder: Path) -> dict:
+    """Write the sky of ``scene`` as a Radiance HDR environment image into ``folder``
+    and ``light.json`` (its name, the sun's direction and irradiance); returns the
+    latter's content."""
+    name = f"sky_{len(list(folder.glob('sky_*.hdr')))}.hdr"  # a new name: Blender caches
     sky = _sky_image(scene)
-    cv2.imwrite(str(folder / "sky.hdr"), np.ascontiguousarray(sky[..., ::-1]))  # Radiance HDR
+    cv2.imwrite(str(folder / name), np.ascontiguousarray(sky[..., ::-1]))
     info = {
-        "meshes": specs,
-        "sky": "sky.hdr",
+        "sky": name,
         "sun_direction": [float(x) for x in scene.sun.unit()],
         "sun_radiance": [float(x) for x in scene.sun.radiance],
-        "constants": worker_constants(),
     }
-    (folder / "scene.json").write_text(json.dumps(info))
+    (folder / "light.json").write_text(json.dumps(info))
+    return info
 
 
 class CyclesRenderer:
@@ -212,6 +222,7 @@ class CyclesRenderer:
             text=True,
         )
         self._meshes: tuple[SceneMesh, ...] | None = None
+        self._light: tuple[Sun, Sky] | None = None
 
     def _ask(self, cmd: dict) -> dict:
         if self._proc is None:
@@ -243,14 +254,23 @@ class CyclesRenderer:
         self.close()
 
     def prepare(self, scene: Scene) -> None:
-        """Translate ``scene`` for Blender now, not at its first frame."""
+        """Translate ``scene`` for Blender now, not at its first frame.
+
+        The meshes are translated once per meshes tuple; a scene with the same meshes
+        under another sun or sky (the next survey: ``Scene(meshes, sun, sky)``) only
+        replaces the worker's sky and sun, as the raster backend keeps its upload and
+        redraws its shadow map."""
+        folder = self._dir / "scene"
         if self._meshes is not scene.meshes:  # translate a scene once
-            folder = self._dir / "scene"
             shutil.rmtree(folder, ignore_errors=True)
             folder.mkdir()
             export_scene(scene, folder)
             self._ask({"cmd": "scene", "dir": str(folder)})
-            self._meshes = scene.meshes
+            self._meshes, self._light = scene.meshes, (scene.sun, scene.sky)
+        elif self._light != (scene.sun, scene.sky):
+            export_light(scene, folder)
+            self._ask({"cmd": "light", "dir": str(folder)})
+            self._light = (scene.sun, scene.sky)
 
     def render(self, scene: Scene, camera: Camera, passes=PASSES) -> Frame:
         passes = check_passes(passes, self.supported_passes)

@@ -5,6 +5,9 @@ has numpy 2), only ``bpy`` and ``numpy``, and speaks JSON lines on stdin/stdout:
 
 ``{"cmd": "scene", "dir": D}``
     build the scene exported into ``D`` by ``rastergen.render.cycles.export``;
+``{"cmd": "light", "dir": D}``
+    replace the sky and the sun by those exported into ``D`` (``light.json``), keeping
+    the meshes and materials: the next survey of the same scene;
 ``{"cmd": "render", "camera": {...}, "out": F, "samples": N, "denoise": b, "labels": b}``
     render: the beauty pass (linear radiance, N samples) and, with ``labels``, a second
     render with one sample per pixel through a 0.01-pixel box filter (the sample sits
@@ -347,11 +350,22 @@ def _mesh(spec: dict, data: dict, material) -> None:
 
 
 def _world(folder: str, info: dict) -> None:
+    """The sky (an environment image) and the sun of ``info``, replacing any before."""
+    old = bpy.data.objects.get("sun")
+    if old is not None:
+        light = old.data
+        bpy.data.objects.remove(old)
+        bpy.data.lights.remove(light)
+    for world in list(bpy.data.worlds):
+        bpy.data.worlds.remove(world)
+    for img in [i for i in bpy.data.images if i.get("rg_sky")]:
+        bpy.data.images.remove(img)
     world = bpy.data.worlds.new("sky")
     bpy.context.scene.world = world
     world.use_nodes = True
     nodes, links = world.node_tree.nodes, world.node_tree.links
     img = bpy.data.images.load(os.path.join(folder, info["sky"]))
+    img["rg_sky"] = True
     img.colorspace_settings.name = "Linear Rec.709"
     env = nodes.new("ShaderNodeTexEnvironment")
     env.image = img
@@ -396,6 +410,11 @@ def load_scene(folder: str) -> None:
             mats[key] = _material(spec["material"], folder, k)
         _mesh(spec, data, mats[key])
     _world(folder, info)
+
+
+def load_light(folder: str) -> None:
+    with open(os.path.join(folder, "light.json")) as f:
+        _world(folder, json.load(f))
 
 
 def _camera(cam: dict):
@@ -508,6 +527,9 @@ def main() -> None:
                 reply = {"ok": True}
             elif cmd["cmd"] == "scene":
                 load_scene(cmd["dir"])
+                reply = {"ok": True}
+            elif cmd["cmd"] == "light":
+                load_light(cmd["dir"])
                 reply = {"ok": True}
             elif cmd["cmd"] == "render":
                 reply = render(cmd)
