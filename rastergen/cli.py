@@ -33,8 +33,10 @@ from rastergen.geometry import Building
 from rastergen.geometry.export import export_glb, summary
 from rastergen.memory import set_huge_pages
 from rastergen.render import renderer_for
+from rastergen.render.camera_model import camera_shot
 from rastergen.render.preview import render_preview
 from rastergen.resources import config_path
+from rastergen.seeding import Seeds
 from rastergen.store.cache import SceneCache
 from rastergen.structure.components import write_wall_types
 from rastergen.structure.response import write_response
@@ -131,8 +133,11 @@ def cmd_render(args: argparse.Namespace) -> int:
     with renderer_for(opts) as renderer:
         frame = renderer.render(scene, camera, opts.passes)
     t_render = time.perf_counter() - t0
+    # one still from a hovering camera: no motion blur direction
+    seeds = Seeds(config.seed).child("render", "camera_model")
+    frame, shot = camera_shot(frame, opts, seeds, scene.exposure)
     with stage:
-        write_frame(frame, stage.dir, stem="frame")
+        write_frame(frame, stage.dir, "frame", True, shot.get("jpeg_quality"), shot)
         written = stage.commit()
     if run.cache is not None:
         run.cache.wait()

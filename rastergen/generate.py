@@ -21,6 +21,9 @@ from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from rastergen import progress as progress_
 from rastergen.cameras.poses import View
@@ -38,6 +41,7 @@ from rastergen.dataset.folder import (
 from rastergen.errors import ConfigError
 from rastergen.pipeline import BuildingRun, Timing, survey_seeds
 from rastergen.render import renderer_for
+from rastergen.render.camera_model import camera_shot, flight_directions
 from rastergen.render.frame import Frame
 from rastergen.spec import RunConfig
 from rastergen.store.cache import SceneCache
@@ -180,7 +184,9 @@ def generate(
                         with timing.stage("render"):
                             scene = run.survey_scene(job.survey)
                             frame = renderer.render(scene, job.view.camera, passes)
-                        pending.append(io.submit(_finish, frame, out, job, run, timing))
+                        with timing.stage("camera model"):
+                            frame, shot = _camera_model(frame, scene.exposure, job, run)
+                        pending.append(io.submit(_finish, frame, out, job, run, timing, shot))
                         made += 1
                         # in frame order, and at most two frames in flight (memory)
                         while pending and (pending[0].done() or len(pending) > 2):
@@ -204,12 +210,31 @@ def generate(
     return GenerateResult(complete, made, timing.seconds)
 
 
-def _finish(frame: Frame, out: Path, job: FrameJob, run: BuildingRun, timing: Timing) -> str:
+def _camera_model(
+    frame: Frame, exposure: float, job: FrameJob, run: BuildingRun
+) -> tuple[Frame, dict[str, Any]]:
+    """The frame through ``render.camera_model`` (when on) and its JPEG quality, drawn
+    from the frame's own stream; returns the frame and its manifest fields."""
+    config = run.config
+    assert config.dataset is not None
+    plan = config.dataset.surveys[job.survey].plan
+    seeds = survey_seeds(config, job.building, plan.name).child("camera_model", job.view.index)
+    direction = None
+    if config.render.camera_model is not None:  # the flight direction at this photo
+        views = run.views[job.survey]
+        dirs = flight_directions(np.array([v.camera.center for v in views]), plan.kind)
+        direction = dirs[next(i for i, v in enumerate(views) if v.index == job.view.index)]
+    return camera_shot(frame, config.render, seeds, exposure, direction)
+
+
+def _finish(
+    frame: Frame, out: Path, job: FrameJob, run: BuildingRun, timing: Timing, shot: dict[str, Any]
+) -> str:
     """Write one frame's files (on the writer thread); returns its manifest line."""
     config = run.config
     assert config.dataset is not None
     t = time.perf_counter()
-    files = write_frame_files(frame, out, job.frame, config.dataset)
+    files = write_frame_files(frame, out, job.frame, config.dataset, shot.get("jpeg_quality"))
     timing.add("write", time.perf_counter() - t)
     view = job.view
     survey = config.dataset.surveys[job.survey]
@@ -226,5 +251,6 @@ def _finish(frame: Frame, out: Path, job: FrameJob, run: BuildingRun, timing: Ti
         "seed": survey_seeds(config, job.building, survey.plan.name).child("views").label,
         "backend": frame.backend,
         "files": files,
+        **shot,  # camera_model, jpeg_quality (when on)
     }
     return json.dumps(entry, separators=(",", ":")) + "\n"

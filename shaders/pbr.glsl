@@ -152,6 +152,10 @@ void main() {
     env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
 #endif
     color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
+#if defined(LINEAR)
+    out_color = vec4(color, 1.0);  // linear radiance for the camera model (float target)
+#else
     out_color = vec4(tonemap(color), 1.0);
+#endif
 }
 #endif

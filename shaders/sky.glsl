@@ -14,7 +14,11 @@ out vec3 v_color;
 
 void main() {
     vec2 pix = (in_ndc * 0.5 + 0.5) * u_size - 0.5;  // window rows are image rows
+#if defined(LINEAR)
+    v_color = sky_radiance(normalize(u_ray * vec3(pix, 1.0)));
+#else
     v_color = tonemap(sky_radiance(normalize(u_ray * vec3(pix, 1.0))));
+#endif
     gl_Position = vec4(in_ndc, 0.0, 1.0);  // depth 0: the far plane of reversed z
 }
 #endif

@@ -1,7 +1,8 @@
-"""Colour transforms: the sRGB transfer function, once (IEC 61966-2-1).
+"""Colour transforms: the sRGB transfer function, once (IEC 61966-2-1), and the output
+transform of every backend (exposure, ACES filmic curve, sRGB, 8 bits).
 
-The GLSL twin is ``shaders/common/color.glsl``; the Cycles worker runs in Blender's
-own Python and gets colours already converted."""
+The GLSL twins are ``shaders/common/color.glsl`` and ``shaders/common/tonemap.glsl``;
+the Cycles worker runs in Blender's own Python and gets colours already converted."""
 
 from __future__ import annotations
 
@@ -40,3 +41,13 @@ def linear_to_srgb8(rgb: ArrayLike) -> NDArray[np.uint8]:
     the exact transfer function)."""
     rgb = np.asarray(rgb)
     return _SRGB8_LUT[np.clip(np.round(rgb * 4095), 0, 4095).astype(np.int32)]
+
+
+def tonemap_srgb8(radiance: ArrayLike, exposure: float = 1.0) -> NDArray[np.uint8]:
+    """Linear radiance (..., 3) -> 8-bit sRGB: ``radiance x exposure``, the ACES filmic
+    curve (Narkowicz 2015 fit), the exact sRGB encoding, rounded; the Python twin of
+    ``shaders/common/tonemap.glsl`` (the Cycles backend and the camera model use it)."""
+    x = np.maximum(np.asarray(radiance) * exposure, 0)
+    y = np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0, 1)
+    s = linear_to_srgb(y)
+    return np.round(np.clip(s, 0, 1) * 255).astype(np.uint8)

@@ -7,7 +7,8 @@ Layout of a dataset folder::
     split.json                 train / test building ids
     buildings/<b>.json         spec, peak drifts, damage table, split
     manifest.jsonl             one line per complete frame (camera, pose, plan, sun, files)
-    images/<frame>.png         RGB (8-bit sRGB)
+    images/<frame>.png         RGB (8-bit sRGB); images/<frame>.jpg with render.output
+                               format jpg
     labels/<set>/<frame>.png   index PNGs: component_class, component, damage_state,
                                damage, scene (8-bit), instance (16-bit); crack, spall,
                                rebar (0/1 masks)
@@ -36,7 +37,7 @@ import numpy as np
 import yaml
 
 from rastergen import __version__
-from rastergen.dataset.writer import atomic_write, colourise, depth_to_mm, write_png
+from rastergen.dataset.writer import atomic_write, colourise, depth_to_mm, write_png, write_rgb
 from rastergen.errors import ConfigError
 from rastergen.labels import DAMAGE, LABEL_SETS
 from rastergen.render.frame import Frame
@@ -80,8 +81,11 @@ def _npy(path: Path, array: np.ndarray) -> None:
     atomic_write(path, write)
 
 
-def write_frame_files(frame: Frame, out: Path, fid: str, options: DatasetOptions) -> dict[str, str]:
-    """Every file of one frame; returns {kind: path relative to ``out``}."""
+def write_frame_files(
+    frame: Frame, out: Path, fid: str, options: DatasetOptions, jpeg_quality: int | None = None
+) -> dict[str, str]:
+    """Every file of one frame (RGB as JPEG at ``jpeg_quality`` where given); returns
+    {kind: path relative to ``out``}."""
     files: dict[str, str] = {}
     a = frame.arrays
 
@@ -89,9 +93,7 @@ def write_frame_files(frame: Frame, out: Path, fid: str, options: DatasetOptions
         return p.relative_to(out).as_posix()
 
     if "rgb" in a:
-        p = out / "images" / f"{fid}.png"
-        write_png(p, a["rgb"][..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
-        files["rgb"] = rel(p)
+        files["rgb"] = rel(write_rgb(out / "images" / fid, a["rgb"], jpeg_quality))
     for name in INDEX_SETS:
         if name in a:
             p = out / "labels" / name / f"{fid}.png"
@@ -147,7 +149,8 @@ def contact_sheet(out: Path, frames: list[str], bid: str, columns: int = 8) -> P
     """A grid of a building's RGB frames (from disk, so a resumed run makes the same)."""
     thumbs = []
     for fid in frames:
-        img = cv2.imread(str(out / "images" / f"{fid}.png"))
+        path = out / "images" / f"{fid}.png"
+        img = cv2.imread(str(path if path.is_file() else path.with_suffix(".jpg")))
         if img is not None:
             h, w = img.shape[:2]
             thumbs.append(cv2.resize(img, (160, max(1, round(160 * h / w)))))

@@ -110,6 +110,76 @@ MANIFEST_SCHEMA = {
         "sun": {"type": "object"},
         "seed": {"type": "string"},
         "backend": {"type": "string"},
+        # render.output format jpg: the quality drawn for this frame
+        "jpeg_quality": {"type": "integer", "minimum": 1, "maximum": 100},
+        # render.camera_model: the values drawn (and metered) for this frame
+        "camera_model": {
+            "type": "object",
+            "required": [
+                "exposure",
+                "white_balance",
+                "vignetting",
+                "chromatic_aberration",
+            ],
+            "additionalProperties": False,
+            "properties": {
+                "exposure": {
+                    "type": "object",
+                    "required": ["mode", "ev", "scale"],
+                    "properties": {
+                        "mode": {"enum": ["manual", "auto"]},
+                        "ev": {"type": "number"},
+                        "scale": {"type": "number", "exclusiveMinimum": 0},
+                        "metered_ev": {"type": "number"},
+                        "compensation_ev": {"type": "number"},
+                        "key": {"type": "number"},
+                        "metering": {"enum": ["mean_log", "percentile"]},
+                        "metered_luminance": {"type": "number"},
+                    },
+                },
+                "white_balance": {
+                    "type": "object",
+                    "required": ["gain_r", "gain_b"],
+                    "properties": {"gain_r": {"type": "number"}, "gain_b": {"type": "number"}},
+                },
+                "vignetting": {
+                    "type": "object",
+                    "required": ["strength"],
+                    "properties": {"strength": {"type": "number"}},
+                },
+                "chromatic_aberration": {
+                    "type": "object",
+                    "required": ["lateral_px"],
+                    "properties": {"lateral_px": {"type": "number"}},
+                },
+                "motion_blur": {
+                    "type": "object",
+                    "required": ["speed_m_s", "exposure_s", "direction_world", "max_px"],
+                    "properties": {
+                        "speed_m_s": {"type": "number"},
+                        "exposure_s": {"type": "number"},
+                        "direction_world": _VEC3,
+                        "max_px": {"type": "number"},
+                    },
+                },
+                "defocus": {
+                    "type": "object",
+                    "required": ["f_number", "focus_m", "focal_mm", "max_radius_px"],
+                    "properties": {
+                        k: {"type": "number"}
+                        for k in ("f_number", "focus_m", "focal_mm", "max_radius_px")
+                    },
+                },
+                "noise": {
+                    "type": "object",
+                    "required": ["full_well_e", "read_noise_e"],
+                    "properties": {
+                        "full_well_e": {"type": "number"},
+                        "read_noise_e": {"type": "number"},
+                    },
+                },
+            },
+        },
         "files": {
             "type": "object",
             "required": ["rgb", "component", "damage_state", "damage", "instance", "depth_mm"],

@@ -3,7 +3,8 @@
 Files for a frame with stem ``S`` (only for the passes rendered):
 
 =============================  ==========================================================
-``S_rgb.png``                  8-bit sRGB image
+``S_rgb.png``                  8-bit sRGB image (``S_rgb.jpg`` with ``render.output``
+                               ``format: jpg``)
 ``S_<label>.png``              index PNG of ``component_class``, ``component``,
                                ``damage_state``, ``damage``, ``scene`` (8-bit) and
                                ``instance`` (16-bit)
@@ -26,6 +27,7 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -64,6 +66,30 @@ def write_png(path: Path, image: np.ndarray, filt: int = cv2.IMWRITE_PNG_FILTER_
     atomic_write(path, write)
 
 
+def write_jpeg(path: Path, image: np.ndarray, quality: int) -> None:
+    """A baseline JPEG (BGR ``image``) at ``quality`` (1-100), atomically; UAV cameras
+    write JPEG, and at 1080p it encodes several times faster than the PNG."""
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(quality)]
+
+    def write(tmp: Path) -> None:
+        if not cv2.imwrite(str(tmp), image, params):
+            raise RastergenError(f"could not write {path}")
+
+    atomic_write(path, write)
+
+
+def write_rgb(stem: Path, rgb: np.ndarray, jpeg_quality: int | None = None) -> Path:
+    """The (H, W, 3) uint8 RGB image as ``<stem>.png`` or, with ``jpeg_quality``,
+    ``<stem>.jpg``; returns the path written."""
+    if jpeg_quality is None:
+        path = stem.with_name(stem.name + ".png")
+        write_png(path, rgb[..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
+    else:
+        path = stem.with_name(stem.name + ".jpg")
+        write_jpeg(path, np.ascontiguousarray(rgb[..., ::-1]), jpeg_quality)
+    return path
+
+
 def depth_to_mm(depth: np.ndarray) -> np.ndarray:
     """(H, W) float32 metres -> uint16 millimetres; 0 stays 0, far values saturate."""
     mm = np.rint(depth.astype(np.float64) * 1000.0)
@@ -97,9 +123,16 @@ def colourise(name: str, array: np.ndarray) -> np.ndarray:
 
 
 def write_frame(
-    frame: Frame, folder: Path, stem: str = "frame", previews: bool = True
+    frame: Frame,
+    folder: Path,
+    stem: str = "frame",
+    previews: bool = True,
+    jpeg_quality: int | None = None,
+    shot: dict[str, Any] | None = None,
 ) -> list[Path]:
-    """Write every pass of ``frame`` into ``folder``; returns the paths written."""
+    """Write every pass of ``frame`` into ``folder`` (RGB as JPEG at ``jpeg_quality``
+    where given; ``shot``, the camera model's record, into the camera file); returns the
+    paths written."""
     folder.mkdir(parents=True, exist_ok=True)
     out = []
 
@@ -110,7 +143,7 @@ def write_frame(
 
     for name, arr in frame.arrays.items():
         if name == "rgb":
-            write_png(emit(f"{stem}_rgb.png"), arr[..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
+            out.append(write_rgb(folder / f"{stem}_rgb", arr, jpeg_quality))
         elif name in INDEX_LABELS:
             write_png(emit(f"{stem}_{name}.png"), arr, cv2.IMWRITE_PNG_FILTER_NONE)
         elif name == "instance":
@@ -127,6 +160,6 @@ def write_frame(
             write_png(
                 emit(f"preview/{stem}_{name}.png"), colourise(name, arr), cv2.IMWRITE_PNG_FILTER_SUB
             )
-    camera = {**frame.camera.to_json(), "backend": frame.backend}
+    camera = {**frame.camera.to_json(), "backend": frame.backend, **(shot or {})}
     emit(f"{stem}_camera.json").write_text(json.dumps(camera, indent=2) + "\n")
     return out

@@ -13,4 +13,6 @@ def renderer_for(options):
 
         c = options.cycles
         return CyclesRenderer(samples=c.samples, denoise=c.denoise, tile_size=c.tile_size)
-    return RasterRenderer(msaa=options.msaa)
+    # the camera model starts from linear radiance (Cycles hands it out always)
+    linear = options.camera_model is not None
+    return RasterRenderer(msaa=options.msaa, linear_rgb=linear)

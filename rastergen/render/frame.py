@@ -57,6 +57,9 @@ class Frame:
     arrays: dict[str, np.ndarray]
     backend: str
     supported_passes: frozenset[str] = field(default_factory=frozenset)
+    #: (H, W, 3) float32 linear scene radiance (before exposure) where the backend was
+    #: asked for it (``linear_rgb``): the camera model's input; None otherwise
+    radiance: np.ndarray | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.arrays[name]

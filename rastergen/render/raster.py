@@ -26,6 +26,7 @@ import numpy as np
 
 from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
+from rastergen.core.colour import tonemap_srgb8
 from rastergen.core.sky import sh_irradiance
 from rastergen.labels import PAPER_COMPONENT_LUT
 from rastergen.render.compress import FORMATS as COMPRESS_FORMATS
@@ -197,8 +198,11 @@ class _GpuScene:
 class _Targets:
     """Render targets for one image size (and MSAA setting)."""
 
-    def __init__(self, ctx: moderngl.Context, size: tuple[int, int], msaa: int) -> None:
-        self.size, self.msaa = size, msaa
+    def __init__(
+        self, ctx: moderngl.Context, size: tuple[int, int], msaa: int, linear: bool = False
+    ) -> None:
+        self.size, self.msaa, self.linear = size, msaa, linear
+        colour = "f4" if linear else "f1"
         self.depth = float_depth_texture(ctx, size)
         # one target per label: attachment k is label.glsl's output location k
         formats = {  # components, dtype
@@ -219,7 +223,7 @@ class _Targets:
         self.label_fbo = ctx.framebuffer(list(self.labels.values()), self.depth)
         # the depth target alone (label.glsl's DEPTH_ONLY variant)
         self.depth_fbo = ctx.framebuffer([self.labels["depth"]], self.depth)
-        self.color = ctx.texture(size, 4)
+        self.color = ctx.texture(size, 4, dtype=colour)
         self.owned: list[moderngl.Framebuffer | moderngl.Texture | moderngl.Renderbuffer] = [
             self.label_fbo,
             self.depth_fbo,
@@ -228,7 +232,7 @@ class _Targets:
             self.depth,
         ]
         if msaa > 1:
-            self.ms_color = ctx.renderbuffer(size, 4, samples=msaa)
+            self.ms_color = ctx.renderbuffer(size, 4, samples=msaa, dtype=colour)
             self.ms_depth = ctx.depth_renderbuffer(size, samples=msaa)
             self.rgb_fbo = ctx.framebuffer([self.ms_color], self.ms_depth)
             self.resolve_fbo = ctx.framebuffer([self.color])
@@ -280,6 +284,7 @@ class RasterRenderer:
         texture_pages: bool = True,
         depth_ties: str = "first",
         surface_compression: str = "none",
+        linear_rgb: bool = False,
     ):
         """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
@@ -310,7 +315,10 @@ class RasterRenderer:
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
         self.shadow_map_size = shadow_map_size
         self.texture_pages = texture_pages
-        self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "sky", "shadow")}
+        self.linear_rgb = bool(linear_rgb)
+        self._linear: tuple[str, ...] = ("LINEAR",) if self.linear_rgb else ()
+        self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "shadow")}
+        self.progs["sky"] = load_program(self.ctx, "sky.glsl", defines=self._linear)
         self.progs["label_crack"] = load_program(self.ctx, "label.glsl", defines=("CRACK",))
         self.progs["label_depth"] = load_program(self.ctx, "label.glsl", defines=("DEPTH_ONLY",))
         self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
@@ -389,9 +397,16 @@ class RasterRenderer:
             )
         if "rgb" in passes:
             arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets)
+        if self.linear_rgb and "rgb" in passes:
+            arrays["radiance"] = arrays["rgb"]
         if warp is not None:
-            arrays = {k: warp.apply(v, nearest=(k != "rgb")) for k, v in arrays.items()}
-        return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
+            smooth = ("rgb", "radiance")
+            arrays = {k: warp.apply(v, nearest=(k not in smooth)) for k, v in arrays.items()}
+        radiance = arrays.pop("radiance", None)
+        if radiance is not None:
+            arrays["rgb"] = tonemap_srgb8(radiance, scene.exposure)
+        passed = {p: arrays[p] for p in passes}
+        return Frame(camera, passed, self.backend, self.supported_passes, radiance=radiance)
 
     def _upload(self, scene: Scene) -> _GpuScene:
         if self._scene is None or self._scene.meshes is not scene.meshes:
@@ -424,7 +439,7 @@ class RasterRenderer:
         if self._targets is None or self._targets.size != size:
             if self._targets is not None:
                 self._targets.release()
-            self._targets = _Targets(self.ctx, size, self.msaa)
+            self._targets = _Targets(self.ctx, size, self.msaa, self.linear_rgb)
         return self._targets
 
     def _warp(self, camera: Camera) -> DistortionWarp:
@@ -582,6 +597,8 @@ class RasterRenderer:
         w, h = tg.size
         fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
         finish_without_gil()
+        if self.linear_rgb:  # linear radiance, float32
+            return np.frombuffer(fbo.read(components=3, dtype="f4"), np.float32).reshape(h, w, 3)
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
 
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
@@ -603,6 +620,7 @@ class RasterRenderer:
                 ("SHADOW", shadow),
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
+                ("LINEAR", self.linear_rgb),
             )
             if on
         )

@@ -7,6 +7,7 @@ from typing import Annotated, Literal, get_args
 from pydantic import Field, model_validator
 
 from rastergen.spec.building import FieldProblem, SpecModel
+from rastergen.spec.camera_model import CameraModelSpec, OutputSpec
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 #: the name of a pass a backend can be asked for (documented in ``rastergen.render.frame``)
@@ -94,3 +95,16 @@ class RenderOptions(SpecModel):
     sun: SunSpec = SunSpec()
     overcast: bool = False
     exposure: float = Field(1.0, gt=0, le=100)
+    camera_model: CameraModelSpec | None = Field(
+        None, description="camera (sensor) model on the RGB image; null: the image as rendered"
+    )
+    output: OutputSpec = OutputSpec()
+
+    @model_validator(mode="after")
+    def _camera_model_depth(self) -> RenderOptions:
+        cm = self.camera_model
+        if cm is not None and (cm.motion_blur or cm.defocus) and "depth" not in self.passes:
+            raise FieldProblem(
+                "passes", "the camera model's motion_blur and defocus need the 'depth' pass"
+            )
+        return self

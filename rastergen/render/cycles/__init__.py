@@ -49,7 +49,7 @@ import numpy as np
 
 from rastergen.cameras import Camera
 from rastergen.constants import worker_constants
-from rastergen.core.colour import linear_to_srgb
+from rastergen.core.colour import tonemap_srgb8
 from rastergen.core.sky import Sky, Sun, sky_radiance
 from rastergen.errors import EnvironmentProblem
 from rastergen.labels import PAPER_COMPONENT_LUT
@@ -81,12 +81,8 @@ def blender_python() -> str | None:
     return None
 
 
-def _tonemap(radiance: np.ndarray, exposure: float) -> np.ndarray:
-    """The raster backend's output transform (``shaders/common/tonemap.glsl``)."""
-    x = np.maximum(radiance * exposure, 0)
-    y = np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0, 1)
-    s = linear_to_srgb(y)
-    return np.round(np.clip(s, 0, 1) * 255).astype(np.uint8)
+#: the raster backend's output transform (``shaders/common/tonemap.glsl``), shared
+_tonemap = tonemap_srgb8
 
 
 def _sky_image(scene: Scene, width: int = 512) -> np.ndarray:
@@ -301,10 +297,12 @@ class CyclesRenderer:
         )
         with np.load(out) as data:
             arrays = self._arrays(dict(data), camera, scene)
-        return Frame(camera, {p: arrays[p] for p in passes}, self.backend, self.supported_passes)
+        linear = np.asarray(arrays["radiance"], np.float32)
+        passed = {p: arrays[p] for p in passes}
+        return Frame(camera, passed, self.backend, self.supported_passes, radiance=linear)
 
     def _arrays(self, data: dict, camera: Camera, scene: Scene) -> dict:
-        out = {"rgb": _tonemap(data["radiance"], scene.exposure)}
+        out = {"rgb": _tonemap(data["radiance"], scene.exposure), "radiance": data["radiance"]}
         if "rg_hit" not in data:
             return out
         hit = data["rg_hit"] > 0.5
