@@ -27,7 +27,7 @@ import numpy as np
 from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.colour import tonemap_srgb8
-from rastergen.core.sky import sh_irradiance
+from rastergen.core.sky import sh_irradiance, sky_uniforms
 from rastergen.labels import PAPER_COMPONENT_LUT
 from rastergen.render.compress import FORMATS as COMPRESS_FORMATS
 from rastergen.render.compress import encoder
@@ -629,11 +629,8 @@ class RasterRenderer:
         return self._pbr[defines]
 
     def _set_lighting(self, prog, gpu: _GpuScene, scene: Scene, cam: Camera) -> None:
-        _set(prog, "u_sun_dir", tuple(scene.sun.unit()))
-        _set(prog, "u_sun_radiance", tuple(scene.sun.radiance))
-        _set(prog, "u_sky_zenith", tuple(scene.sky.zenith))
-        _set(prog, "u_sky_horizon", tuple(scene.sky.horizon))
-        _set(prog, "u_sky_overcast", int(scene.sky.overcast))
+        for name, value in sky_uniforms(scene.sky, scene.sun):  # sun, CIE sky, clouds
+            _set(prog, name, value)
         _set(prog, "u_exposure", float(scene.exposure))
         _set(prog, "u_eye", tuple(cam.center))
         if "u_sh" in prog:

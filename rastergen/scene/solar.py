@@ -11,7 +11,20 @@ Calculations" is simpler but errs by up to ~0.4 deg in declination in leap years
 ``daylight`` scales and tints the direct sun by the air mass (Kasten & Young 1989)
 with an exponential extinction per RGB channel, calibrated so that at an elevation
 of 60 degrees the clear-sky sun is the default ``Sun().radiance``; a low sun is
-weaker and warmer. Overcast leaves a tenth of the direct sun and a grey sky.
+weaker and warmer.
+
+The sky is one of the 15 CIE general skies (``rastergen.core.sky.CIE_TYPES``) under an
+optional cloud layer (``Weather``). The standard gives only the relative luminance;
+the absolute level and colour come from two anchors, today's defaults: type 12 (clear:
+blue zenith ``Sky().zenith``, dimmer with a low sun) and type 1 (overcast: grey zenith
+``OVERCAST_ZENITH``). Each type has a cloudiness w (``SKY_TYPE_LIGHT``, 0 clear .. 1
+overcast): its diffuse horizontal irradiance D = (1 - w) D_clear + w D_overcast (each
+anchor's zenith luminance times the integral of its distribution times cos), its zenith
+luminance D / (its own integral), its colour the anchors' blend by w. Its direct sun is
+a share of the clear-sky sun (``SKY_TYPE_LIGHT``: 0.1 for overcast types 1-5, as before;
+1 for type 12; turbid and partly cloudy types between), and a cloud in front of the sun
+blocks ``CLOUD_SUN_BLOCK`` of what is left. These shares are this project's choice
+(the standard gives none); types 1 and 12 are exactly the sky of earlier versions.
 """
 
 from __future__ import annotations
@@ -19,12 +32,21 @@ from __future__ import annotations
 import datetime as dt
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from rastergen.core.sky import Sky, Sun
+from rastergen.core.sky import (
+    CIE_GROUPS,
+    CLEAR_TYPE,
+    CLOUD_SUN_BLOCK,
+    OVERCAST_TYPE,
+    Sky,
+    Sun,
+    cie_relative,
+    cloud_alpha,
+)
 from rastergen.spec.lighting import LightingSpec
 
 #: per-channel optical depth (R, G, B) of a clear atmosphere: Rayleigh + a little aerosol
@@ -36,6 +58,33 @@ OVERCAST_SUN = 0.1
 #: linear RGB zenith radiance of the overcast sky at the reference elevation
 OVERCAST_ZENITH = (0.34, 0.35, 0.37)
 OVERCAST_HORIZON = (0.97, 0.97, 0.97)
+#: per CIE type: (share of the clear-sky direct sun, cloudiness w: 0 clear .. 1 overcast)
+SKY_TYPE_LIGHT: dict[int, tuple[float, float]] = {
+    1: (OVERCAST_SUN, 1.0),
+    2: (OVERCAST_SUN, 1.0),
+    3: (OVERCAST_SUN, 1.0),
+    4: (OVERCAST_SUN, 1.0),
+    5: (OVERCAST_SUN, 1.0),
+    6: (0.45, 0.6),
+    7: (0.55, 0.55),
+    8: (0.65, 0.5),
+    9: (0.2, 0.6),  # partly cloudy with the sun obscured
+    10: (0.65, 0.4),
+    11: (0.9, 0.2),  # white-blue sky
+    12: (1.0, 0.0),
+    13: (0.85, 0.1),  # polluted
+    14: (0.75, 0.25),  # turbid
+    15: (0.65, 0.35),  # white-blue turbid
+}
+#: cloud cover [min, max] drawn when the config gives none, per type group: the CIE
+#: overcast and clear distributions already are the whole sky; partly cloudy gets clouds
+DEFAULT_CLOUD_COVER: dict[str, tuple[float, float]] = {
+    "overcast": (0.0, 0.0),
+    "partly_cloudy": (0.2, 0.7),
+    "clear": (0.0, 0.0),
+}
+#: cloud offsets are drawn in [0, this) feature sizes (small: float32 keeps its detail)
+CLOUD_OFFSET_RANGE = 256.0
 #: draws of (date, hour) before ``random_lighting`` gives up on ``min_elevation_deg``
 MAX_TRIES = 1000
 _J2000 = dt.datetime(2000, 1, 1, 12, tzinfo=dt.UTC)
@@ -140,34 +189,95 @@ def _sky_scale(elevation_deg: float) -> float:
     return float(np.clip(ratio, 0.0, 1.2) ** 0.5)
 
 
-def daylight_at(azimuth_deg: float, elevation_deg: float, overcast: bool) -> tuple[Sun, Sky]:
-    """Sun and sky for a solar position (apparent elevation, degrees, above the horizon)."""
+@dataclass(frozen=True)
+class Weather:
+    """A survey's sky: CIE type (0: from ``overcast``) and its cloud layer."""
+
+    cie_type: int = 0
+    cloud_cover: float = 0.0
+    cloud_offset: tuple[float, float] = (0.0, 0.0)
+    cloud_softness: float = 0.5
+    cloud_size_m: float = 1000.0
+    cloud_height_m: float = 1500.0
+
+
+def _hemisphere_integral(cie_type: int, sun_dir: np.ndarray, n: int = 48) -> float:
+    """Integral of a CIE type's L / L_zenith times cos(zenith) over the sky (sr)."""
+    theta = (np.arange(n) + 0.5) / n * (np.pi / 2)
+    phi = (np.arange(4 * n) + 0.5) / (4 * n) * 2 * np.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    gamma = np.arccos(np.clip(d @ sun_dir, -1, 1))
+    rel = cie_relative(cie_type, np.cos(t), gamma, float(np.arccos(np.clip(sun_dir[2], -1, 1))))
+    dw = np.sin(t) * (np.pi / 2 / n) * (2 * np.pi / (4 * n))
+    return float((rel * np.cos(t) * dw).sum())
+
+
+_LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def _type_sky(cie_type: int, clear: Sky, grey: Sky, sun_dir: np.ndarray) -> Sky:
+    """A CIE type's sky between the clear and the overcast anchor (module docstring)."""
+    if cie_type == CLEAR_TYPE:
+        return clear
+    if cie_type == OVERCAST_TYPE:
+        return grey
+    w = SKY_TYPE_LIGHT[cie_type][1]
+    zc, zo = np.asarray(clear.zenith), np.asarray(grey.zenith)
+    yc, yo = float(zc @ _LUMA), float(zo @ _LUMA)
+    diffuse = (1 - w) * yc * _hemisphere_integral(CLEAR_TYPE, sun_dir) + w * yo * (
+        _hemisphere_integral(OVERCAST_TYPE, sun_dir)
+    )
+    lz = diffuse / _hemisphere_integral(cie_type, sun_dir)
+    chroma = (1 - w) * zc / yc + w * zo / yo
+    zenith = chroma * lz / float(chroma @ _LUMA)
+    horizon = (1 - w) * np.asarray(clear.horizon) + w * np.asarray(grey.horizon)
+    return Sky(zenith=_vec3(zenith), horizon=_vec3(horizon), cie_type=cie_type)
+
+
+def daylight_at(
+    azimuth_deg: float, elevation_deg: float, overcast: bool, weather: Weather | None = None
+) -> tuple[Sun, Sky]:
+    """Sun and sky for a solar position (apparent elevation, degrees, above the horizon).
+
+    ``weather`` None: CIE type 1 if ``overcast`` else 12, no clouds; a weather with a
+    type decides ``overcast`` itself (types 1-5)."""
     if not elevation_deg > 0.0:
         raise ValueError(
             f"elevation_deg: the sun is {elevation_deg:.2f} deg, below the horizon; "
             "frames are daytime, choose another time"
         )
+    weather = weather or Weather()
+    cie_type = weather.cie_type or (OVERCAST_TYPE if overcast else CLEAR_TYPE)
     direction = _vec3(sun_direction(azimuth_deg, elevation_deg))
     trans = _transmittance(elevation_deg)
-    radiance = _SUN_TOP * trans
     scale = _sky_scale(elevation_deg)
-    if overcast:
-        radiance = radiance * OVERCAST_SUN
-        sky = Sky(
-            zenith=_vec3(float(v) * scale for v in OVERCAST_ZENITH),
-            horizon=OVERCAST_HORIZON,
-            overcast=True,
-        )
-    else:
-        # the horizon takes a little of the sun's warmth when it is low
-        default = Sky()
-        warm = (trans / _transmittance(REFERENCE_ELEVATION_DEG)) ** 0.25
-        horizon = np.clip(np.asarray(default.horizon) * warm / warm.mean(), 0.0, 1.0)
-        sky = Sky(
-            zenith=_vec3(float(v) * scale for v in default.zenith),
-            horizon=_vec3(horizon),
-            overcast=False,
-        )
+    grey = Sky(
+        zenith=_vec3(float(v) * scale for v in OVERCAST_ZENITH),
+        horizon=OVERCAST_HORIZON,
+        overcast=True,
+    )
+    # the horizon takes a little of the sun's warmth when it is low
+    default = Sky()
+    warm = (trans / _transmittance(REFERENCE_ELEVATION_DEG)) ** 0.25
+    horizon = np.clip(np.asarray(default.horizon) * warm / warm.mean(), 0.0, 1.0)
+    clear = Sky(
+        zenith=_vec3(float(v) * scale for v in default.zenith),
+        horizon=_vec3(horizon),
+        overcast=False,
+    )
+    sky = replace(
+        _type_sky(cie_type, clear, grey, np.asarray(direction)),
+        cloud_cover=weather.cloud_cover,
+        cloud_offset=weather.cloud_offset,
+        cloud_softness=weather.cloud_softness,
+        cloud_size_m=weather.cloud_size_m,
+        cloud_height_m=weather.cloud_height_m,
+    )
+    radiance = _SUN_TOP * trans * SKY_TYPE_LIGHT[cie_type][0]
+    if sky.cloud_cover > 0.0:  # a cloud in front of the sun
+        alpha = float(cloud_alpha(sky, np.asarray([direction]))[0])
+        radiance = radiance * (1 - CLOUD_SUN_BLOCK * alpha)
     return Sun(direction=direction, radiance=_vec3(radiance)), sky
 
 
@@ -215,31 +325,76 @@ class Lighting:
                 "zenith": [float(v) for v in self.sky.zenith],
                 "horizon": [float(v) for v in self.sky.horizon],
                 "overcast": bool(self.sky.overcast),
+                "cie_type": int(self.sky.cie_type),
+                "cloud_cover": float(self.sky.cloud_cover),
+                "cloud_offset": [float(v) for v in self.sky.cloud_offset],
+                "cloud_softness": float(self.sky.cloud_softness),
+                "cloud_size_m": float(self.sky.cloud_size_m),
+                "cloud_height_m": float(self.sky.cloud_height_m),
             },
         }
 
 
-def lighting_at(latitude: float, longitude: float, when: dt.datetime, overcast: bool) -> Lighting:
+def lighting_at(
+    latitude: float,
+    longitude: float,
+    when: dt.datetime,
+    overcast: bool,
+    weather: Weather | None = None,
+) -> Lighting:
     azimuth, elevation = solar_position(latitude, longitude, when)
     if elevation <= 0.0:
         raise ValueError(
             f"when: at {when.isoformat()} the sun is {elevation:.2f} deg, below the horizon "
             f"at ({latitude}, {longitude}); frames are daytime"
         )
-    sun, sky = daylight_at(azimuth, elevation, overcast)
-    return Lighting(sun, sky, when, latitude, longitude, azimuth, elevation, overcast)
+    sun, sky = daylight_at(azimuth, elevation, overcast, weather)
+    return Lighting(sun, sky, when, latitude, longitude, azimuth, elevation, sky.overcast)
 
 
-def random_lighting(spec: LightingSpec, rng: np.random.Generator) -> Lighting:
+def _group(cie_type: int) -> str:
+    return next(name for name, types in CIE_GROUPS.items() if cie_type in types)
+
+
+def draw_weather(spec: LightingSpec, overcast: bool, rng: np.random.Generator) -> Weather:
+    """A survey's CIE type (from ``spec.sky_types``, else 1 if ``overcast`` else 12), cloud
+    cover (uniform in ``spec.cloud_cover``, else ``DEFAULT_CLOUD_COVER`` of the type's
+    group) and cloud offset. Always four draws from ``rng``, whatever the config."""
+    u = rng.random(4)
+    types = spec.allowed_sky_types()
+    if types:
+        cie_type = types[min(int(u[0] * len(types)), len(types) - 1)]
+    else:
+        cie_type = OVERCAST_TYPE if overcast else CLEAR_TYPE
+    lo, hi = spec.cloud_cover or DEFAULT_CLOUD_COVER[_group(cie_type)]
+    return Weather(
+        cie_type=cie_type,
+        cloud_cover=float(lo + (hi - lo) * u[1]),
+        cloud_offset=(float(CLOUD_OFFSET_RANGE * u[2]), float(CLOUD_OFFSET_RANGE * u[3])),
+        cloud_softness=spec.cloud_softness,
+        cloud_size_m=spec.cloud_size_m,
+        cloud_height_m=spec.cloud_height_m,
+    )
+
+
+def random_lighting(
+    spec: LightingSpec, rng: np.random.Generator, sky_rng: np.random.Generator | None = None
+) -> Lighting:
     """Draw a date, a local hour and the cloud cover; redraw while the sun is too low.
 
     A fixed ``spec.when`` replaces the date and hour (the cloud cover is still drawn);
-    it is an error if its sun is below ``min_elevation_deg``.
+    it is an error if its sun is below ``min_elevation_deg``. The sky (CIE type, clouds:
+    ``draw_weather``) comes from ``sky_rng``, by default a child stream spawned from
+    ``rng`` (``Generator.spawn``: it takes no draws from ``rng``, so the date, hour and
+    overcast draws are those of earlier versions).
     """
+    if sky_rng is None:
+        sky_rng = rng.spawn(1)[0]
     fixed = spec.fixed_when()
     if fixed is not None:
         overcast = bool(rng.random() < spec.overcast_probability)
-        light = lighting_at(spec.latitude, spec.longitude, fixed, overcast)
+        weather = draw_weather(spec, overcast, sky_rng)
+        light = lighting_at(spec.latitude, spec.longitude, fixed, overcast, weather)
         if light.elevation_deg < spec.min_elevation_deg:
             raise ValueError(
                 f"when: at {spec.when} the sun is {light.elevation_deg:.2f} deg high, under "
@@ -258,9 +413,10 @@ def random_lighting(spec: LightingSpec, rng: np.random.Generator) -> Lighting:
         when = midnight + dt.timedelta(seconds=round(hour * 3600))
         azimuth, elevation = solar_position(spec.latitude, spec.longitude, when)
         if elevation >= spec.min_elevation_deg and elevation > 0.0:
-            sun, sky = daylight_at(azimuth, elevation, overcast)
+            weather = draw_weather(spec, overcast, sky_rng)
+            sun, sky = daylight_at(azimuth, elevation, overcast, weather)
             return Lighting(
-                sun, sky, when, spec.latitude, spec.longitude, azimuth, elevation, overcast
+                sun, sky, when, spec.latitude, spec.longitude, azimuth, elevation, sky.overcast
             )
     raise ValueError(
         f"min_elevation_deg: no sun at or above {spec.min_elevation_deg} deg in {MAX_TRIES} "

@@ -85,10 +85,13 @@ def blender_python() -> str | None:
 _tonemap = tonemap_srgb8
 
 
-def _sky_image(scene: Scene, width: int = 512) -> np.ndarray:
+def _sky_image(scene: Scene, width: int | None = None) -> np.ndarray:
     """(H, W, 3) float32 equirectangular radiance of the scene's sky, in Blender's
     environment mapping (u = 0.5 - atan2(y, x) / 2 pi, v = atan2(z, |xy|) / pi + 0.5),
-    row 0 at the top."""
+    row 0 at the top. Default width: 512 for a cloudless sky (smooth), 2048 with clouds
+    (0.18 deg a pixel: the finest cloud octave, ~2 deg overhead, keeps its shape)."""
+    if width is None:
+        width = 2048 if scene.sky.cloud_cover > 0 else 512
     h = width // 2
     u = (np.arange(width) + 0.5) / width
     v = 1 - (np.arange(h) + 0.5) / h

@@ -1,0 +1,114 @@
+"""The sky both backends show: the raster background against ``sky_radiance`` at known
+pixel directions (real EGL context, tiny frames), and the Cycles environment image
+against ``sky_radiance`` at the directions of Blender's equirectangular mapping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rastergen.cameras import Camera, look_at
+from rastergen.core.colour import linear_to_srgb
+from rastergen.core.scene import Scene
+from rastergen.core.sky import Sky, Sun, sky_radiance
+from rastergen.render.cycles import _sky_image
+from rastergen.scene import scene_from_building
+
+SUN = Sun((-0.45, -0.55, 0.70), (3.2, 3.0, 2.7))
+SKIES = {
+    "clear 12": Sky(),
+    "overcast 1": Sky(zenith=(0.34, 0.35, 0.37), horizon=(0.97,) * 3, overcast=True),
+    "partly cloudy 7, clouds": Sky(cie_type=7, cloud_cover=0.5, cloud_offset=(17.3, 41.9)),
+    "turbid 14, clouds": Sky(cie_type=14, cloud_cover=0.2, cloud_offset=(3.0, 200.5)),
+}
+
+
+def _tonemap8(radiance: np.ndarray, exposure: float) -> np.ndarray:
+    """The raster backend's 8-bit output transform (shaders/common/tonemap.glsl: ACES
+    filmic fit, sRGB), written out independently."""
+    x = np.maximum(radiance * exposure, 0)
+    y = np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0, 1)
+    return np.round(np.clip(linear_to_srgb(y), 0, 1) * 255).astype(int)
+
+
+@pytest.fixture(scope="module")
+def building_scene(small_building):
+    return scene_from_building(small_building)
+
+
+def _up_camera(scene: Scene, offset, width: int = 64, height: int = 40) -> Camera:
+    """Beside the building, looking up over it into the sky."""
+    lo, hi = scene.bounds(casters_only=True)
+    centre = (lo + hi) / 2
+    R, t = look_at(centre + np.asarray(offset), centre + np.array([0.0, 0.0, 14.0]))
+    return Camera.from_fov(width, height, 70.0, R, t, near=0.5, far=500.0)
+
+
+def _open_sky(frame, dirs: np.ndarray) -> np.ndarray:
+    """(H, W) bool: sky pixels clear of the horizon and of geometry (by a pixel)."""
+    sky = frame["component_class"] == 0
+    pad = np.pad(sky, 1, constant_values=False)
+    inner = sky & pad[:-2, 1:-1] & pad[2:, 1:-1] & pad[1:-1, :-2] & pad[1:-1, 2:]
+    return inner & (dirs[..., 2] > 0.05)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("name", SKIES, ids=list(SKIES))
+def test_raster_sky_background_is_sky_radiance_at_the_pixel_directions(
+    renderer, building_scene, name
+):
+    sky = SKIES[name]
+    scene = Scene(building_scene.meshes, SUN, sky)
+    for offset in ((-14.0, -20.0, -3.0), (20.0, 16.0, -3.0)):  # towards / away from the sun
+        cam = _up_camera(scene, offset)
+        frame = renderer.render(scene, cam, ["rgb", "component_class"])
+        _, dirs = cam.rays()
+        open_sky = _open_sky(frame, dirs)
+        assert open_sky.sum() > 0.5 * open_sky.size
+        rgb = frame["rgb"].astype(int)[open_sky]
+        ref = _tonemap8(sky_radiance(sky, SUN, dirs[open_sky]), scene.exposure)
+        diff = np.abs(rgb - ref).max(-1)
+        # the cloudless part is interpolated between grid vertices (a cell is about a
+        # pixel here), the clouds are evaluated per pixel in float32
+        assert np.quantile(diff, 0.99) <= 2, name
+        assert diff.max() <= 6, name
+        if sky.cloud_cover > 0:  # clouds are really there: the image is not the clear sky
+            bare = Sky(sky.zenith, sky.horizon, cie_type=sky.cie_type)
+            ref_bare = _tonemap8(sky_radiance(bare, SUN, dirs[open_sky]), scene.exposure)
+            assert np.abs(rgb - ref_bare).max() > 20
+
+
+@pytest.mark.gl
+def test_raster_clouds_are_fixed_by_their_offset(renderer, building_scene):
+    cam = _up_camera(building_scene, (20.0, 16.0, -3.0))
+
+    def render(offset):
+        sky = Sky(cie_type=8, cloud_cover=0.5, cloud_offset=offset)
+        return renderer.render(Scene(building_scene.meshes, SUN, sky), cam, ["rgb"])["rgb"]
+
+    a, b, c = render((5.0, 9.0)), render((5.0, 9.0)), render((120.0, 31.0))
+    assert np.array_equal(a, b)
+    assert np.abs(a.astype(int) - c.astype(int)).max() > 20
+
+
+@pytest.mark.parametrize("name", SKIES, ids=list(SKIES))
+def test_cycles_environment_is_sky_radiance_in_blenders_mapping(name):
+    sky = SKIES[name]
+    img = _sky_image(Scene((), SUN, sky))
+    h, w, _ = img.shape
+    assert w == (2048 if sky.cloud_cover > 0 else 512) and h == w // 2
+    rows = np.array([0, h // 5, h // 3, h // 2 - 1, h // 2, 3 * h // 4, h - 1])
+    cols = np.array([0, w // 7, w // 4, w // 2, 5 * w // 8, w - 1])
+    i, j = np.meshgrid(rows, cols, indexing="ij")
+    u, v = (j + 0.5) / w, 1 - (i + 0.5) / h  # pixel centres; row 0 at the top
+    azimuth = (0.5 - u) * 2 * np.pi  # Blender: u = 0.5 - atan2(y, x) / 2 pi
+    elevation = (v - 0.5) * np.pi  # v = atan2(z, |xy|) / pi + 0.5
+    dirs = np.stack(
+        [
+            np.cos(elevation) * np.cos(azimuth),
+            np.cos(elevation) * np.sin(azimuth),
+            np.sin(elevation),
+        ],
+        -1,
+    )
+    np.testing.assert_allclose(img[i, j], sky_radiance(sky, SUN, dirs), rtol=2e-5, atol=1e-6)
