@@ -23,6 +23,7 @@ nav:
   - Materials: materials.md
   - Rendering: rendering.md
   - The Cycles backend: cycles.md
+  - Camera model: camera_model.md
   - Dataset generation: dataset.md
   - Prepared scenes: store.md
   - Flight-path sweeps: sweep.md

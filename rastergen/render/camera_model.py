@@ -21,7 +21,8 @@ In order, on (H, W, 3) float32 linear radiance:
    percentile and brings it to ``key``, clamped to [ev_min, ev_max], plus ``ev``;
 6. sensor noise: linear 1.0 collects ``full_well_e`` electrons; shot noise is Poisson
    (exact below 64 e-, its normal approximation above, where they agree to a skew of
-   1/8), read noise Gaussian in electrons; per channel (no Bayer mosaic);
+   1/8: there shot and read noise are one normal draw), read noise Gaussian in
+   electrons; per channel (no Bayer mosaic);
 7. white balance gains on red and blue (after the noise, which they amplify);
 8. the tone curve of every backend (``tonemap_srgb8``: ACES, sRGB, 8 bits).
 
@@ -279,15 +280,17 @@ def metered_ev(img: np.ndarray, s: CameraSettings) -> tuple[float, float]:
 
 def sensor_noise(x: np.ndarray, full_well_e: float, read_e: float, rng: np.random.Generator):
     """Poisson (shot) plus Gaussian (read) noise on linear ``x`` (1.0 = ``full_well_e``
-    electrons): variance x / full_well_e + (read_e / full_well_e)^2 in linear units."""
+    electrons): variance x / full_well_e + (read_e / full_well_e)^2 in linear units.
+    Above ``EXACT_POISSON_BELOW_E`` electrons shot and read noise are one normal draw
+    (variance lam + read^2); below it the shot noise is drawn exactly (Poisson)."""
     lam = np.maximum(x, 0).astype(np.float32) * np.float32(full_well_e)
     z = rng.standard_normal(lam.shape, dtype=np.float32)
-    e = lam + np.sqrt(lam) * z
+    e = lam + np.sqrt(lam + np.float32(read_e * read_e)) * z
     small = lam < EXACT_POISSON_BELOW_E
     if small.any():
-        e[small] = rng.poisson(lam[small]).astype(np.float32)
-    if read_e > 0:
-        e += np.float32(read_e) * rng.standard_normal(lam.shape, dtype=np.float32)
+        k = int(small.sum())
+        read = np.float32(read_e) * rng.standard_normal(k, dtype=np.float32)
+        e[small] = rng.poisson(lam[small]).astype(np.float32) + read
     return e / np.float32(full_well_e)
 
 

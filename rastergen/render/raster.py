@@ -202,7 +202,7 @@ class _Targets:
         self, ctx: moderngl.Context, size: tuple[int, int], msaa: int, linear: bool = False
     ) -> None:
         self.size, self.msaa, self.linear = size, msaa, linear
-        colour = "f4" if linear else "f1"
+        colour = "f4" if linear else "f1"  # linear radiance (the camera model) or 8-bit sRGB
         self.depth = float_depth_texture(ctx, size)
         # one target per label: attachment k is label.glsl's output location k
         formats = {  # components, dtype
@@ -297,7 +297,12 @@ class RasterRenderer:
 
         ``surface_compression``: "none" (the default), "s3tc" or "bptc" (the surface
         maps compressed by the driver on upload), "etc2" or "astc" (encoded on the CPU
-        at upload: the ``compression`` extra); see ``tools/bench_compression.py``."""
+        at upload: the ``compression`` extra); see ``tools/bench_compression.py``.
+
+        ``linear_rgb``: the image pass renders linear radiance (the shaders' ``LINEAR``
+        variant, a float32 target) into ``Frame.radiance``, for the camera model; its
+        ``rgb`` is then ``tonemap_srgb8`` of it in Python. Off (the default), the shaders
+        tone-map and nothing of this path runs."""
         if surface_compression not in SURFACE_COMPRESSION:
             raise RenderError(
                 f"surface_compression: {surface_compression!r}; allowed: "

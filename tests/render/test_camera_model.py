@@ -54,6 +54,15 @@ def _spec(**sections) -> CameraModelSpec:
     return CameraModelSpec.model_validate(sections)
 
 
+def test_the_shared_tone_curve_looks_up_the_same_bytes_it_would_compute():
+    from rastergen.core.colour import _tonemap_exact
+
+    rng = np.random.default_rng(2)
+    x = (rng.random((200, 300, 3), dtype=np.float32) ** 3 * 8).astype(np.float32)
+    x[0, :4, 0] = [-0.0, -2.0, 1e30, np.float32(0.18)]
+    assert np.array_equal(tonemap_srgb8(x, 0.7), _tonemap_exact(x, 0.7))
+
+
 # -- each stage against its model ----------------------------------------------------------
 
 
@@ -357,3 +366,42 @@ def test_generate_with_the_model_writes_jpeg_records_the_draws_and_keeps_labels(
     drawn = [y["camera_model"]["white_balance"]["gain_r"] for y in b]
     assert drawn[0] != drawn[1]  # drawn per frame
     assert (on / "previews" / "contact_b00.jpg").is_file()
+
+
+@pytest.mark.gl
+def test_render_writes_the_jpeg_and_the_record_and_the_same_labels(tmp_path):
+    base = {"building": "corner-1", "render": {"width": 96, "height": 64}}
+    on = {**base, "render": {**base["render"], "camera_model": FULL,
+                             "output": {"format": "jpg", "jpeg_quality": 90}}}  # fmt: skip
+    for name, data in (("off", base), ("on", on)):
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(data))
+        out = str(tmp_path / name)
+        assert main(["render", str(tmp_path / f"{name}.yaml"), "--out", out, "--no-cache"]) == 0
+    off_dir, on_dir = tmp_path / "off", tmp_path / "on"
+    assert (off_dir / "frame_rgb.png").is_file() and not (on_dir / "frame_rgb.png").exists()
+    assert cv2.imread(str(on_dir / "frame_rgb.jpg")).shape == (64, 96, 3)
+    record = json.loads((on_dir / "frame_camera.json").read_text())
+    assert record["jpeg_quality"] == 90 and set(record["camera_model"]) == set(FULL)
+    assert record["camera_model"]["motion_blur"]["max_px"] == 0  # one still: hovering
+    for p in off_dir.glob("frame_*.png"):
+        if p.name != "frame_rgb.png":
+            assert p.read_bytes() == (on_dir / p.name).read_bytes(), p.name
+
+
+@pytest.mark.gl
+def test_a_distorted_camera_warps_the_radiance_like_the_image(
+    renderer, linear_renderer, small_building
+):
+    scene = scene_from_building(small_building)
+    lo, hi = small_building.bounds()
+    centre = (lo + hi) / 2
+    R, t = look_at(centre + np.array([-14.0, -20.0, 9.0]), centre)
+    cam = Camera.from_fov(W, H, 60.0, R, t, 1.0, 200.0, (-0.2, 0.05, 0.0, 0.0, 0.0))
+    today, linear = renderer.render(scene, cam), linear_renderer.render(scene, cam)
+    assert linear.radiance is not None and linear.radiance.shape == (H, W, 3)
+    assert np.array_equal(today["instance"], linear["instance"])
+    surface = today["depth"] > 0
+    # the same warp; interpolated in linear light instead of on sRGB values, which
+    # differs only across texture edges (undistorted the two agree exactly, above)
+    diff = np.abs(linear["rgb"].astype(int) - today["rgb"].astype(int)).max(-1)
+    assert np.median(diff[surface]) == 0 and diff[surface].mean() < 5
