@@ -366,6 +366,12 @@ def test_generate_with_the_model_writes_jpeg_records_the_draws_and_keeps_labels(
     drawn = [y["camera_model"]["white_balance"]["gain_r"] for y in b]
     assert drawn[0] != drawn[1]  # drawn per frame
     assert (on / "previews" / "contact_b00.jpg").is_file()
+    again = tmp_path / "again"  # same config and seed, same bytes (noise, JPEG included)
+    assert main(["generate", str(cfg), "--out", str(again)]) == 0
+    files = sorted(p.relative_to(on) for p in on.rglob("*") if p.is_file())
+    for rel in files:
+        if rel.name != "timing.json":
+            assert (on / rel).read_bytes() == (again / rel).read_bytes(), rel
 
 
 @pytest.mark.gl
@@ -405,3 +411,20 @@ def test_a_distorted_camera_warps_the_radiance_like_the_image(
     # differs only across texture edges (undistorted the two agree exactly, above)
     diff = np.abs(linear["rgb"].astype(int) - today["rgb"].astype(int)).max(-1)
     assert np.median(diff[surface]) == 0 and diff[surface].mean() < 5
+
+
+@pytest.mark.gl
+def test_the_cycles_backend_hands_out_the_radiance_it_tone_maps(small_building):
+    from rastergen.render.cycles import INSTALL_HINT, CyclesRenderer, blender_python
+
+    if blender_python() is None:
+        pytest.skip(INSTALL_HINT)
+    scene = scene_from_building(small_building)
+    with CyclesRenderer(samples=2) as cycles:
+        frame = cycles.render(scene, _corner(small_building), ["rgb", "instance", "depth"])
+    assert frame.radiance is not None and frame.radiance.shape == (H, W, 3)
+    assert np.array_equal(frame["rgb"], tonemap_srgb8(frame.radiance, scene.exposure))
+    opts = RenderOptions(camera_model=FULL)
+    out, shot = camera_shot(frame, opts, Seeds(1), scene.exposure, np.array([1.0, 0, 0]))
+    assert out["instance"] is frame["instance"] and out["depth"] is frame["depth"]
+    assert not np.array_equal(out["rgb"], frame["rgb"]) and "noise" in shot["camera_model"]
