@@ -140,7 +140,12 @@ MANIFEST_SCHEMA = {
                 "white_balance": {
                     "type": "object",
                     "required": ["gain_r", "gain_b"],
-                    "properties": {"gain_r": {"type": "number"}, "gain_b": {"type": "number"}},
+                    "properties": {
+                        "gain_r": {"type": "number"},
+                        "gain_b": {"type": "number"},
+                        "temperature_k": {"type": "number"},
+                        "total_gains": _VEC3,
+                    },
                 },
                 "vignetting": {
                     "type": "object",

@@ -23,7 +23,9 @@ In order, on (H, W, 3) float32 linear radiance:
    (exact below 64 e-, its normal approximation above, where they agree to a skew of
    1/8: there shot and read noise are one normal draw), read noise Gaussian in
    electrons; per channel (no Bayer mosaic);
-7. white balance gains on red and blue (after the noise, which they amplify);
+7. white balance: gains on red and blue, times those of a camera that corrects for
+   light of ``temperature_k`` (Planckian locus, Kim et al. 2002) in a render whose
+   white is the 6504 K Planckian white (after the noise, which they amplify);
 8. the tone curve of every backend (``tonemap_srgb8``: ACES, sRGB, 8 bits).
 
 The JPEG encoding (``render.output``) is the dataset writer's. The settings of a frame
@@ -36,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import cv2
 import numpy as np
@@ -68,6 +71,7 @@ class CameraSettings:
     ev_max: float
     gain_r: float
     gain_b: float
+    temperature_k: float | None  # the white balance's assumed colour temperature
     vignetting: float
     lateral_px: float
     speed_m_s: float | None  # motion blur
@@ -115,6 +119,7 @@ def draw_settings(spec: CameraModelSpec, seeds: Seeds) -> CameraSettings:
         ev_max=e.ev_max,
         gain_r=f(wb.gain_r, "white_balance.gain_r"),
         gain_b=f(wb.gain_b, "white_balance.gain_b"),
+        temperature_k=d(wb.temperature_k, "white_balance.temperature_k"),
         vignetting=f(spec.vignetting.strength, "vignetting.strength"),
         lateral_px=f(spec.chromatic_aberration.lateral_px, "chromatic_aberration.lateral_px"),
         speed_m_s=None if mb is None else d(mb.speed_m_s, "motion_blur.speed_m_s"),
@@ -294,6 +299,44 @@ def sensor_noise(x: np.ndarray, full_well_e: float, read_e: float, rng: np.rando
     return e / np.float32(full_well_e)
 
 
+#: linear sRGB from CIE XYZ (IEC 61966-2-1)
+XYZ_TO_SRGB = np.array(
+    [[3.2406, -1.5372, -0.4986], [-0.9689, 1.8758, 0.0415], [0.0557, -0.2040, 1.0570]]
+)
+#: the render's white: the Planckian white of this temperature gets gains 1
+WHITE_K = 6504.0
+
+
+def planckian_xy(temperature_k: float) -> tuple[float, float]:
+    """CIE 1931 xy of a black body at ``temperature_k`` (1667-25000 K), from the cubic
+    fits of Kim et al. (2002), within about 1e-3 of the Planckian locus."""
+    t = float(temperature_k)
+    if t <= 4000:
+        x = -0.2661239e9 / t**3 - 0.2343589e6 / t**2 + 0.8776956e3 / t + 0.179910
+    else:
+        x = -3.0258469e9 / t**3 + 2.1070379e6 / t**2 + 0.2226347e3 / t + 0.240390
+    if t <= 2222:
+        y = -1.1063814 * x**3 - 1.34811020 * x**2 + 2.18555832 * x - 0.20219683
+    elif t <= 4000:
+        y = -0.9549476 * x**3 - 1.37418593 * x**2 + 2.09137015 * x - 0.16748867
+    else:
+        y = 3.0817580 * x**3 - 5.87338670 * x**2 + 3.75112997 * x - 0.37001483
+    return x, y
+
+
+def planckian_rgb(temperature_k: float) -> np.ndarray:
+    """(3,) linear sRGB of a black body's white, green 1."""
+    x, y = planckian_xy(temperature_k)
+    rgb = XYZ_TO_SRGB @ np.array([x / y, 1.0, (1 - x - y) / y])
+    return rgb / rgb[1]
+
+
+def temperature_gains(temperature_k: float) -> np.ndarray:
+    """(3,) gains of a camera that corrects for light of ``temperature_k`` in a render
+    whose white is ``WHITE_K``: white(WHITE_K) / white(temperature_k), green 1."""
+    return planckian_rgb(WHITE_K) / planckian_rgb(temperature_k)
+
+
 # -- the whole model --------------------------------------------------------------------
 
 
@@ -364,9 +407,14 @@ def apply_camera_model(
         read = s.read_noise_e or 0.0
         img = sensor_noise(img, s.full_well_e, read, s.noise_seeds.rng())
         record["noise"] = {"full_well_e": s.full_well_e, "read_noise_e": read}
-    if s.gain_r != 1 or s.gain_b != 1:
-        img = img * np.array([s.gain_r, 1.0, s.gain_b], np.float32)
-    record["white_balance"] = {"gain_r": s.gain_r, "gain_b": s.gain_b}
+    gains = np.array([s.gain_r, 1.0, s.gain_b])
+    wb: dict[str, Any] = {"gain_r": s.gain_r, "gain_b": s.gain_b}
+    if s.temperature_k is not None:
+        gains = gains * temperature_gains(s.temperature_k)
+        wb.update(temperature_k=s.temperature_k, total_gains=[float(g) for g in gains])
+    if (gains != 1).any():
+        img = img * gains.astype(np.float32)
+    record["white_balance"] = wb
     rgb = tonemap_srgb8(img, 1.0)
     return replace(frame, arrays={**frame.arrays, "rgb": rgb}), record
 

@@ -81,16 +81,23 @@ class ExposureSpec(SpecModel):
 
 
 class WhiteBalanceSpec(SpecModel):
-    """Per-channel gains the camera applies (green 1): a mismatch with the scene's light.
-    Consumer UAV cameras' auto white balance is off by a few per cent (e.g. [0.9, 1.1])."""
+    """A white-balance mismatch with the scene's light: per-channel gains the camera
+    applies (green 1) and/or the colour temperature it assumes. The render's white is
+    the Planckian white of 6504 K; a camera that assumes a lower temperature (warmer
+    light) than that boosts blue and cuts red. Consumer UAV cameras' auto white balance
+    is off by a few per cent (gains [0.9, 1.1], or some hundred kelvin)."""
 
     gain_r: Draw = Field(1.0, description="red gain")
     gain_b: Draw = Field(1.0, description="blue gain")
+    temperature_k: Draw | None = Field(
+        None, description="colour temperature the camera corrects for; null: none"
+    )
 
     @model_validator(mode="after")
     def _check(self) -> WhiteBalanceSpec:
         check_draw("gain_r", self.gain_r, 0, 4, lo_open=True)
         check_draw("gain_b", self.gain_b, 0, 4, lo_open=True)
+        check_draw("temperature_k", self.temperature_k, 1667, 25000)
         return self
 
 

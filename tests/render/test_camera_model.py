@@ -178,6 +178,23 @@ def test_auto_exposure_brings_the_metered_luminance_to_the_key():
     assert rec["exposure"]["metered_ev"] == 1.0 and rec["exposure"]["ev"] == 1.5
 
 
+def test_white_balance_by_colour_temperature_follows_the_planckian_locus():
+    from rastergen.render.camera_model import planckian_xy, temperature_gains
+
+    assert planckian_xy(2856) == pytest.approx((0.4476, 0.4074), abs=1.5e-3)  # CIE A
+    assert planckian_xy(6504) == pytest.approx((0.3135, 0.3237), abs=1.5e-3)
+    assert temperature_gains(6504) == pytest.approx([1, 1, 1])
+    warm = temperature_gains(4500)  # the camera expects warmer light: the image cools
+    assert warm[2] > 1.1 and warm[0] < 0.95 and warm[1] == pytest.approx(1)
+    cam = _nadir(W, H, 60.0, 20.0)
+    grey = np.full((H, W, 3), 0.18, np.float32)
+    spec = _spec(white_balance={"temperature_k": 4500, "gain_r": 1.05})
+    out, rec = apply_camera_model(_frame(cam, grey, 20.0), draw_settings(spec, Seeds(0)), 1.0)
+    gains = warm * [1.05, 1, 1]
+    assert rec["white_balance"]["total_gains"] == pytest.approx(gains.tolist())
+    assert np.array_equal(out["rgb"], tonemap_srgb8(grey * gains.astype(np.float32)))
+
+
 def test_a_new_setting_shifts_no_other_draw():
     seeds = Seeds(9).child("survey", "uav", "camera_model", 4)
     one = draw_settings(_spec(white_balance={"gain_r": [0.9, 1.1]}), seeds)
@@ -257,7 +274,7 @@ def _corner(building) -> Camera:
 
 FULL = {
     "exposure": {"mode": "auto", "ev": [-0.3, 0.3]},
-    "white_balance": {"gain_r": [0.9, 1.1], "gain_b": [0.9, 1.1]},
+    "white_balance": {"gain_r": [0.9, 1.1], "gain_b": [0.9, 1.1], "temperature_k": [5500, 7500]},
     "vignetting": {"strength": [0.5, 1.0]},
     "chromatic_aberration": {"lateral_px": [0.5, 1.5]},
     "motion_blur": {"speed_m_s": 5.0, "exposure_s": [0.04, 0.08]},
