@@ -96,7 +96,8 @@ class Testbed:
         store = SceneCache(cache_dir) if cache else None
         run = pipeline.BuildingRun(cfg, building, True, path.parent, cache=store)
         run.prepared  # noqa: B018 - open or make it before the renderer starts
-        return cls(run, RasterRenderer())
+        # the config's camera model (render.camera_model) starts from linear radiance
+        return cls(run, RasterRenderer(linear_rgb=cfg.render.camera_model is not None))
 
     @property
     def timing(self) -> Timing:
@@ -132,7 +133,23 @@ class Testbed:
         return out
 
     def render(self, camera: Camera, passes: Sequence[str] = PASSES) -> Frame:
-        return self.renderer.render(self.scene, camera, passes)
+        """A frame of the testbed; with the config's ``render.camera_model`` its RGB is
+        what that camera takes (settings drawn from a stream keyed by the camera's pose
+        and intrinsics, so a camera gets the same image in any order; a hovering camera:
+        no motion blur); the labels are the same either way."""
+        import hashlib
+        import json
+
+        from rastergen.render.camera_model import camera_shot
+        from rastergen.seeding import Seeds
+
+        frame = self.renderer.render(self.scene, camera, passes)
+        opts = self.run.config.render
+        if opts.camera_model is None:
+            return frame
+        key = hashlib.blake2b(json.dumps(camera.to_json()).encode(), digest_size=8).hexdigest()
+        seeds = Seeds(self.run.config.seed).child("testbed", "camera_model", key)
+        return camera_shot(frame, opts, seeds, self.scene.exposure)[0]
 
     def close(self) -> None:
         self.renderer.close()

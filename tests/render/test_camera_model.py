@@ -445,3 +445,23 @@ def test_the_cycles_backend_hands_out_the_radiance_it_tone_maps(small_building):
     out, shot = camera_shot(frame, opts, Seeds(1), scene.exposure, np.array([1.0, 0, 0]))
     assert out["instance"] is frame["instance"] and out["depth"] is frame["depth"]
     assert not np.array_equal(out["rgb"], frame["rgb"]) and "noise" in shot["camera_model"]
+
+
+@pytest.mark.gl
+def test_the_testbed_renders_through_the_configs_camera_model(linear_renderer, renderer):
+    from rastergen.pipeline import BuildingRun
+    from rastergen.spec import parse_config
+    from rastergen.testing import Testbed
+
+    frames = []
+    for cm, r in ((None, renderer), (FULL, linear_renderer)):
+        config = parse_config({"building": BUILDING, "geometry": {"texel_mm": 20.0},
+                               "render": {"camera_model": cm}})  # fmt: skip
+        bed = Testbed(BuildingRun(config, damaged=False, in_city=False), r)
+        cams = bed.cameras(n=2, width=W, height=H) or [_corner(bed.run.building)] * 2
+        frames.append([bed.render(c) for c in cams])
+    off, on = frames
+    for a, b in zip(off, on, strict=True):
+        assert np.array_equal(a["instance"], b["instance"])
+        assert not np.array_equal(a["rgb"], b["rgb"])
+    assert np.array_equal(on[0]["rgb"], bed.render(cams[0])["rgb"])  # same camera, same shot
