@@ -39,7 +39,7 @@ from rastergen.dataset.folder import (
     write_text,
 )
 from rastergen.errors import ConfigError
-from rastergen.pipeline import BuildingRun, Timing, survey_seeds
+from rastergen.pipeline import BuildingRun, Timing, stage, survey_seeds
 from rastergen.render import renderer_for
 from rastergen.render.camera_model import camera_shot, flight_directions
 from rastergen.render.frame import Frame
@@ -184,7 +184,8 @@ def generate(
                         with timing.stage("render"):
                             scene = run.survey_scene(job.survey)
                             frame = renderer.render(scene, job.view.camera, passes)
-                        with timing.stage("camera model"):
+                        modelled = timing if config.render.camera_model else None
+                        with stage(modelled, "camera model"):  # timed when on
                             frame, shot = _camera_model(frame, scene.exposure, job, run)
                         pending.append(io.submit(_finish, frame, out, job, run, timing, shot))
                         made += 1
