@@ -53,6 +53,11 @@ CRACK_ALBEDO = 0.12
 #: Slope of a crack's lips towards its centre line (normal tilt in the image shader).
 CRACK_TILT = 0.8
 
+#: The ACES filmic tone curve (Narkowicz 2015 fit) of every backend's output transform:
+#: y = x (A x + B) / (x (C x + D) + E) (``core.colour.tonemap_srgb8``,
+#: ``shaders/common/tonemap.glsl``).
+ACES_A, ACES_B, ACES_C, ACES_D, ACES_E = 2.51, 0.03, 2.43, 0.59, 0.14
+
 GlslType = Literal["int", "uint", "float"]
 
 
@@ -75,6 +80,11 @@ SHARED: tuple[Shared, ...] = (
     Shared("CRACK_STEPS", CRACK_STEPS, "float"),
     Shared("CRACK_ALBEDO", CRACK_ALBEDO, "float"),
     Shared("CRACK_TILT", CRACK_TILT, "float"),
+    Shared("ACES_A", ACES_A, "float"),
+    Shared("ACES_B", ACES_B, "float"),
+    Shared("ACES_C", ACES_C, "float"),
+    Shared("ACES_D", ACES_D, "float"),
+    Shared("ACES_E", ACES_E, "float"),
 )
 
 

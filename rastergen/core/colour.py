@@ -11,6 +11,8 @@ import functools
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rastergen.constants import ACES_A, ACES_B, ACES_C, ACES_D, ACES_E
+
 
 def srgb_to_linear(c: ArrayLike) -> NDArray[np.float64]:
     """sRGB-encoded values in [0, 1] -> linear."""
@@ -49,7 +51,7 @@ def _tonemap_exact(radiance: ArrayLike, exposure: float = 1.0) -> NDArray[np.uin
     """``tonemap_srgb8`` computed directly (every pixel through the curve)."""
     # clamped far above white (ACES is 1 there) so that x * x cannot overflow
     x = np.clip(np.asarray(radiance) * exposure, 0, 1e6)
-    y = np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0, 1)
+    y = np.clip((x * (ACES_A * x + ACES_B)) / (x * (ACES_C * x + ACES_D) + ACES_E), 0, 1)
     s = linear_to_srgb(y)
     return np.round(np.clip(s, 0, 1) * 255).astype(np.uint8)
 
