@@ -58,6 +58,10 @@ CRACK_TILT = 0.8
 #: ``shaders/common/tonemap.glsl``).
 ACES_A, ACES_B, ACES_C, ACES_D, ACES_E = 2.51, 0.03, 2.43, 0.59, 0.14
 
+#: fBm octaves of the sky's cloud noise (``core.sky.cloud_noise``,
+#: ``shaders/common/sky.glsl``): a compile-time loop bound, which the compiler unrolls.
+CLOUD_OCTAVES = 5
+
 GlslType = Literal["int", "uint", "float"]
 
 
@@ -85,6 +89,7 @@ SHARED: tuple[Shared, ...] = (
     Shared("ACES_C", ACES_C, "float"),
     Shared("ACES_D", ACES_D, "float"),
     Shared("ACES_E", ACES_E, "float"),
+    Shared("CLOUD_OCTAVES", CLOUD_OCTAVES, "int"),
 )
 
 

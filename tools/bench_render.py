@@ -9,6 +9,10 @@ Each renderer runs in its own process (two EGL stacks in one process would fight
 the current context), one after the other, in this one command. Not a test.
 
     python tools/bench_render.py [--frames 20] [--preset corner-1]
+    python tools/bench_render.py --sky-compare 7:0.5   # today's sky against a cloudy one
+
+``--sky-compare TYPE:COVER`` times rastergen alone under the default sky (CIE type 12, no
+clouds) and under CIE type TYPE with a cloud cover COVER, frame by frame in turn.
 """
 
 from __future__ import annotations
@@ -23,6 +27,18 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SIZES = ((1920, 1080), (640, 360))
+
+
+def _with_sky(scene, sky: str):
+    """``scene`` under the sky ``TYPE:COVER`` (or unchanged for "default")."""
+    if sky == "default":
+        return scene
+    from rastergen.core.scene import Scene
+    from rastergen.core.sky import Sky
+
+    cie_type, cover = sky.split(":")
+    cloudy = Sky(cie_type=int(cie_type), cloud_cover=float(cover), cloud_offset=(17.3, 41.9))
+    return Scene(scene.meshes, scene.sun, cloudy, scene.exposure)
 
 
 def setup_scene(preset: str, width: int, height: int):
@@ -55,13 +71,14 @@ def _median_ms(render, cams, frames: int) -> float:
     return statistics.median(times)
 
 
-def run_rastergen(preset: str, frames: int) -> dict:
+def run_rastergen(preset: str, frames: int, sky: str = "default") -> dict:
     from rastergen.render.raster import RasterRenderer
 
     out = {}
     with RasterRenderer() as r:
         for w, h in SIZES:
             scene, cams = setup_scene(preset, w, h)
+            scene = _with_sky(scene, sky)
             out[f"{w}x{h} full"] = _median_ms(lambda c, s=scene: r.render(s, c), cams, frames)
             out[f"{w}x{h} rgb"] = _median_ms(
                 lambda c, s=scene: r.render(s, c, ["rgb"]), cams, frames
@@ -118,15 +135,67 @@ def run_pyrender(preset: str, frames: int) -> dict:
     return out
 
 
+def run_sky_pair(preset: str, frames: int, sky: str) -> dict:
+    """rastergen under the default sky and under ``sky``, interleaved frame by frame in
+    one process (so that load on the machine hits both alike)."""
+    from rastergen.render.frame import PASSES
+    from rastergen.render.raster import RasterRenderer
+
+    out = {}
+    with RasterRenderer() as r:
+        for w, h in SIZES:
+            base, cams = setup_scene(preset, w, h)
+            other = _with_sky(base, sky)
+            for key, passes in (("full", list(PASSES)), ("rgb", ["rgb"])):
+                for s in (base, other):  # warm-up: programs, SH, shadow map
+                    r.render(s, cams[0], passes)
+                times: dict[int, list[float]] = {0: [], 1: []}
+                for k in range(frames):
+                    for i, s in enumerate((base, other)):
+                        t = time.perf_counter()
+                        r.render(s, cams[k % len(cams)], passes)
+                        times[i].append((time.perf_counter() - t) * 1000)
+                out[f"{w}x{h} {key}"] = [statistics.median(times[0]), statistics.median(times[1])]
+    return out
+
+
+def _sky_compare(args) -> None:
+    """rastergen under the default sky and under ``args.sky_compare``, interleaved."""
+    cmd = [sys.executable, __file__, "--worker", "sky-pair", "--frames", str(args.frames)]
+    cmd += ["--preset", args.preset, "--sky", args.sky_compare]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    print(f"preset {args.preset}, median of {args.frames} frames each, interleaved, ms/frame\n")
+    other = f"sky {args.sky_compare}"
+    head = f"{'size':<11}{'output':<10}{'default sky':>13}{other:>13}{'ratio':>8}"
+    print(head)
+    print("-" * len(head))
+    for w, h in SIZES:
+        for key in ("full", "rgb"):
+            a, b = res[f"{w}x{h} {key}"]
+            print(f"{f'{w}x{h}':<11}{key:<10}{a:>13.1f}{b:>13.1f}{b / a:>7.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=20)
     parser.add_argument("--preset", default="corner-1")
-    parser.add_argument("--worker", choices=["rastergen", "pyrender"], help=argparse.SUPPRESS)
+    parser.add_argument("--sky-compare", metavar="TYPE:COVER", help="see the docstring")
+    parser.add_argument("--sky", default="default", help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--worker", choices=["rastergen", "pyrender", "sky-pair"], help=argparse.SUPPRESS
+    )
     args = parser.parse_args()
     if args.worker:
-        fn = run_rastergen if args.worker == "rastergen" else run_pyrender
-        print(json.dumps(fn(args.preset, args.frames)))
+        if args.worker == "rastergen":
+            print(json.dumps(run_rastergen(args.preset, args.frames, args.sky)))
+        elif args.worker == "sky-pair":
+            print(json.dumps(run_sky_pair(args.preset, args.frames, args.sky)))
+        else:
+            print(json.dumps(run_pyrender(args.preset, args.frames)))
+        return
+    if args.sky_compare:
+        _sky_compare(args)
         return
     results = {}
     for worker in ("rastergen", "pyrender"):

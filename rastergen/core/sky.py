@@ -28,6 +28,8 @@ from functools import cache, lru_cache
 
 import numpy as np
 
+from rastergen.constants import CLOUD_OCTAVES
+
 #: CIE general sky types (ISO 15469:2004 Table 1): type -> (a, b, c, d, e). Gradation
 #: groups I-VI (a, b) and indicatrix groups 1-6 (c, d, e).
 CIE_TYPES: dict[int, tuple[float, float, float, float, float]] = {
@@ -57,8 +59,8 @@ OVERCAST_TYPES = CIE_GROUPS["overcast"]
 #: the type of ``Sky()`` and of ``Sky(overcast=True)``
 CLEAR_TYPE, OVERCAST_TYPE = 12, 1
 
-#: fBm octaves of the cloud noise (each one rotated by ``CLOUD_ROTATION`` and doubled)
-CLOUD_OCTAVES = 5
+# fBm octaves of the cloud noise (each one rotated by ``CLOUD_ROTATION`` and doubled):
+# ``rastergen.constants.CLOUD_OCTAVES``, a #define in GLSL
 #: octave k+1 samples at (1.6 x + 1.2 y, -1.2 x + 1.6 y) of octave k: x2, rotated 36.9 deg
 CLOUD_ROTATION = ((1.6, 1.2), (-1.2, 1.6))
 #: the sky's up component below which the plane is sampled at this height (no infinity)
@@ -307,7 +309,6 @@ def sky_uniforms(sky: Sky, sun: Sun) -> tuple[tuple[str, float | int | tuple[flo
         "u_cloud_shape": (CLOUD_DARK, CLOUD_SILVER, CLOUD_SILVER_WIDTH, CLOUD_ZMIN),
         "u_cloud_fade": CLOUD_FADE,
         "u_cloud_rot": tuple(v for row in CLOUD_ROTATION for v in row),
-        "u_cloud_octaves": CLOUD_OCTAVES,
     }
     return tuple(values.items())
 

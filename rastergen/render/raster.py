@@ -358,6 +358,8 @@ class RasterRenderer:
             self._shadow[1].release()
             self._shadow[2].release()
         self._sky_vao.release()
+        if "sky_clouds" in self.progs:
+            self._sky_cloud_vao.release()
         self._sky_vbo.release()
         for p in (*self.progs.values(), *self._pbr.values()):
             p.release()
@@ -575,7 +577,7 @@ class RasterRenderer:
             ctx.depth_func = ">"
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            prog = self._pbr_program(g, shadow_tex is not None)
+            prog = self._pbr_program(g, shadow_tex is not None, scene.sky.cloud_cover > 0)
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
@@ -612,8 +614,9 @@ class RasterRenderer:
             gpu._sh = (key, sh_irradiance(scene.sky, scene.sun).astype(np.float32))
         return gpu._sh[1]
 
-    def _pbr_program(self, g: _Group, shadow: bool) -> moderngl.Program:
-        """The PBR variant for a group: features compiled in, not branched on."""
+    def _pbr_program(self, g: _Group, shadow: bool, clouds: bool = False) -> moderngl.Program:
+        """The PBR variant for a group: features compiled in, not branched on (``clouds``:
+        a glossy surface reflects the sky's cloud layer)."""
         tex, cut = g.textures, g.cut
         defines = tuple(
             d
@@ -622,6 +625,7 @@ class RasterRenderer:
                 ("SURFACE_MAP", "surface" in tex),
                 ("NORMAL_MAP", "surface" in tex and g.normals),
                 ("GLOSSY", g.roughness < GLOSSY_BELOW),
+                ("CLOUDS", clouds and g.roughness < GLOSSY_BELOW),
                 ("SHADOW", shadow),
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
@@ -654,7 +658,15 @@ class RasterRenderer:
                 _set(prog, sampler, loc)
 
     def _sky(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> None:
-        prog = self.progs["sky"]
+        prog, vao = self.progs["sky"], self._sky_vao
+        if scene.sky.cloud_cover > 0:  # the CLOUDS variant, made on first use
+            if "sky_clouds" not in self.progs:
+                defines = (*self._linear, "CLOUDS")
+                self.progs["sky_clouds"] = load_program(self.ctx, "sky.glsl", defines=defines)
+                self._sky_cloud_vao = self.ctx.vertex_array(
+                    self.progs["sky_clouds"], [(self._sky_vbo, "2f", "in_ndc")]
+                )
+            prog, vao = self.progs["sky_clouds"], self._sky_cloud_vao
         self._set_lighting(prog, gpu, scene, cam)
         ray = cam.R.T @ np.linalg.inv(cam.K)
         uniform(prog, "u_ray").write(np.ascontiguousarray(ray.T, np.float32).tobytes())
@@ -662,7 +674,7 @@ class RasterRenderer:
         self.ctx.depth_func = ">="  # the far plane, 0 in reversed z
         tg.rgb_fbo.depth_mask = False
         self.ctx.disable(moderngl.CULL_FACE)
-        self._sky_vao.render(moderngl.TRIANGLES)
+        vao.render(moderngl.TRIANGLES)
 
 
 def _sky_grid(nx: int = 48, ny: int = 27) -> np.ndarray:

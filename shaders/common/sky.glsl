@@ -2,6 +2,7 @@
 // (ISO 15469, coefficients a..e per type) coloured by a zenith-to-horizon blend, under a
 // cloud layer of fBm value noise from an integer hash. The CPU twin is
 // rastergen/core/sky.py (sky_radiance); every uniform comes from its sky_uniforms().
+// The cloud layer is compiled in only with CLOUDS defined (a sky with a cloud cover).
 uniform vec3 u_sun_dir;       // unit vector towards the sun, world Z up
 uniform vec3 u_sun_radiance;  // sun irradiance on a surface facing it (linear RGB)
 uniform vec3 u_sky_zenith;    // linear RGB radiance at the zenith
@@ -14,7 +15,6 @@ uniform vec3 u_cloud_light;   // linear RGB radiance of a lit cloud edge
 uniform vec4 u_cloud_shape;   // core darkening, silver rim gain, rim width (rad), min up
 uniform vec2 u_cloud_fade;    // the layer fades to its mean cover over this range of up
 uniform vec4 u_cloud_rot;     // octave k+1 = this row-major 2x2 matrix times octave k
-uniform int u_cloud_octaves;
 
 float cie_relative(float cos_theta, float gamma, float sun_zenith) {
     float a = u_cie_abcd.x, b = u_cie_abcd.y, c = u_cie_abcd.z, d = u_cie_abcd.w;
@@ -44,6 +44,7 @@ vec3 sky_clear(vec3 d) {
     return d.z >= 0.0 ? sky_above(d) : sky_ground();
 }
 
+#if defined(CLOUDS)  // a program variant: llvmpipe runs both sides of a branch
 uint cloud_hash(uint x) {  // "lowbias32" (C. Wellons)
     x ^= x >> 16u;
     x *= 0x7feb352du;
@@ -53,9 +54,10 @@ uint cloud_hash(uint x) {  // "lowbias32" (C. Wellons)
     return x;
 }
 
-float cloud_lattice(ivec2 i, int octave) {
-    uint h = cloud_hash(uint(i.x) ^ cloud_hash(uint(i.y) + uint(octave)));
-    return float(h >> 8u) * (1.0 / 16777216.0);
+// value in [0, 1) at lattice column x of a row whose inner hash is row_hash: the top
+// 24 bits of the hash, exact in float32
+float cloud_lattice(int x, uint row_hash) {
+    return float(cloud_hash(uint(x) ^ row_hash) >> 8u) * (1.0 / 16777216.0);
 }
 
 float value_noise(vec2 p, int octave) {
@@ -63,8 +65,9 @@ float value_noise(vec2 p, int octave) {
     ivec2 i = ivec2(f);
     vec2 t = p - f;
     vec2 u = t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
-    float v00 = cloud_lattice(i, octave), v10 = cloud_lattice(i + ivec2(1, 0), octave);
-    float v01 = cloud_lattice(i + ivec2(0, 1), octave), v11 = cloud_lattice(i + ivec2(1, 1), octave);
+    uint row0 = cloud_hash(uint(i.y) + uint(octave)), row1 = cloud_hash(uint(i.y + 1) + uint(octave));
+    float v00 = cloud_lattice(i.x, row0), v10 = cloud_lattice(i.x + 1, row0);
+    float v01 = cloud_lattice(i.x, row1), v11 = cloud_lattice(i.x + 1, row1);
     float lo = v00 + (v10 - v00) * u.x, hi = v01 + (v11 - v01) * u.x;
     return lo + (hi - lo) * u.y;
 }
@@ -72,7 +75,7 @@ float value_noise(vec2 p, int octave) {
 float cloud_noise(vec2 p) {
     vec4 rot = u_cloud_rot;
     float total = 0.0, amp = 1.0, norm = 0.0;
-    for (int k = 0; k < u_cloud_octaves; ++k) {
+    for (int k = 0; k < CLOUD_OCTAVES; ++k) {  // a shared #define: unrolled
         total += amp * value_noise(p, k);
         norm += amp;
         amp *= 0.5;
@@ -98,7 +101,13 @@ vec3 sky_clouds(vec3 clear, vec3 d) {
     return clear + (cloud - clear) * alpha;
 }
 
+#endif
+
 vec3 sky_radiance(vec3 dir) {
     vec3 d = normalize(dir);
+#if defined(CLOUDS)
     return sky_clouds(sky_clear(d), d);
+#else
+    return sky_clear(d);
+#endif
 }

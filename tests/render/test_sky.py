@@ -79,6 +79,23 @@ def test_raster_sky_background_is_sky_radiance_at_the_pixel_directions(
 
 
 @pytest.mark.gl
+def test_the_linear_raster_sky_is_sky_radiance_in_float32(building_scene):
+    """The camera model's linear output: radiance itself, no tone curve in between."""
+    from rastergen.render.raster import RasterRenderer
+
+    sky = SKIES["partly cloudy 7, clouds"]
+    scene = Scene(building_scene.meshes, SUN, sky)
+    cam = _up_camera(scene, (-14.0, -20.0, -3.0))
+    with RasterRenderer(linear_rgb=True) as linear:
+        frame = linear.render(scene, cam, ["rgb", "component_class"])
+    _, dirs = cam.rays()
+    open_sky = _open_sky(frame, dirs)
+    ref = sky_radiance(sky, SUN, dirs[open_sky])
+    rel = np.abs(frame.radiance[open_sky] - ref).max(-1) / ref.max(-1)
+    assert np.quantile(rel, 0.99) < 0.01 and rel.max() < 0.05
+
+
+@pytest.mark.gl
 def test_raster_clouds_are_fixed_by_their_offset(renderer, building_scene):
     cam = _up_camera(building_scene, (20.0, 16.0, -3.0))
 
@@ -112,3 +129,31 @@ def test_cycles_environment_is_sky_radiance_in_blenders_mapping(name):
         -1,
     )
     np.testing.assert_allclose(img[i, j], sky_radiance(sky, SUN, dirs), rtol=2e-5, atol=1e-6)
+
+
+@pytest.mark.gl
+def test_cycles_shows_the_same_clouds_as_the_raster_backend(renderer, building_scene):
+    """A real Cycles frame (Blender's Python: RASTERGEN_BLENDER_PYTHON) of a cloudy sky."""
+    import os
+
+    from rastergen.render.cycles import INSTALL_HINT, CyclesRenderer, blender_python
+
+    if blender_python() is None:
+        if os.environ.get("CI"):  # CI installs the extra: its absence is a failure there
+            pytest.fail(INSTALL_HINT)
+        pytest.skip(INSTALL_HINT)
+    sky = SKIES["partly cloudy 7, clouds"]
+    scene = Scene(building_scene.meshes, SUN, sky)
+    cam = _up_camera(scene, (20.0, 16.0, -3.0))
+    ras = renderer.render(scene, cam, ["rgb", "component_class"])
+    with CyclesRenderer(samples=4) as cycles:
+        cyc = cycles.render(scene, cam, ["rgb", "component_class"])
+    _, dirs = cam.rays()
+    open_sky = _open_sky(ras, dirs) & (cyc["component_class"] == 0)
+    assert open_sky.sum() > 0.5 * open_sky.size
+    gap = np.abs(cyc["rgb"][open_sky].astype(int) - ras["rgb"][open_sky].astype(int)).max(-1)
+    # Cycles filters over 1.5 px and reads an 8-bit-mantissa HDR image of the sky
+    assert np.median(gap) <= 3 and np.quantile(gap, 0.9) <= 12  # measured: 1 and 5
+    bare = Sky(sky.zenith, sky.horizon, cie_type=sky.cie_type)
+    ref_bare = _tonemap8(sky_radiance(bare, SUN, dirs[open_sky]), scene.exposure)
+    assert np.abs(cyc["rgb"][open_sky].astype(int) - ref_bare).max() > 20  # clouds in Cycles
