@@ -138,8 +138,22 @@ def run_pyrender(preset: str, frames: int) -> dict:
 def run_sky_pair(preset: str, frames: int, sky: str) -> dict:
     """rastergen under the default sky and under ``sky``, interleaved frame by frame in
     one process (so that load on the machine hits both alike)."""
+    import numpy as np
+
+    from rastergen.cameras import Camera, look_at
     from rastergen.render.frame import PASSES
     from rastergen.render.raster import RasterRenderer
+
+    def pair(r, base, other, cams, passes) -> list[float]:
+        for s in (base, other):  # warm-up: programs, SH, shadow map
+            r.render(s, cams[0], passes)
+        times: dict[int, list[float]] = {0: [], 1: []}
+        for k in range(frames):
+            for i, s in enumerate((base, other)):
+                t = time.perf_counter()
+                r.render(s, cams[k % len(cams)], passes)
+                times[i].append((time.perf_counter() - t) * 1000)
+        return [statistics.median(times[0]), statistics.median(times[1])]
 
     out = {}
     with RasterRenderer() as r:
@@ -147,15 +161,16 @@ def run_sky_pair(preset: str, frames: int, sky: str) -> dict:
             base, cams = setup_scene(preset, w, h)
             other = _with_sky(base, sky)
             for key, passes in (("full", list(PASSES)), ("rgb", ["rgb"])):
-                for s in (base, other):  # warm-up: programs, SH, shadow map
-                    r.render(s, cams[0], passes)
-                times: dict[int, list[float]] = {0: [], 1: []}
-                for k in range(frames):
-                    for i, s in enumerate((base, other)):
-                        t = time.perf_counter()
-                        r.render(s, cams[k % len(cams)], passes)
-                        times[i].append((time.perf_counter() - t) * 1000)
-                out[f"{w}x{h} {key}"] = [statistics.median(times[0]), statistics.median(times[1])]
+                out[f"{w}x{h} {key}"] = pair(r, base, other, cams, passes)
+        # a ground view up past the building, mostly sky: the worst case of a per-pixel sky
+        base, cams = setup_scene(preset, *SIZES[0])
+        lo, hi = base.bounds(casters_only=True)
+        centre = (lo + hi) / 2
+        R, t = look_at(centre + np.array((20.0, 16.0, -3.0)), centre + np.array((0, 0, 14.0)))
+        up = Camera.from_fov(*SIZES[0], 70.0, R, t, near=0.5, far=500.0)
+        out["up rgb"] = pair(r, base, _with_sky(base, sky), [up], ["rgb"])
+        frame = r.render(base, up, ["component_class"])
+        out["up sky share"] = float((frame["component_class"] == 0).mean())
     return out
 
 
@@ -174,6 +189,10 @@ def _sky_compare(args) -> None:
         for key in ("full", "rgb"):
             a, b = res[f"{w}x{h} {key}"]
             print(f"{f'{w}x{h}':<11}{key:<10}{a:>13.1f}{b:>13.1f}{b / a:>7.2f}x")
+    a, b = res["up rgb"]
+    w, h = SIZES[0]
+    print(f"{f'{w}x{h}':<11}{'rgb, up':<10}{a:>13.1f}{b:>13.1f}{b / a:>7.2f}x")
+    print(f"\n'up': a ground view past the building, {res['up sky share']:.0%} of it sky")
 
 
 def main() -> None:

@@ -69,9 +69,9 @@ def test_raster_sky_background_is_sky_radiance_at_the_pixel_directions(
         ref = _tonemap8(sky_radiance(sky, SUN, dirs[open_sky]), scene.exposure)
         diff = np.abs(rgb - ref).max(-1)
         # the cloudless part is interpolated between grid vertices (a cell is about a
-        # pixel here), the clouds are evaluated per pixel in float32
-        assert np.quantile(diff, 0.99) <= 2, name
-        assert diff.max() <= 6, name
+        # pixel here), the clouds are evaluated per pixel in float32; measured: max 1
+        assert np.quantile(diff, 0.99) <= 1, name
+        assert diff.max() <= 3, name
         if sky.cloud_cover > 0:  # clouds are really there: the image is not the clear sky
             bare = Sky(sky.zenith, sky.horizon, cie_type=sky.cie_type)
             ref_bare = _tonemap8(sky_radiance(bare, SUN, dirs[open_sky]), scene.exposure)
