@@ -25,6 +25,7 @@ geometry:
 render:
   width: 320
   height: 240
+  ambient_occlusion_directions: 64  # a coarse bake: seconds, not tens of them
   camera: {hfov_deg: 60, far: 500}
 dataset:
   surveys:

@@ -44,6 +44,7 @@ from rastergen.errors import ConfigError
 from rastergen.geometry import Building, build_building
 from rastergen.materials.compose import textured_meshes
 from rastergen.memory import small_pages
+from rastergen.render.bake import bake_ambient
 from rastergen.render.upload import plan_upload
 from rastergen.scene.building import ground_mesh, plain_meshes
 from rastergen.scene.city import City, city
@@ -356,7 +357,13 @@ class BuildingRun:
         record = self._record()
         with self.timing.stage("prepare"):  # the upload plan: pages and mip chains
             all_meshes = scene(meshes, town, building).meshes
-            return PreparedScene(all_meshes, plan_upload(all_meshes), record)
+            plan = plan_upload(all_meshes)
+        if self.config.render.ambient_occlusion:
+            with self.timing.stage("bake"):  # ambient occlusion (rastergen.render.bake)
+                plan = bake_ambient(
+                    plan, directions=self.config.render.ambient_occlusion_directions
+                )
+        return PreparedScene(all_meshes, plan, record)
 
     @property
     def scene_meshes(self) -> tuple[SceneMesh, ...]:

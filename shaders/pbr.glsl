@@ -4,7 +4,8 @@
 //
 // Compiled in variants (defines set by the renderer per material): BASE_MAP and
 // SURFACE_MAP (textures; NORMAL_MAP: the surface map carries normals), GLOSSY
-// (roughness < GLOSSY_BELOW: reflect the sky itself), SHADOW, CUT (spall and rebar
+// (roughness < GLOSSY_BELOW: reflect the sky itself), SHADOW, AO and GROUND_AO (baked
+// ambient occlusion over the page UVs, or over the ground by world x, y), CUT (spall and rebar
 // texels are holes, as in the label pass) and CRACK (cracks from a distance field,
 // drawn with their coverage of the pixel). On llvmpipe both sides of a branch cost
 // time, so features are compiled in or out rather than switched by uniforms.
@@ -59,6 +60,12 @@ uniform sampler2D u_surface_map;
 uniform vec3 u_eye;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
+#if defined(AO) || defined(GROUND_AO)
+uniform sampler2D u_ao;  // RG: ambient occlusion, sky visibility (baked)
+#endif
+#if defined(GROUND_AO)
+uniform vec4 u_ground_rect;  // the ground map's world rectangle: x0, y0, x1, y1
+#endif
 in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -66,6 +73,15 @@ in vec4 v_tangent;
 in vec4 v_light;
 flat in vec2 v_crack;
 out vec4 out_color;
+
+// Jimenez et al. 2016: the occlusion a surface of this albedo sees once light bounces
+// between it and its occluders (a fit to path-traced references)
+vec3 multi_bounce(float ao, vec3 albedo) {
+    vec3 a = 2.0404 * albedo - 0.3324;
+    vec3 b = -4.7951 * albedo + 0.6417;
+    vec3 c = 2.7552 * albedo + 0.6903;
+    return max(vec3(ao), ((ao * a + b) * ao + c) * ao);
+}
 
 float sun_visibility(float nol) {
 #if !defined(SHADOW)
@@ -151,7 +167,18 @@ void main() {
     vec3 r = reflect(-v, n);
     env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
 #endif
-    color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
+    // baked ambient occlusion (rastergen.render.bake): R the open share of the
+    // hemisphere, G of its sky; diffuse light bounces between occluders (multi-bounce)
+    vec2 open_sky = vec2(1.0);
+#if defined(AO)
+    open_sky = texture(u_ao, v_uv).rg;
+#elif defined(GROUND_AO)
+    vec2 at = (v_world.xy - u_ground_rect.xy) / (u_ground_rect.zw - u_ground_rect.xy);
+    if (all(greaterThanEqual(at, vec2(0.0))) && all(lessThanEqual(at, vec2(1.0))))
+        open_sky = texture(u_ao, at).rg;
+#endif
+    color += diffuse_color * irradiance * multi_bounce(open_sky.r, diffuse_color)
+        + env_spec * env_brdf(f0, rough, nov) * open_sky.g;
 #if defined(LINEAR)
     out_color = vec4(color, 1.0);  // linear radiance for the camera model (float target)
 #else

@@ -15,4 +15,9 @@ def renderer_for(options):
         return CyclesRenderer(samples=c.samples, denoise=c.denoise, tile_size=c.tile_size)
     # the camera model starts from linear radiance (Cycles hands it out always)
     linear = options.camera_model is not None
-    return RasterRenderer(msaa=options.msaa, linear_rgb=linear)
+    return RasterRenderer(
+        msaa=options.msaa,
+        linear_rgb=linear,
+        ambient_occlusion=options.ambient_occlusion,
+        ao_directions=options.ambient_occlusion_directions,
+    )

@@ -29,6 +29,8 @@ from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.colour import tonemap_srgb8
 from rastergen.core.sky import sh_irradiance, sky_uniforms
 from rastergen.labels import PAPER_COMPONENT_LUT
+from rastergen.render.bake import DIRECTIONS as AO_DIRECTIONS
+from rastergen.render.bake import bake_ambient, is_baked
 from rastergen.render.compress import FORMATS as COMPRESS_FORMATS
 from rastergen.render.compress import encoder
 from rastergen.render.context import (
@@ -78,6 +80,8 @@ class _Group:
     casts_shadow: bool
     cut: bool = False  # spall and rebar texels are holes (SceneMesh.cut)
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
+    ao: moderngl.Texture | None = None  # baked AO over its UVs (AO variant)
+    ground_ao: bool = False  # the ground's AO map by world x, y (GROUND_AO variant)
 
 
 #: block compression of the surface map (normal xy, roughness, metal): formats the
@@ -100,6 +104,12 @@ def _texture(
     w, h = data.size
     comps = 1 if level0.ndim == 2 else level0.shape[2]
     srgb = data.kind == "base"
+    if data.kind == "ao":  # RG8 ambient occlusion and sky visibility: trilinear
+        tex = ctx.texture((w, h), comps, level0, alignment=1)
+        upload_levels(tex, data.levels[1:], comps, False)
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        tex.repeat_x = tex.repeat_y = False
+        return tex
     surface = SURFACE_COMPRESSION[variant] if data.kind == "surface" else None
     internal = _SRGB8_ALPHA8 if srgb else surface
     encode = encoder(variant) if variant in COMPRESS_FORMATS and data.kind == "surface" else None
@@ -133,6 +143,7 @@ class _GpuScene:
         plan: UploadPlan,
         anisotropy: float,
         compression: str = "none",
+        ambient: bool = False,
     ) -> None:
         self.ctx, self.uid = ctx, scene.uid
         # the geometry and textures depend on the meshes only: a scene that keeps the
@@ -160,9 +171,13 @@ class _GpuScene:
                 g.casts_shadow,
                 g.cut,
                 g.inside,
+                get(g.ao) if ambient else None,
+                ambient and g.ground_ao and plan.ground_ao is not None,
             )
             for g in plan.groups
         ]  # fmt: skip
+        self.ground_ao = get(plan.ground_ao) if ambient else None
+        self.ground_rect = plan.ground_rect
         self.vbo = ctx.buffer(plan.vertices)
         self.ibo = ctx.buffer(plan.indices)
         self.bounds = plan.bounds
@@ -285,6 +300,8 @@ class RasterRenderer:
         depth_ties: str = "first",
         surface_compression: str = "none",
         linear_rgb: bool = False,
+        ambient_occlusion: bool = False,
+        ao_directions: int = AO_DIRECTIONS,
     ):
         """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
@@ -302,7 +319,13 @@ class RasterRenderer:
         ``linear_rgb``: the image pass renders linear radiance (the shaders' ``LINEAR``
         variant, a float32 target) into ``Frame.radiance``, for the camera model; its
         ``rgb`` is then ``tonemap_srgb8`` of it in Python. Off (the default), the shaders
-        tone-map and nothing of this path runs."""
+        tone-map and nothing of this path runs.
+
+        ``ambient_occlusion``: the ambient light and the sky reflections are occluded by
+        the scene's baked AO maps (``rastergen.render.bake``): a prepared plan's bake,
+        or one made at upload for a plan without (seconds, once per scene) over
+        ``ao_directions`` directions. Off, the library's default, draws what it drew
+        before; a run config turns it on (``render.ambient_occlusion``)."""
         if surface_compression not in SURFACE_COMPRESSION:
             raise RenderError(
                 f"surface_compression: {surface_compression!r}; allowed: "
@@ -321,6 +344,8 @@ class RasterRenderer:
         self.shadow_map_size = shadow_map_size
         self.texture_pages = texture_pages
         self.linear_rgb = bool(linear_rgb)
+        self.ambient_occlusion = bool(ambient_occlusion)
+        self.ao_directions = int(ao_directions)
         self._linear: tuple[str, ...] = ("LINEAR",) if self.linear_rgb else ()
         self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "shadow")}
         self.progs["sky"] = load_program(self.ctx, "sky.glsl", defines=self._linear)
@@ -427,8 +452,15 @@ class RasterRenderer:
                 or plan.largest_texture > self.ctx.info["GL_MAX_TEXTURE_SIZE"]
             ):
                 plan = plan_upload(scene.meshes, self.texture_pages)
+            if self.ambient_occlusion and not is_baked(plan):
+                plan = bake_ambient(plan, self.ctx, self.ao_directions)
             self._scene = _GpuScene(
-                self.ctx, scene, plan, self.anisotropy, self.surface_compression
+                self.ctx,
+                scene,
+                plan,
+                self.anisotropy,
+                self.surface_compression,
+                self.ambient_occlusion,
             )
         return self._scene
 
@@ -596,6 +628,13 @@ class RasterRenderer:
             if g.crack is not None:
                 g.crack.use(location=5)
                 _set(prog, "u_crack_map", 5)
+            if g.ao is not None or g.ground_ao:
+                ao = g.ao if g.ao is not None else gpu.ground_ao
+                assert ao is not None  # a GROUND_AO group has the scene's ground map
+                ao.use(location=6)
+                _set(prog, "u_ao", 6)
+                if g.ao is None:
+                    _set(prog, "u_ground_rect", gpu.ground_rect)
             gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         self._sky(gpu, scene, cam, tg)
         fbo.depth_mask = True
@@ -629,6 +668,8 @@ class RasterRenderer:
                 ("SHADOW", shadow),
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
+                ("AO", g.ao is not None),
+                ("GROUND_AO", g.ao is None and g.ground_ao),
                 ("LINEAR", self.linear_rgb),
             )
             if on

@@ -32,7 +32,7 @@ from rastergen.core.scene import SceneMesh
 from rastergen.render.pages import pack, paste
 
 #: bump when a plan's layout or content changes (vertex layout, page packing, mips)
-UPLOAD_REVISION = 1
+UPLOAD_REVISION = 2  # 2: page groups marked, AO maps (rastergen.render.bake)
 #: page side in texels (llvmpipe allows 16384: 1 GiB per RGBA page)
 PAGE_LIMIT = 8192
 #: floats per vertex: position 3, normal 3, uv 2, tangent 4, ids 4 (uint32 bits), crack 2
@@ -44,8 +44,9 @@ MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 @dataclass(frozen=True, eq=False)
 class TextureData:
     """One texture: ``kind`` "base" (sRGB RGBA8: colour, damage labels in alpha),
-    "surface" (RGBA8: normal x and y, roughness, metal) or "crack" (RG8 offsets,
-    nearest, one level); ``levels`` in GL orientation (row 0 at v = 0), level 0 first."""
+    "surface" (RGBA8: normal x and y, roughness, metal), "crack" (RG8 offsets,
+    nearest, one level) or "ao" (RG8: ambient occlusion, sky visibility;
+    ``rastergen.render.bake``); ``levels`` in GL orientation (row 0 at v = 0), level 0 first."""
 
     kind: str
     levels: tuple[np.ndarray, ...]
@@ -77,6 +78,9 @@ class DrawGroup:
     casts_shadow: bool
     cut: bool = False  # spall and rebar texels are holes (SceneMesh.cut)
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
+    page: bool = False  # drawn from a texture page (its UVs are the page's)
+    ao: int | None = None  # its page's ambient-occlusion map (rastergen.render.bake)
+    ground_ao: bool = False  # shaded with the ground's AO map (UploadPlan.ground_ao)
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,9 @@ class UploadPlan:
     bounds: np.ndarray  # (2, 3) of every mesh
     caster_bounds: np.ndarray | None  # (2, 3) of the shadow casters
     page_limit: int = PAGE_LIMIT
+    # the ground's AO map (a texture index) over the world rectangle (x0, y0, x1, y1)
+    ground_ao: int | None = None
+    ground_rect: tuple[float, float, float, float] | None = None
 
     @property
     def texture_bytes(self) -> int:
@@ -394,6 +401,7 @@ def plan_upload(
                     casts,
                     cut,
                     inside,
+                    page=s is not None,
                 )
             )
         last = order

@@ -95,6 +95,17 @@ class RenderOptions(SpecModel):
     sun: SunSpec = SunSpec()
     overcast: bool = False
     exposure: float = Field(1.0, gt=0, le=100)
+    ambient_occlusion: bool = Field(
+        True,
+        description="raster backend: ambient light and sky reflections occluded by AO "
+        "maps baked once per prepared scene (rastergen.render.bake)",
+    )
+    ambient_occlusion_directions: int = Field(
+        256,
+        ge=16,
+        le=4096,
+        description="directions over the sphere the AO bake tests (fewer: faster, coarser)",
+    )
     camera_model: CameraModelSpec | None = Field(
         None, description="camera (sensor) model on the RGB image; null: the image as rendered"
     )

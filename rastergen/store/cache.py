@@ -38,6 +38,7 @@ from typing import Any
 
 from rastergen import __version__
 from rastergen.errors import EnvironmentProblem
+from rastergen.render.bake import BAKE_REVISION
 from rastergen.render.upload import UPLOAD_REVISION
 from rastergen.spec import RunConfig
 from rastergen.store import container
@@ -94,7 +95,8 @@ _MODEL_SOURCES = (
 def model_revision() -> str:
     """rastergen's version, the store's revisions and a digest of the source files
     that make scenes (``_MODEL_SOURCES``): a change to that code makes new keys."""
-    h = hashlib.sha256(f"{__version__}|{SCENE_REVISION}|{UPLOAD_REVISION}".encode())
+    revisions = f"{__version__}|{SCENE_REVISION}|{UPLOAD_REVISION}|{BAKE_REVISION}"
+    h = hashlib.sha256(revisions.encode())
     root = Path(__file__).resolve().parent.parent
     for part in _MODEL_SOURCES:
         paths = sorted((root / part).rglob("*.py")) if (root / part).is_dir() else [root / part]
@@ -132,6 +134,8 @@ def scene_key(
         "motion_file": motion_bytes,
         "revision": revision if revision is not None else model_revision(),
     }
+    if config.render.ambient_occlusion:  # the bake (rastergen.render.bake) is stored too
+        data["ambient_occlusion"] = config.render.ambient_occlusion_directions
     if config.dataset is not None and config.dataset.buildings is not None:
         # the building itself, listed in the dataset section popped above
         data["spec"] = config.dataset.buildings[k].model_dump(mode="json")

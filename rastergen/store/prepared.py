@@ -89,6 +89,8 @@ def encode(p: PreparedScene) -> tuple[dict[str, Any], list[np.ndarray]]:
         "caster_bounds": None if plan.caster_bounds is None else plan.caster_bounds.tolist(),
         "caster_dtype": None if plan.caster_bounds is None else plan.caster_bounds.dtype.str,
         "page_limit": plan.page_limit,
+        "ground_ao": plan.ground_ao,
+        "ground_rect": None if plan.ground_rect is None else list(plan.ground_rect),
     }
     # materials, damage maps and crack maps once each, in the order the meshes show them
     materials: dict[int, int] = {}
@@ -197,6 +199,8 @@ def decode(meta: dict[str, Any], arrays: list[np.ndarray]) -> PreparedScene:
         np.asarray(mp["bounds"], np.float64),
         None if caster is None else np.asarray(caster, np.dtype(mp["caster_dtype"])),
         mp["page_limit"],
+        mp.get("ground_ao"),
+        None if mp.get("ground_rect") is None else tuple(mp["ground_rect"]),
     )
 
     def view(rect: list[int]) -> np.ndarray:

@@ -1,0 +1,147 @@
+"""The ambient-occlusion bake (rastergen.render.bake) against closed forms, and what the
+image pass does with it: RGB only, labels untouched."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rastergen.core.primitives import box
+from rastergen.labels import SCENE
+from rastergen.render.bake import AO_STEP, bake_ambient, is_baked
+from rastergen.render.upload import plan_upload
+from rastergen.scene import Material, SceneMesh
+
+pytestmark = pytest.mark.gl
+
+GROUND = SCENE.by_name("ground").id
+NEIGHBOUR = SCENE.by_name("neighbour").id
+BUILDING = SCENE.by_name("building").id
+
+
+def _mesh(name, v, n, f, scene_class, material=None, uvs=None):
+    return SceneMesh(
+        name,
+        np.asarray(v, np.float32),
+        np.asarray(n, np.float32),
+        np.zeros((len(v), 2), np.float32) if uvs is None else np.asarray(uvs, np.float32),
+        np.asarray(f, np.uint32),
+        material or Material(name),
+        scene_class=scene_class,
+    )
+
+
+def _box(name, lo, hi, scene_class):
+    return _mesh(name, *box(lo, hi), scene_class)
+
+
+def _quad(name, lo, hi, z, scene_class, material=None):
+    """An upward-facing rectangle at height z with UVs over [0, 1]."""
+    (x0, y0), (x1, y1) = lo, hi
+    v = [(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)]
+    uvs = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    f = [(0, 1, 2), (0, 2, 3)]
+    return _mesh(name, v, [(0, 0, 1)] * 4, f, scene_class, material, uvs)
+
+
+def _ground_ao(plan, x: float, y: float) -> np.ndarray:
+    """AO and sky visibility of the ground map's texel at world (x, y)."""
+    level = plan.textures[plan.ground_ao].levels[0]
+    x0, y0, x1, y1 = plan.ground_rect
+    h, w = level.shape[:2]
+    i = min(int((y - y0) / (y1 - y0) * h), h - 1)
+    j = min(int((x - x0) / (x1 - x0) * w), w - 1)
+    return level[i, j] / 255.0
+
+
+def test_ground_beside_a_long_wall_sees_the_closed_form_sky():
+    """A point of the ground at distance d from a long wall of height H sees the wall
+    over elevations up to atan(H / d): the wall takes (1 - cos a) / 2 of the cosine-
+    weighted hemisphere (the view factor of an infinite strip), so AO = (1 + cos a) / 2.
+    The ground itself does not occlude (it is what the sky below the horizon stands
+    for); the bake is within 5 % of the closed form."""
+    height = 5.0
+    meshes = (
+        _quad("ground", (-150, -150), (150, 150), 0.0, GROUND),
+        _box("wall", (-100, 0, 0), (100, 0.3, height), NEIGHBOUR),
+    )
+    plan = bake_ambient(plan_upload(meshes))
+    assert is_baked(plan) and plan.ground_ao is not None
+    assert all(g.ground_ao for g in plan.groups if g.count == 6 and g.first == 0) or any(
+        g.ground_ao for g in plan.groups
+    )
+    for d in (1.0, 2.0, 4.0, 8.0):
+        cos_a = d / math.hypot(d, height)
+        expected = (1 + cos_a) / 2
+        ao, sky = _ground_ao(plan, 0.0, -d)
+        assert abs(ao - expected) <= 0.05 * expected, (d, ao, expected)
+        assert abs(sky - ao) <= 2 / 255  # an upward face: all of its hemisphere is sky
+    # far from anything the ground sees the whole sky
+    assert _ground_ao(plan, 0.0, -9.9)[0] >= 0.9
+
+
+def _opening_view_factor(a: float, b: float, h: float) -> float:
+    """View factor from the centre of an a x b floor to the parallel a x b opening at
+    height h above it (four corner rectangles, each the classic differential-element
+    formula)."""
+    x, y = a / 2 / h, b / 2 / h
+    sx, sy = math.sqrt(1 + x * x), math.sqrt(1 + y * y)
+    quarter = (x / sx * math.atan(y / sx) + y / sy * math.atan(x / sy)) / (2 * math.pi)
+    return 4 * quarter
+
+
+@pytest.mark.parametrize("depth", [1.0, 2.5])
+def test_the_floor_of_an_open_box_sees_the_sky_through_its_opening(depth):
+    """The floor of an open box (a 4 x 3 m floor inside walls ``depth`` high), baked in
+    its texture page's UV space: AO at its centre is the view factor to the opening,
+    within 5 %."""
+    a, b = 4.0, 3.0
+    base_map = np.full((64, 64, 3), 200, np.uint8)  # maps make it go onto a page
+    material = Material("floor", base_color_map=base_map)
+    floor = _quad("floor", (0, 0), (a, b), 0.0, BUILDING, material)
+    t = 0.2
+    walls = [
+        _box("w-", (-t, -t, -0.1), (0, b + t, depth), BUILDING),
+        _box("w+", (a, -t, -0.1), (a + t, b + t, depth), BUILDING),
+        _box("s-", (0, -t, -0.1), (a, 0, depth), BUILDING),
+        _box("s+", (0, b, -0.1), (a, b + t, depth), BUILDING),
+    ]
+    plan = bake_ambient(plan_upload((floor, *walls)))
+    (group,) = [g for g in plan.groups if g.page]
+    assert group.ao is not None
+    rect = plan.sources[0].base
+    level = plan.textures[group.ao].levels[0]
+    row = int((rect.y + rect.height / 2) / AO_STEP)
+    col = int((rect.x + rect.width / 2) / AO_STEP)
+    ao, sky = level[row, col] / 255.0
+    expected = _opening_view_factor(a, b, depth)
+    assert abs(ao - expected) <= 0.05 * expected, (ao, expected)
+    assert abs(sky - ao) <= 2 / 255
+
+
+def test_ambient_occlusion_darkens_rgb_and_leaves_every_label_as_it_was(renderer):
+    """The image pass with the bake: corners darker, nothing brighter than without;
+    every label pass bit for bit the same as the renderer without it."""
+    from rastergen.cameras import Camera, look_at
+    from rastergen.geometry import build_building
+    from rastergen.render.raster import RasterRenderer
+    from rastergen.scene import scene_from_building
+    from rastergen.spec import BuildingSpec
+
+    spec = BuildingSpec.model_validate({"stories": 2, "bays_x": 2, "bays_y": 1})
+    building = build_building(spec, texel_mm=40.0)
+    scene = scene_from_building(building)
+    lo, hi = building.bounds()
+    c = (lo + hi) / 2
+    R, t = look_at(c + np.array([9.0, -13.0, 3.0]), c)
+    cam = Camera.from_fov(160, 120, 55, R, t, near=0.3, far=300)
+    plain = renderer.render(scene, cam)
+    with RasterRenderer(ambient_occlusion=True) as occluded:
+        baked = occluded.render(scene, cam)
+    for name in plain.arrays:
+        if name != "rgb":
+            assert np.array_equal(plain[name], baked[name]), name
+    drawn = plain["depth"] > 0
+    darker = plain["rgb"].astype(int).sum(-1) - baked["rgb"].astype(int).sum(-1)
+    assert (darker[drawn] >= -3).all()  # never brighter (beyond rounding)
+    assert (darker[drawn] > 6).mean() > 0.05  # somewhere clearly occluded
