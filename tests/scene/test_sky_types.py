@@ -285,3 +285,32 @@ def test_bad_sky_config_exits_2_naming_the_field(tmp_path, case):
     assert out.returncode == 2, out.stderr
     assert field in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "o").exists()
+
+
+def _survey_config(tmp_path, lighting: str):
+    from rastergen import pipeline
+
+    path = tmp_path / f"config_{len(list(tmp_path.iterdir()))}.yaml"
+    path.write_text(
+        "seed: 5\nbuilding: {stories: 2}\n"
+        f"scene: {{lighting: {lighting}}}\n"
+        "dataset:\n  surveys:\n"
+        "    - plan: {kind: uav_survey, rings: 1, views_per_ring: 3, standoff_m: 8}\n"
+        "    - plan: {kind: ground, views: 2}\n"
+    )
+    return pipeline.load_config(path)
+
+
+def test_each_survey_draws_its_own_sky_from_its_lighting_stream(tmp_path):
+    from rastergen import pipeline
+
+    cloudy = _survey_config(tmp_path, "{sky_types: [7, 8, 9, 10], cloud_cover: [0.3, 0.8]}")
+    first, again = pipeline.survey_lighting(cloudy), pipeline.survey_lighting(cloudy)
+    assert first == again  # fixed by the seed
+    a, b = first
+    assert a.sky.cloud_offset != b.sky.cloud_offset  # each survey its own stream
+    assert all(7 <= li.sky.cie_type <= 10 and 0.3 <= li.sky.cloud_cover <= 0.8 for li in first)
+    plain = pipeline.survey_lighting(_survey_config(tmp_path, "{}"))
+    # the sky draw is a child stream: the date and hour of each survey do not move
+    assert [li.when for li in plain] == [li.when for li in first]
+    assert all(li.sky.cloud_cover == 0.0 and li.sky.cie_type in (1, 12) for li in plain)
