@@ -5,6 +5,11 @@
 //   GATHER:  for one direction of the sphere, add each texel's cosine-weighted
 //            visibility along it (a depth map of the occluders, looked up as a shadow
 //            map) to a float accumulator by additive blending.
+// Without either define the file is the SURFACE program.
+
+#if !defined(GATHER)
+#define SURFACE
+#endif
 
 #if defined(SURFACE)
 #if defined(VERTEX_SHADER)

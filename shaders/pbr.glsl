@@ -14,7 +14,8 @@
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
-uniform mat4 u_light;
+uniform mat4 u_light;       // world -> the sun's shadow map over every caster
+uniform mat4 u_light_fine;  // world -> the sun's shadow map over the building alone
 in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
@@ -26,6 +27,7 @@ out vec3 v_normal;
 out vec2 v_uv;
 out vec4 v_tangent;
 out vec4 v_light;
+out vec4 v_light_fine;
 invariant gl_Position;
 
 void main() {
@@ -35,6 +37,7 @@ void main() {
     v_tangent = in_tangent;
     v_crack = in_crack;
     v_light = u_light * vec4(in_position, 1.0);
+    v_light_fine = u_light_fine * vec4(in_position, 1.0);
     gl_Position = u_proj * (u_view * vec4(in_position, 1.0));
 }
 #endif
@@ -58,8 +61,10 @@ uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
 // RG: tangent-space normal x, y (glTF convention; z rebuilt), B: roughness, A: metallic
 uniform sampler2D u_surface_map;
 uniform vec3 u_eye;
-uniform sampler2DShadow u_shadow;
-uniform float u_shadow_texel;
+uniform sampler2DShadow u_shadow;       // every caster, framing them all
+uniform float u_shadow_texel;           // its depth bias per unit of slope
+uniform sampler2DShadow u_shadow_fine;  // every caster, framing the building (finer)
+uniform float u_shadow_fine_texel;
 #if defined(AO) || defined(GROUND_AO)
 uniform sampler2D u_ao;  // RG: ambient occlusion, sky visibility (baked)
 #endif
@@ -71,6 +76,7 @@ in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_tangent;
 in vec4 v_light;
+in vec4 v_light_fine;
 flat in vec2 v_crack;
 out vec4 out_color;
 
@@ -83,16 +89,33 @@ vec3 multi_bounce(float ao, vec3 albedo) {
     return max(vec3(ao), ((ao * a + b) * ao + c) * ao);
 }
 
+float shadow_tap(sampler2DShadow map, vec3 p, float texel, float nol) {
+    float bias = texel * (1.0 + 2.0 * sqrt(1.0 - nol * nol) / max(nol, 0.1));
+    float ref = min(p.z, 1.0) - bias;
+    // one bilinear comparison tap: the hardware's 2x2 percentage-closer filter
+    return texture(map, vec3(p.xy, ref));
+}
+
 float sun_visibility(float nol) {
 #if !defined(SHADOW)
     return 1.0;
 #else
+    // two cascades: the building's own map (about 1 cm texels on a small building:
+    // spall rims shade their cavities) where it reaches, the whole block's elsewhere
+    vec3 f = v_light_fine.xyz / v_light_fine.w * 0.5 + 0.5;
     vec3 p = v_light.xyz / v_light.w * 0.5 + 0.5;
+    // four bilinear taps half a texel apart: a 3x3-texel filter, no stair steps at
+    // close range
+    vec2 half_texel = 0.5 / vec2(textureSize(u_shadow_fine, 0));
+    float fine = 0.25 * (
+        shadow_tap(u_shadow_fine, f + vec3(-half_texel.x, -half_texel.y, 0.0), u_shadow_fine_texel, nol)
+        + shadow_tap(u_shadow_fine, f + vec3(half_texel.x, -half_texel.y, 0.0), u_shadow_fine_texel, nol)
+        + shadow_tap(u_shadow_fine, f + vec3(-half_texel.x, half_texel.y, 0.0), u_shadow_fine_texel, nol)
+        + shadow_tap(u_shadow_fine, f + vec3(half_texel.x, half_texel.y, 0.0), u_shadow_fine_texel, nol));
+    float coarse = shadow_tap(u_shadow, p, u_shadow_texel, nol);
+    if (all(greaterThan(f.xy, vec2(0.002))) && all(lessThan(f.xy, vec2(0.998)))) return fine;
     if (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0) return 1.0;
-    float bias = u_shadow_texel * (1.0 + 2.0 * sqrt(1.0 - nol * nol) / max(nol, 0.1));
-    float ref = min(p.z, 1.0) - bias;
-    // one bilinear comparison tap: the hardware's 2x2 percentage-closer filter
-    return texture(u_shadow, vec3(p.xy, ref));
+    return coarse;
 #endif
 }
 

@@ -28,7 +28,7 @@ from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.colour import tonemap_srgb8
 from rastergen.core.sky import sh_irradiance, sky_uniforms
-from rastergen.labels import PAPER_COMPONENT_LUT
+from rastergen.labels import PAPER_COMPONENT_LUT, SCENE
 from rastergen.render.bake import DIRECTIONS as AO_DIRECTIONS
 from rastergen.render.bake import bake_ambient, is_baked
 from rastergen.render.compress import FORMATS as COMPRESS_FORMATS
@@ -58,6 +58,7 @@ _LAYOUT = (
     ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
 )
 _SRGB8_ALPHA8 = 0x8C43
+_BUILDING = SCENE.by_name("building").id
 # reversed z (``Camera.gl_projection(reversed_z=True)``) into float depth: near is 1,
 # far and "nothing drawn" 0, so nearer is greater
 _DEPTH_TIES = {"first": ">", "last": ">="}
@@ -182,6 +183,13 @@ class _GpuScene:
         self.ibo = ctx.buffer(plan.indices)
         self.bounds = plan.bounds
         self.caster_bounds = plan.caster_bounds
+        # the inspected building: the sun's fine cascade frames it
+        own = [m.bounds() for m in scene.meshes if m.scene_class == _BUILDING and m.casts_shadow]
+        self.building_bounds = (
+            np.stack([np.min([b[0] for b in own], 0), np.max([b[1] for b in own], 0)])
+            if own
+            else None
+        )
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
@@ -356,7 +364,7 @@ class RasterRenderer:
         self._pbr: dict[tuple[str, ...], moderngl.Program] = {}  # variants by defines
         self._scene: _GpuScene | None = None
         self._targets: _Targets | None = None
-        self._shadow: tuple | None = None  # (key, texture, fbo, light matrix)
+        self._shadow: tuple | None = None  # (key, the cascades of _shadow_map)
         self._warps: dict[tuple, DistortionWarp] = {}
 
     # -- lifecycle --------------------------------------------------------------------
@@ -379,9 +387,7 @@ class RasterRenderer:
         for obj in (self._scene, self._targets):
             if obj is not None:
                 obj.release()
-        if self._shadow is not None:
-            self._shadow[1].release()
-            self._shadow[2].release()
+        self._release_shadow()
         self._sky_vao.release()
         if "sky_clouds" in self.progs:
             self._sky_cloud_vao.release()
@@ -553,22 +559,44 @@ class RasterRenderer:
             out["component"] = np.take(PAPER_COMPONENT_LUT, out["component_class"])
         return out
 
-    def _shadow_map(self, gpu: _GpuScene, scene: Scene):
+    def _shadow_map(self, gpu: _GpuScene, scene: Scene) -> list | None:
+        """The sun's two shadow cascades of ``gpu`` under ``scene``'s sun, or None
+        without casters: [(texture, light matrix, bias per slope)] over every caster,
+        then over the inspected building alone (the same map twice without one)."""
         key = (gpu.uid, tuple(scene.sun.direction), self.shadow_map_size)
         if self._shadow is not None and self._shadow[0] == key:
-            return self._shadow[1], self._shadow[3]
+            return self._shadow[1]
         if gpu.caster_bounds is None:
-            return None, np.eye(4)
+            return None
+        self._release_shadow()
+        sun = scene.sun.unit()
+        maps = [self._shadow_pass(gpu, _light_matrix(gpu.caster_bounds, sun))]
+        maps[0] = (*maps[0], 1.0 / self.shadow_map_size)
+        if gpu.building_bounds is None:
+            maps.append(maps[0])
+        else:
+            light, per_texel = _light_matrix_within(
+                gpu.building_bounds, gpu.caster_bounds, sun, self.shadow_map_size
+            )
+            maps.append((*self._shadow_pass(gpu, light), per_texel))
+        self._shadow = (key, maps)
+        return maps
+
+    def _release_shadow(self) -> None:
         if self._shadow is not None:
-            self._shadow[1].release()
-            self._shadow[2].release()
+            for tex, fbo, *_ in {id(m[0]): m for m in self._shadow[1]}.values():
+                fbo.release()
+                tex.release()
+        self._shadow = None
+
+    def _shadow_pass(self, gpu: _GpuScene, light: np.ndarray):
+        """A depth map of every caster through ``light``: (texture, framebuffer, light)."""
         ctx, size = self.ctx, self.shadow_map_size
         tex = ctx.depth_texture((size, size))
         tex.compare_func = "<="
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         tex.repeat_x = tex.repeat_y = False
         fbo = ctx.framebuffer(depth_attachment=tex)
-        light = _light_matrix(gpu.caster_bounds, scene.sun.unit())
         clip_depth_zero_to_one(False)  # the light's projection is GL's standard one
         prog = self.progs["shadow"]
         _write_mat(prog, "u_light", light)
@@ -587,12 +615,11 @@ class RasterRenderer:
                     g.damage.use(location=0)
                     _set(prog, "u_damage", 0)
                 vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
-        self._shadow = (key, tex, fbo, light)
-        return tex, light
+        return tex, fbo, light
 
     def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
         ctx = self.ctx
-        shadow_tex, light = self._shadow_map(gpu, scene)
+        cascades = self._shadow_map(gpu, scene)
         clip_depth_zero_to_one(True)  # reversed z, as in the label pass
         fbo = tg.rgb_fbo
         fbo.use()
@@ -609,17 +636,23 @@ class RasterRenderer:
             ctx.depth_func = ">"
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            prog = self._pbr_program(g, shadow_tex is not None, scene.sky.cloud_cover > 0)
+            prog = self._pbr_program(g, cascades is not None, scene.sky.cloud_cover > 0)
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
                 _write_mat(prog, "u_view", cam.view_matrix())
                 _write_mat(prog, "u_proj", cam.gl_projection(reversed_z=True))
-                _write_mat(prog, "u_light", light)
-                _set(prog, "u_shadow", 3)
-                _set(prog, "u_shadow_texel", 1.0 / self.shadow_map_size)
-            if shadow_tex is not None:
-                shadow_tex.use(location=3)
+                if cascades is not None:
+                    (_, _, light, bias), (_, _, fine, fine_bias) = cascades
+                    _write_mat(prog, "u_light", light)
+                    _write_mat(prog, "u_light_fine", fine)
+                    _set(prog, "u_shadow", 3)
+                    _set(prog, "u_shadow_texel", bias)
+                    _set(prog, "u_shadow_fine", 7)
+                    _set(prog, "u_shadow_fine_texel", fine_bias)
+            if cascades is not None:
+                cascades[0][0].use(location=3)
+                cascades[1][0].use(location=7)
             self._set_material(prog, g)
             if g.cut:
                 assert g.damage is not None  # only a damaged mesh is cut
@@ -726,6 +759,28 @@ def _sky_grid(nx: int = 48, ny: int = 27) -> np.ndarray:
     x1, y1 = np.meshgrid(x[1:], y[1:])
     quads = np.stack([x0, y0, x1, y0, x1, y1, x0, y0, x1, y1, x0, y1], -1)
     return quads.reshape(-1, 2)
+
+
+def _light_matrix_within(
+    bounds: np.ndarray, casters: np.ndarray, sun: np.ndarray, size: int
+) -> tuple[np.ndarray, float]:
+    """World -> light clip space of the building's cascade: orthographic along the sun,
+    framing ``bounds`` across and every caster (``casters`` bounds) in depth; and its
+    depth bias per unit of slope (1.5 texels in depth units, as the block's map has)."""
+    centre = bounds.mean(axis=0)
+    radius = float(np.linalg.norm(bounds[1] - bounds[0]) / 2) + 1e-3
+    far_corner = np.maximum(np.abs(casters[0] - centre), np.abs(casters[1] - centre))
+    reach = float(np.linalg.norm(far_corner)) + radius
+    up = (0.0, 0.0, 1.0) if abs(sun[2]) < 0.99 else (1.0, 0.0, 0.0)
+    R, t = look_at(centre + sun * reach, centre, up)
+    view = np.eye(4)
+    view[:3, :3], view[:3, 3] = R, t
+    near, far = 0.0, 2 * reach
+    ortho = np.diag([1 / radius, 1 / radius, 2 / (far - near), 1.0])
+    ortho[2, 3] = -(far + near) / (far - near)
+    # the block's map: texel 2 r / size over a depth span of 3 r, bias 1 / size
+    per_texel = (2 * radius / size) / (far - near) * 1.5
+    return ortho @ view, per_texel
 
 
 def _light_matrix(bounds: np.ndarray, sun: np.ndarray) -> np.ndarray:

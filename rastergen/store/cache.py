@@ -87,6 +87,7 @@ _MODEL_SOURCES = (
     "pipeline.py",
     "render/pages.py",
     "render/upload.py",
+    "render/bake.py",
     "store/prepared.py",
 )
 

@@ -1,0 +1,69 @@
+"""The sun's shadow on the inspected building against the closed-form shadow line, in a
+city block large enough that one shadow map over every caster could not resolve it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rastergen.cameras import Camera, look_at
+from rastergen.core.primitives import box
+from rastergen.labels import SCENE
+from rastergen.scene import Material, Scene, SceneMesh, Sky, Sun
+
+pytestmark = pytest.mark.gl
+
+
+def _box(name, lo, hi, scene_class, colour=(0.3, 0.3, 0.3, 1.0)):
+    v, n, f = box(lo, hi)
+    return SceneMesh(
+        name,
+        v.astype(np.float32),
+        n.astype(np.float32),
+        np.zeros((len(v), 2), np.float32),
+        f.astype(np.uint32),
+        Material(name, base_color=colour, roughness=0.9),
+        scene_class=scene_class,
+    )
+
+
+@pytest.mark.parametrize("elevation", [25.0, 50.0])
+def test_a_ledge_casts_its_closed_form_shadow_line_on_the_wall_below(renderer, elevation):
+    """A 0.3 m ledge at 3 m on a wall facing the sun (due south of it, at ``elevation``)
+    shades the wall down to 3 - 0.3 tan(elevation); the block around it (a 400 m ground
+    and a neighbour 150 m away) makes one shadow map over every caster 20 cm a texel,
+    coarser than the shadow band. The building's own cascade puts the shadow's edge
+    within 1.5 cm of the line (at about 2 mm a pixel)."""
+    building, ground = SCENE.by_name("building").id, SCENE.by_name("ground").id
+    neighbour = SCENE.by_name("neighbour").id
+    meshes = (
+        _box("ground", (-200, -200, -0.1), (200, 200, 0.0), ground),
+        _box("neighbour", (140, 140, 0.0), (150, 150, 10.0), neighbour),
+        _box("wall", (-5, 0, 0), (5, 0.2, 6), building),
+        _box("ledge", (-5, -0.3, 3.0), (5, 0.0, 3.1), building),
+    )
+    e = math.radians(elevation)
+    sun = Sun((0.0, -math.cos(e), math.sin(e)), (3.2, 3.0, 2.7))
+    scene = Scene(meshes, sun, Sky())
+    R, t = look_at(np.array([0.0, -2.5, 2.6]), np.array([0.0, 0.0, 2.6]))
+    cam = Camera.from_fov(120, 400, 12.0, R, t, near=0.1, far=600.0)
+    frame = renderer.render(scene, cam, ("rgb", "depth", "component_class"))
+    col = cam.width // 2
+    depth = frame["depth"][:, col].astype(float)
+    v = np.arange(cam.height) + 0.5
+    rays = np.linalg.inv(cam.K) @ np.stack([np.full_like(v, col + 0.5), v, np.ones_like(v)])
+    world = (rays * depth).T @ cam.R - cam.t @ cam.R  # camera -> world, per row
+    on_wall = (depth > 0) & (np.abs(world[:, 1]) < 1e-3)  # the wall's face, y = 0
+    z = world[on_wall, 2]
+    lum = frame["rgb"][on_wall, col].astype(float).mean(-1)
+    line = 3.0 - 0.3 * math.tan(e)
+    below = z < 3.0
+    lit = np.median(lum[z < line - 0.05])
+    shade = np.median(lum[below & (z > line + 0.02)])
+    assert lit - shade > 40  # a clear shadow
+    # the edge: the highest lit-side row below the ledge where the wall turns dark
+    dark = below & (lum < (lit + shade) / 2)
+    edge = z[dark].min()
+    assert abs(edge - line) <= 0.015, (edge, line)
+    assert (lum[below & (z < line - 0.05)] > (lit + shade) / 2).all()  # lit below the band
+    assert (lum[below & (z > line + 0.05)] < (lit + shade) / 2).all()  # shaded inside it
