@@ -215,9 +215,7 @@ class _Baker:
         depth.release()
         return pos, nrm
 
-    def occlusion(
-        self, targets, occluders, dirs: np.ndarray, cut: bool = True
-    ) -> list[np.ndarray]:
+    def occlusion(self, targets, occluders, dirs: np.ndarray, cut: bool = True) -> list[np.ndarray]:
         """Per target (its position and normal textures and size), (H, W, 2) float:
         AO and sky visibility. The depth maps, drawn from ``occluders`` (with their
         spall holes: ``cut``), frame the world points of every target at once."""
