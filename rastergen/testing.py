@@ -96,8 +96,14 @@ class Testbed:
         store = SceneCache(cache_dir) if cache else None
         run = pipeline.BuildingRun(cfg, building, True, path.parent, cache=store)
         run.prepared  # noqa: B018 - open or make it before the renderer starts
-        # the config's camera model (render.camera_model) starts from linear radiance
-        return cls(run, RasterRenderer(linear_rgb=cfg.render.camera_model is not None))
+        # the config's camera model (render.camera_model) starts from linear radiance;
+        # its ambient occlusion is baked into the prepared scene (render.ambient_occlusion)
+        renderer = RasterRenderer(
+            linear_rgb=cfg.render.camera_model is not None,
+            ambient_occlusion=cfg.render.ambient_occlusion,
+            ao_directions=cfg.render.ambient_occlusion_directions,
+        )
+        return cls(run, renderer)
 
     @property
     def timing(self) -> Timing:

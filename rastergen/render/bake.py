@@ -137,7 +137,8 @@ class _Baker:
         self.ibo = ctx.buffer(plan.indices)
         self.vaos: dict[int, moderngl.VertexArray] = {}
         quad = np.array([-1, -1, 1, -1, 1, 1, -1, -1, 1, 1, -1, 1], np.float32)
-        self.quad = ctx.vertex_array(self.gather, [(ctx.buffer(quad), "2f", "in_ndc")])
+        self.quad_vbo = ctx.buffer(quad)
+        self.quad = ctx.vertex_array(self.gather, [(self.quad_vbo, "2f", "in_ndc")])
         self.damage: dict[int, moderngl.Texture] = {}
         self.classes = [_group_scene_class(plan, g.first) for g in plan.groups]
         self.depth, self.depth_fbo = [], []
@@ -287,8 +288,8 @@ class _Baker:
         owned = [*self.vaos.values(), self.quad, *self.damage.values(), *self.depth_fbo]
         for obj in [*owned, *self.depth]:
             obj.release()
-        self.vbo.release()
-        self.ibo.release()
+        for buffer in (self.quad_vbo, self.vbo, self.ibo):
+            buffer.release()
 
 
 def _mat(m: np.ndarray) -> bytes:

@@ -150,7 +150,11 @@ class ScoringSession:
         self.bounds = self.run.building.bounds()
         town = self.run.city
         self.obstacles = town.obstacles if town is not None else None
-        self.renderer = RasterRenderer()
+        # as ``generate`` renders (the tuner's live RGB view): the config's AO bake
+        self.renderer = RasterRenderer(
+            ambient_occlusion=config.render.ambient_occlusion,
+            ao_directions=config.render.ambient_occlusion_directions,
+        )
         # scoring needs the surface samples and the occluders' geometry only: the
         # prepared scene (textures and all) is opened just to make them, once per
         # building and spacing, and for heat maps (``scene``)

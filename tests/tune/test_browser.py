@@ -126,7 +126,7 @@ def test_the_page_edits_a_waypoint_shows_its_view_and_saves_a_plan(page_app, bro
     from playwright.sync_api import expect
 
     from rastergen.cameras.waypoints import read_qgc
-    from rastergen.render import RasterRenderer
+    from rastergen.render import renderer_for
 
     page = _open(browser, page_app.url)
     # the 3D view: three.js drew the building (WebGL on SwiftShader), not a blank canvas
@@ -152,7 +152,7 @@ def test_the_page_edits_a_waypoint_shows_its_view_and_saves_a_plan(page_app, bro
 
     # the live image equals a direct render of the same camera (JPEG: small differences)
     cam = tuner.live_camera()
-    direct = RasterRenderer()
+    direct = renderer_for(tuner.config.render)  # as generate renders: ambient occlusion
     try:
         want = direct.render(tuner.scene, cam, ("rgb",))["rgb"].astype(np.int16)
     finally:

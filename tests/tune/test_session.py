@@ -90,12 +90,12 @@ def test_problems_follow_the_edits(tuner):
 
 def test_the_live_view_is_the_renderer_frame_of_the_selected_camera(tuner):
     from rastergen.dataset.writer import colourise
-    from rastergen.render import RasterRenderer
+    from rastergen.render import renderer_for
 
     tuner.select(2)
     cam = tuner.live_camera()
     assert (cam.width, cam.height) == tuner.live_size
-    direct = RasterRenderer()
+    direct = renderer_for(tuner.config.render)  # as generate renders: ambient occlusion
     try:
         frame = direct.render(tuner.scene, cam, ("rgb", "component", "depth"))
         tuner.set_pass("rgb")
