@@ -192,16 +192,20 @@ void main() {
 #endif
     // baked ambient occlusion (rastergen.render.bake): R the open share of the
     // hemisphere, G of its sky; diffuse light bounces between occluders (multi-bounce)
+#if defined(AO) || defined(GROUND_AO)
     vec2 open_sky = vec2(1.0);
 #if defined(AO)
     open_sky = texture(u_ao, v_uv).rg;
-#elif defined(GROUND_AO)
+#else
     vec2 at = (v_world.xy - u_ground_rect.xy) / (u_ground_rect.zw - u_ground_rect.xy);
     if (all(greaterThanEqual(at, vec2(0.0))) && all(lessThanEqual(at, vec2(1.0))))
         open_sky = texture(u_ao, at).rg;
 #endif
     color += diffuse_color * irradiance * multi_bounce(open_sky.r, diffuse_color)
         + env_spec * env_brdf(f0, rough, nov) * open_sky.g;
+#else
+    color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
+#endif
 #if defined(LINEAR)
     out_color = vec4(color, 1.0);  // linear radiance for the camera model (float target)
 #else

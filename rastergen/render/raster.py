@@ -332,8 +332,9 @@ class RasterRenderer:
         ``ambient_occlusion``: the ambient light and the sky reflections are occluded by
         the scene's baked AO maps (``rastergen.render.bake``): a prepared plan's bake,
         or one made at upload for a plan without (seconds, once per scene) over
-        ``ao_directions`` directions. Off, the library's default, draws what it drew
-        before; a run config turns it on (``render.ambient_occlusion``)."""
+        ``ao_directions`` directions. Off (the library's default) the ambient term is
+        the unoccluded sky, as before the bake; a run config turns it on
+        (``render.ambient_occlusion``)."""
         if surface_compression not in SURFACE_COMPRESSION:
             raise RenderError(
                 f"surface_compression: {surface_compression!r}; allowed: "
