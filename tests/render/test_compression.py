@@ -16,7 +16,8 @@ def test_a_compressed_surface_map_keeps_the_labels_exact(rastergen_testbed, vari
     scene = rastergen_testbed.scene
     cams = rastergen_testbed.cameras(2)
     ref = [rastergen_testbed.render(c) for c in cams]
-    with RasterRenderer(surface_compression=variant) as r:
+    ao = rastergen_testbed.renderer.ambient_occlusion  # the testbed renders as generate does
+    with RasterRenderer(surface_compression=variant, ambient_occlusion=ao) as r:
         got = [r.render(scene, c, tuple(ref[0].arrays)) for c in cams]
     for a, b in zip(got, ref, strict=True):
         for name in ("component", "instance", "damage_state", "damage", "depth"):
