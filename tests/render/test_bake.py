@@ -67,9 +67,8 @@ def test_ground_beside_a_long_wall_sees_the_closed_form_sky():
     )
     plan = bake_ambient(plan_upload(meshes))
     assert is_baked(plan) and plan.ground_ao is not None
-    assert all(g.ground_ao for g in plan.groups if g.count == 6 and g.first == 0) or any(
-        g.ground_ao for g in plan.groups
-    )
+    # the ground's draw (its 2 triangles) is shaded by the ground map, the wall's is not
+    assert [g.ground_ao for g in plan.groups] == [g.count == 6 for g in plan.groups]
     for d in (1.0, 2.0, 4.0, 8.0):
         cos_a = d / math.hypot(d, height)
         expected = (1 + cos_a) / 2
