@@ -162,6 +162,7 @@ class SceneClass(IntEnum):
     POLE = 9  # light poles, utility poles
     CABLE = 10  # overhead cables
     VEHICLE = 11  # parked cars and other clutter
+    FIXTURE = 12  # on the inspected building, not a component: downpipes, brackets, boxes
 
 
 SCENE = LabelSet(
@@ -179,6 +180,7 @@ SCENE = LabelSet(
         Label(9, "pole", (250, 150, 50)),
         Label(10, "cable", (255, 60, 200)),
         Label(11, "vehicle", (230, 30, 30)),
+        Label(12, "fixture", (0, 200, 200)),
     ),
     "scene-level class of a pixel: the inspected building, or the city context around it",
 )

@@ -5,9 +5,13 @@ context stands between a facade and the street in front of it. Roads lie
 ``curb_height`` below the sidewalks, the lots and the building's ground floor (z = 0);
 the ground is one partition of the plane into cells (ground, road, sidewalk) with curb
 faces where a road cell meets another cell, out to ``ground_radius``. The blocks
-around carry box-shaped neighbours with a tiled window texture; the sidewalks of those
-blocks carry trees, light poles and the cables between them; the parking lanes carry
-cars. Every object gets its own instance id from ``FIRST_INSTANCE_ID`` up; the
+around carry neighbours whose street and courtyard walls have real window openings
+(glass recessed behind reveals, projecting sills; party walls are blank) under a roof
+slab that overhangs as a cornice; the sidewalks of those blocks carry trees (a tapered
+trunk, branches, a crown of irregular leafy lobes), light poles and the cables between
+them; the parking lanes carry cars (a body with bonnet and boot, a glass cabin under
+a roof, four tyres). Objects stay cheap: tens of triangles per window, a few hundred
+per tree or car. Every object gets its own instance id from ``FIRST_INSTANCE_ID`` up; the
 meshes of one kind share one ``Material`` so that the renderer draws them in one call.
 """
 
@@ -16,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from itertools import count, pairwise
 
+import cv2
 import numpy as np
 
 from rastergen.core.colour import hex_to_linear_rgba
@@ -89,6 +94,89 @@ def _overlaps(lo, hi, boxes: np.ndarray) -> bool:
     if len(boxes) == 0:
         return False
     return bool(np.any(np.all((boxes[:, 0] < hi) & (boxes[:, 1] > lo), axis=1)))
+
+
+def _facing(corners, normal) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A planar convex polygon (K, 3) as a fan wound to face ``normal``."""
+    corners, normal = np.asarray(corners, float), np.asarray(normal, float)
+    fan = np.stack([np.zeros(len(corners) - 2, int), np.arange(1, len(corners) - 1)], 1)
+    faces = np.concatenate([fan, fan[:, 1:] + 1], 1)
+    e = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    if float(e @ normal) < 0:
+        faces = faces[:, ::-1]
+    return corners, np.tile(normal / np.linalg.norm(normal), (len(corners), 1)), faces
+
+
+def _convex(points: np.ndarray, polygons: list[list[int]]) -> tuple[np.ndarray, ...]:
+    """A closed convex solid from its (P, 3) corners and the corner lists of its planar
+    faces: flat-shaded, every face wound outward (away from the centroid)."""
+    points = np.asarray(points, float)
+    centre = points.mean(axis=0)
+    vs, ns, fs, size = [], [], [], 0
+    for poly in polygons:
+        c = points[poly]
+        normal = np.cross(c[1] - c[0], c[2] - c[0])
+        if float(normal @ (c.mean(axis=0) - centre)) < 0:
+            normal = -normal
+        v, n, f = _facing(c, normal)
+        vs.append(v)
+        ns.append(n)
+        fs.append(f + size)
+        size += len(v)
+    return np.concatenate(vs), np.concatenate(ns), np.concatenate(fs)
+
+
+def _prism(profile: np.ndarray, across: np.ndarray, width: float) -> tuple[np.ndarray, ...]:
+    """A convex (K, 3) profile polygon extruded by ``width`` along ``across`` (centred)."""
+    k = len(profile)
+    pts = np.concatenate([profile - across * width / 2, profile + across * width / 2])
+    sides = [[i, (i + 1) % k, k + (i + 1) % k, k + i] for i in range(k)]
+    return _convex(pts, [list(range(k)), list(range(k, 2 * k)), *sides])
+
+
+def _frustum(a, b, r0: float, r1: float, sides: int) -> tuple[np.ndarray, ...]:
+    """A capped cone frustum from ``a`` (radius ``r0``) to ``b`` (radius ``r1``), smooth
+    sides (normals tilted by the taper), flat caps."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    k = (b - a) / np.linalg.norm(b - a)
+    helper = _UP if abs(k[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(k, helper)
+    x /= np.linalg.norm(x)
+    y = np.cross(k, x)
+    ang = 2 * np.pi * np.arange(sides) / sides
+    ring = np.cos(ang)[:, None] * x + np.sin(ang)[:, None] * y
+    slope = (r0 - r1) / np.linalg.norm(b - a)
+    side_n = ring + slope * k
+    side_n /= np.linalg.norm(side_n, axis=1, keepdims=True)
+    i = np.arange(sides)
+    j = (i + 1) % sides
+    v = np.concatenate([a + r0 * ring, b + r1 * ring, a + r0 * ring, b + r1 * ring])
+    n = np.concatenate([side_n, side_n, np.tile(-k, (sides, 1)), np.tile(k, (sides, 1))])
+    s2, s3 = 2 * sides, 3 * sides
+    fan = np.arange(1, sides - 1)
+    f = np.concatenate(
+        [
+            np.stack([i, j, sides + j], -1),
+            np.stack([i, sides + j, sides + i], -1),
+            np.stack([s2 + 0 * fan, s2 + fan + 1, s2 + fan], -1),
+            np.stack([s3 + 0 * fan, s3 + fan, s3 + fan + 1], -1),
+        ]
+    )
+    return v, n, f
+
+
+def _lobe(centre, radius: float, squash: float, rng: np.random.Generator):
+    """One leafy lobe of a crown: an icosphere (80 faces) with its corners pushed in and
+    out at random, smooth area-weighted normals; (V, 3), (V, 3), (F, 3)."""
+    v, _, f = ellipsoid((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    bump = 1.0 + rng.uniform(-0.16, 0.16, len(v))
+    v = v * bump[:, None] * np.array([radius, radius, radius * squash]) + np.asarray(centre)
+    t = v[f]
+    area = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])  # outward, |.| = 2 x area
+    n = np.zeros_like(v)
+    for c in range(3):
+        np.add.at(n, f[:, c], area)
+    return v, n / np.linalg.norm(n, axis=1, keepdims=True), f
 
 
 # -- layout ----------------------------------------------------------------------------
@@ -239,20 +327,41 @@ def _strips(xs, ys, sw: float) -> list[_Strip]:
 
 
 # -- materials -------------------------------------------------------------------------
+def _wall_tile(rng: np.random.Generator) -> np.ndarray:
+    """(64, 64, 3) uint8 sRGB: one bay of one story of a neighbour's wall (the windows
+    are geometry): light render with a faint mottle, and a floor band at the slab line
+    (the bottom rows, v = 0); multiplied by the facade colour. Row 0 is the top (v = 1)."""
+    mottle = cv2.resize(rng.normal(0.0, 1.0, (6, 6)), (64, 64), interpolation=cv2.INTER_CUBIC)
+    img = np.clip(236 + 3 * mottle, 0, 255)[..., None].repeat(3, axis=2)
+    img[58:64] = 212  # floor band
+    img[57:58] = 196  # its shadow line
+    return img.astype(np.uint8)
+
+
 def _window_tile() -> np.ndarray:
-    """(64, 64, 3) uint8 sRGB: one bay of one story, a window in a light wall; multiplied
-    by the facade colour. Row 0 is the top (v = 1)."""
-    img = np.full((64, 64, 3), 240, np.uint8)
-    img[12:46, 14:50] = 205  # frame
-    img[14:44, 16:48] = (48, 56, 66)  # glass
-    img[31:32, 16:48] = 205  # transom
-    img[45:48, 12:52] = 225  # sill
+    """(64, 64, 3) uint8 sRGB: a window seen in its opening, frame, transom and glass;
+    mapped once over every opening of a neighbour. Row 0 is the top (v = 1)."""
+    img = np.full((64, 64, 3), 205, np.uint8)  # frame
+    img[4:60, 4:60] = (48, 56, 66)  # glass
+    img[22:25, 4:60] = 205  # transom
+    img[25:60, 30:34] = 205  # mullion
     return img
 
 
-def _materials(spec: CitySpec) -> dict:
+def _leaf_tile(rng: np.random.Generator) -> np.ndarray:
+    """(64, 64, 3) uint8 sRGB: clusters of leaves, light and dark, and gaps of shade
+    between them; multiplied by the crown colour, about 1 m per repeat."""
+    clumps = np.kron(rng.random((16, 16)), np.ones((4, 4)))
+    leaves = rng.random((64, 64))
+    tone = 0.55 * clumps + 0.45 * leaves
+    value = np.where(tone < 0.32, 95, 150 + 105 * tone)  # gaps read as shade
+    tint = np.stack([value * 0.96, value, value * 0.9], axis=2)
+    return np.clip(tint, 0, 255).astype(np.uint8)
+
+
+def _materials(spec: CitySpec, rng: np.random.Generator) -> dict:
     lin = hex_to_linear_rgba
-    tile = _window_tile()
+    wall = _wall_tile(rng)
     return {
         "ground": Material("city_ground", lin(spec.ground_colour), 0.95),
         "road": Material("city_asphalt", lin(spec.road_colour), 0.9),
@@ -260,18 +369,24 @@ def _materials(spec: CitySpec) -> dict:
         "sidewalk": Material("city_sidewalk", lin(spec.sidewalk_colour), 0.85),
         "curb": Material("city_curb", lin(spec.curb_colour), 0.85),
         "facades": [
-            Material(f"city_facade_{k}", lin(c), 0.9, base_color_map=tile)
+            Material(f"city_facade_{k}", lin(c), 0.9, base_color_map=wall)
             for k, c in enumerate(spec.neighbour_colours)
         ],
+        "windows": Material(
+            "city_windows", (1.0, 1.0, 1.0, 1.0), 0.25, base_color_map=_window_tile()
+        ),
         "roof": Material("city_roof", lin(spec.roof_colour), 0.9),
         "trunk": Material("city_trunk", lin(spec.trunk_colour), 0.9),
-        "crown": Material("city_crown", lin(spec.crown_colour), 0.85),
+        "crown": Material(
+            "city_crown", lin(spec.crown_colour), 0.85, base_color_map=_leaf_tile(rng)
+        ),
         "pole": Material("city_pole", lin(spec.pole_colour), 0.5, 0.8),
         "cable": Material("city_cable", lin(spec.cable_colour), 0.6),
         "cars": [
             Material(f"city_car_{k}", lin(c), 0.35, 0.3) for k, c in enumerate(spec.car_colours)
         ],
-        "car_dark": Material("city_car_glass_tyres", (0.02, 0.022, 0.025, 1.0), 0.3),
+        "car_glass": Material("city_car_glass", (0.015, 0.018, 0.022, 1.0), 0.08),
+        "tyre": Material("city_car_tyre", (0.025, 0.025, 0.027, 1.0), 0.85),
     }
 
 
@@ -310,24 +425,109 @@ class _Builder:
         return True
 
 
-def _neighbour_geo(lo, hi, story_h: float, bay: float) -> tuple[_Geo, _Geo]:
-    """Walls with facade UVs (bays along u, offset by 1 so that they never fit a texture
-    page; stories along v) and the roof."""
-    v, n, f = box(lo, hi)
-    walls, roof = _Geo(), _Geo()
-    for q in range(6):
-        sl = slice(4 * q, 4 * q + 4)
-        normal = n[4 * q]
-        if normal[2] != 0:
-            roof.add(v[sl], n[sl], f[2 * q : 2 * q + 2] - 4 * q)
-            continue
-        t = np.array([-normal[1], normal[0], 0.0])  # to the right, seen from outside
-        along = v[sl] @ t
-        length = float(along.max() - along.min())
-        bays = max(1, round(length / bay))
-        uv = np.stack([1.0 + (along - along.min()) / length * bays, v[sl, 2] / story_h], 1)
-        walls.add(v[sl], n[sl], f[2 * q : 2 * q + 2] - 4 * q, uv)
-    return walls, roof
+REVEAL = 0.14  # m: windows of the neighbours sit this far behind their facade
+SILL = (0.06, 0.05, 0.05)  # m: a sill's projection, thickness and overhang at each end
+EAVE = (0.18, 0.3)  # m: the roof slab's overhang and thickness (it reads as a cornice)
+
+
+@dataclass(frozen=True)
+class _Openings:
+    """A neighbour's windows, as fractions of a bay (width) and of a story (height, sill)."""
+
+    width: float
+    height: float
+    sill: float
+
+
+def _facade(
+    walls: _Geo, glass: _Geo, p0, t, out, length, stories, story_h, bay, win: _Openings | None
+) -> None:
+    """One facade from ``p0`` (bottom left seen from outside) along ``t``, facing ``out``:
+    a wall with a recessed window per bay and story (reveals, glass at the back, a sill
+    projecting below), or a blank wall with ``win`` None; facade UVs: bays along u
+    (offset by 1), stories along v."""
+    bays = max(1, round(length / bay))
+    bw = length / bays
+
+    def at(x, y, z):
+        return p0 + np.multiply.outer(x, t) + np.multiply.outer(y, out) + np.multiply.outer(z, _UP)
+
+    def wall(x0, x1, z0, z1, y=0.0, normal=out, uv=None):
+        corners = at(np.array([x0, x1, x1, x0]), y, np.array([z0, z0, z1, z1]))
+        if uv is None:
+            uv = np.stack(
+                [1 + np.array([x0, x1, x1, x0]) / bw, np.array([z0, z0, z1, z1]) / story_h], 1
+            )
+        walls.add(*_facing(corners, normal), uv)
+
+    if win is None:  # a party wall
+        wall(0.0, length, 0.0, stories * story_h)
+        return
+    ww, wh = win.width * bw, win.height * story_h
+    xs = bw * (np.arange(bays) + 0.5)
+    lefts, rights = xs - ww / 2, xs + ww / 2
+    d, (sp, st, so) = REVEAL, SILL
+    for k in range(stories):
+        z0 = k * story_h
+        zb, zt = z0 + win.sill * story_h, z0 + win.sill * story_h + wh
+        wall(0.0, length, z0, zb)
+        wall(0.0, length, zt, z0 + story_h)
+        edges = [0.0, *np.ravel(np.stack([lefts, rights], 1)).tolist(), length]
+        for x0, x1 in zip(edges[0::2], edges[1::2], strict=True):
+            wall(x0, x1, zb, zt)
+        for xl, xr in zip(lefts, rights, strict=True):
+            rim = np.array([[1 + xl / bw, zb / story_h]] * 4)  # reveals: the wall's colour
+            # glass at the back, the four reveals between it and the facade
+            corners = at(np.array([xl, xr, xr, xl]), -d, np.array([zb, zb, zt, zt]))
+            glass.add(*_facing(corners, out), np.array([[0, 0], [1, 0], [1, 1], [0, 1]]))
+            for x, normal in ((xl, t), (xr, -t)):
+                corners = at(np.full(4, x), np.array([0, -d, -d, 0]), np.array([zb, zb, zt, zt]))
+                walls.add(*_facing(corners, normal), rim)
+            for z, normal in ((zb, _UP), (zt, -_UP)):
+                corners = at(np.array([xl, xr, xr, xl]), np.array([0, 0, -d, -d]), np.full(4, z))
+                walls.add(*_facing(corners, normal), rim)
+            # the sill: top, front, underside and both ends, in the floor band's colour
+            band = np.array([[1 + xl / bw, 0.02]] * 4)
+            x0, x1 = xl - so, xr + so
+            for ys, zs, normal in (
+                ((0, 0, sp, sp), (zb, zb, zb, zb), _UP),
+                ((sp, sp, sp, sp), (zb - st, zb - st, zb, zb), out),
+                ((0, 0, sp, sp), (zb - st,) * 4, -_UP),
+            ):
+                corners = at(np.array([x0, x1, x1, x0]), np.array(ys), np.array(zs))
+                walls.add(*_facing(corners, normal), band)
+            for x, normal in ((x0, -t), (x1, t)):
+                corners = at(
+                    np.full(4, x), np.array([0, sp, sp, 0]), np.array([zb - st, zb - st, zb, zb])
+                )
+                walls.add(*_facing(corners, normal), band)
+
+
+def _neighbour_geo(
+    lo, hi, story_h: float, bay: float, win: _Openings, party: tuple[bool, ...] = (False,) * 4
+) -> tuple[_Geo, ...]:
+    """Walls (with recessed windows and sills; blank where ``party`` says the south, east,
+    north or west wall faces the next house of the block), their glass, and the roof
+    slab whose overhang reads as a cornice."""
+    walls, glass, roof = _Geo(), _Geo(), _Geo()
+    stories = max(1, round((hi[2] - lo[2]) / story_h))
+    (x0, y0, _), (x1, y1, _) = lo, hi
+    for blank, (p0, t, out, length) in zip(
+        party,
+        (  # seen from outside, left to right
+            ((x0, y0), (1, 0), (0, -1), x1 - x0),
+            ((x1, y0), (0, 1), (1, 0), y1 - y0),
+            ((x1, y1), (-1, 0), (0, 1), x1 - x0),
+            ((x0, y1), (0, -1), (-1, 0), y1 - y0),
+        ),
+        strict=True,
+    ):
+        p, tt, oo = np.array([*p0, lo[2]]), np.array([*t, 0.0]), np.array([*out, 0.0])
+        face = None if blank else win
+        _facade(walls, glass, p, tt, oo, float(length), stories, story_h, bay, face)
+    ov, th = EAVE
+    roof.add(*box(lo + np.array([-ov, -ov, hi[2] - lo[2]]), hi + np.array([ov, ov, th])))
+    return walls, glass, roof
 
 
 def _neighbours(b: _Builder, xs, ys, rng: np.random.Generator) -> None:
@@ -338,10 +538,16 @@ def _neighbours(b: _Builder, xs, ys, rng: np.random.Generator) -> None:
         nx = max(1, round((sx.b - sx.a) / spec.parcel_size))
         ny = max(1, round((sy.b - sy.a) / spec.parcel_size))
         px, py = (sx.b - sx.a) / nx, (sy.b - sy.a) / ny
+        inner = {(p, q) for p in range(1, nx - 1) for q in range(1, ny - 1)}
         for p in range(nx):
             for q in range(ny):
-                if 0 < p < nx - 1 and 0 < q < ny - 1:
+                if (p, q) in inner:
                     continue  # inside the block: never seen
+                # a wall facing the next parcel along the block's edge is a party wall
+                party = tuple(
+                    0 <= p + dp < nx and 0 <= q + dq < ny and (p + dp, q + dq) not in inner
+                    for dp, dq in ((0, -1), (1, 0), (0, 1), (-1, 0))
+                )
                 if rng.random() >= spec.neighbour_probability:
                     continue
                 gap = rng.uniform(spec.neighbour_gap[0], spec.neighbour_gap[1], size=4)
@@ -351,29 +557,57 @@ def _neighbours(b: _Builder, xs, ys, rng: np.random.Generator) -> None:
                 lo_h, hi_h = spec.neighbour_story_height
                 story_h = float(rng.uniform(lo_h, hi_h))
                 colour = int(rng.integers(len(b.mats["facades"])))
+                w, h = rng.uniform(0.3, 0.55), rng.uniform(0.38, 0.5)
+                win = _Openings(float(w), float(h), float(rng.uniform(0.28, 0.92 - h)))
                 lo = np.array([sx.a + p * px + gap[0], sy.a + q * py + gap[1], 0.0])
                 hi = np.array([sx.a + (p + 1) * px - gap[2], sy.a + (q + 1) * py - gap[3], 0.0])
                 hi[2] = stories * story_h
-                walls, roof = _neighbour_geo(lo, hi, story_h, spec.neighbour_bay_width)
-                parts = [(walls, b.mats["facades"][colour]), (roof, b.mats["roof"])]
-                b.place("neighbour", parts, [(lo, hi)], SceneClass.NEIGHBOUR)
+                walls, glass, roof = _neighbour_geo(
+                    lo, hi, story_h, spec.neighbour_bay_width, win, party
+                )
+                parts = [
+                    (walls, b.mats["facades"][colour]),
+                    (glass, b.mats["windows"]),
+                    (roof, b.mats["roof"]),
+                ]
+                ov, th = EAVE
+                whole = (lo - [ov, ov, 0.0], hi + np.array([ov, ov, th]))
+                b.place("neighbour", parts, [whole], SceneClass.NEIGHBOUR)
 
 
 def _tree(b: _Builder, base: np.ndarray, rng: np.random.Generator) -> None:
+    """A street tree: a tapered trunk forking into two or three branches, and a crown of
+    three or four overlapping, irregular leafy lobes around the branch tips."""
     height = float(rng.uniform(b.spec.tree_height[0], b.spec.tree_height[1]))
-    trunk_h = max(2.0, 0.4 * height)
+    trunk_h = max(1.8, 0.35 * height)
     r_trunk = float(rng.uniform(0.1, 0.17))
     r_xy = float(np.clip(rng.uniform(0.3, 0.45) * height, 1.0, 3.0))
-    bottom = trunk_h - 0.4
+    bottom = trunk_h + 0.2
     r_z = (height - bottom) / 2
     centre = base + _up(bottom + r_z)
     trunk, crown = _Geo(), _Geo()
-    trunk.add(*cylinder(base, base + _up(trunk_h), r_trunk, sides=6))
-    crown.add(*ellipsoid(centre, (r_xy, r_xy, r_z)))
-    # the hexagonal trunk lies inside its circle's square
+    fork = base + _up(trunk_h)
+    trunk.add(*_frustum(base, fork + _up(0.15), r_trunk, 0.75 * r_trunk, 6))
+    lobes = [(centre + _up(0.15 * r_z), 0.75 * r_xy)]
+    n_branch = int(rng.integers(2, 4))
+    turn = float(rng.uniform(0, 2 * np.pi))
+    for k in range(n_branch):
+        ang = turn + 2 * np.pi * (k + rng.uniform(-0.15, 0.15)) / n_branch
+        reach = rng.uniform(0.35, 0.55) * r_xy
+        tip = centre + np.array(
+            [reach * np.cos(ang), reach * np.sin(ang), rng.uniform(-0.3, 0.2) * r_z]
+        )
+        trunk.add(*_frustum(fork, tip, 0.6 * r_trunk, 0.3 * r_trunk, 5))
+        lobes.append((tip, float(rng.uniform(0.5, 0.65) * r_xy)))
+    for c, r in lobes:
+        v, n, f = _lobe(c, r, float(np.clip(r_z / r_xy, 0.6, 1.0)), rng)
+        crown.add(v, n, f, np.stack([v[:, 0] + 0.5 * v[:, 1], v[:, 2] - 0.5 * v[:, 1]], 1))
+    # the hexagonal trunk lies inside its circle's square; the crown's box holds the
+    # branches (their tips are lobe centres)
+    leaves = np.concatenate(crown.v)
     boxes = [
-        (base - [r_trunk, r_trunk, 0.0], base + np.array([r_trunk, r_trunk, trunk_h])),
-        (centre - np.array([r_xy, r_xy, r_z]), centre + np.array([r_xy, r_xy, r_z])),
+        (base - [r_trunk, r_trunk, 0.0], base + np.array([r_trunk, r_trunk, trunk_h + 0.15])),
+        (leaves.min(axis=0), leaves.max(axis=0)),
     ]
     parts = [(trunk, b.mats["trunk"]), (crown, b.mats["crown"])]
     b.place("tree", parts, boxes, SceneClass.TREE)
@@ -415,31 +649,79 @@ def _cable(b: _Builder, p: np.ndarray, q: np.ndarray, segments: int = 8) -> None
 
 
 def _car(b: _Builder, strip: _Strip, s: float, rng: np.random.Generator) -> None:
-    """A parked car in the parking lane next to the curb, body along the curb."""
+    """A parked car in the parking lane next to the curb, body along the curb: a lower
+    body with sloped bonnet and boot, a tapered glass cabin under a roof in the body
+    colour, four tyres; either way round."""
     z0 = -b.spec.curb_height
     centre = strip.at(s, -1.1) + _up(z0)
     length, width = float(rng.uniform(3.8, 4.6)), float(rng.uniform(1.65, 1.85))
-    d, m = np.abs(strip.along), np.abs(strip.inward)
+    roof_h = float(rng.uniform(1.38, 1.55))
+    d = strip.along * (1.0 if rng.random() < 0.5 else -1.0)  # the front
+    m = np.cross(_UP, d)
 
-    def part(a0: float, a1: float, w: float, z_lo: float, z_hi: float, shift: float = 0.0):
-        p0 = centre + d * a0 - m * w / 2 + shift * strip.inward
-        p1 = centre + d * a1 + m * w / 2 + shift * strip.inward
-        lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
-        return lo + _up(z_lo), hi + _up(z_hi)
+    def at(x, y, z) -> np.ndarray:  # car frame: x forward, y left, z up
+        return (
+            centre + np.multiply.outer(x, d) + np.multiply.outer(y, m) + np.multiply.outer(z, _UP)
+        )
 
-    body_geo, dark = _Geo(), _Geo()
-    body = part(-length / 2, length / 2, width, 0.3, 1.0)
-    body_geo.add(*box(*body))
-    dark.add(*box(*part(-length * 0.3, length * 0.22, width * 0.86, 1.0, 1.45)))
-    for a in (-length * 0.33, length * 0.33):
-        for side in (-1, 1):
-            dark.add(*box(*part(a - 0.3, a + 0.3, 0.22, 0.0, 0.62, side * (width / 2 - 0.13))))
-    whole = (body[0] - [0, 0, 0.3], body[1] + [0, 0, 0.45])
+    h, L = length / 2, length
+    body_geo, glass, tyres = _Geo(), _Geo(), _Geo()
+    side = [
+        (-h, 0.3),
+        (h, 0.3),
+        (h, 0.62),
+        (h - 0.12, 0.8),
+        (0.17 * L, 0.92),
+        (-0.33 * L, 0.95),
+        (-h + 0.05, 0.88),
+        (-h, 0.7),
+    ]  # bonnet in front, boot behind: convex
+    profile = at(np.array([p[0] for p in side]), 0.0, np.array([p[1] for p in side]))
+    body_geo.add(*_prism(profile, m, width))
+    # the cabin: glass all round, narrower and shorter at the roof
+    zb, zt, wb, wt = 0.9, roof_h - 0.04, width * 0.9, width * 0.76
+    xb, xt = (-0.34 * L, 0.2 * L), (-0.24 * L, 0.0)
+    cabin = np.concatenate(
+        [
+            at(
+                np.array([xb[0], xb[1], xb[1], xb[0]]),
+                np.array([-wb, -wb, wb, wb]) / 2,
+                np.full(4, zb),
+            ),
+            at(
+                np.array([xt[0], xt[1], xt[1], xt[0]]),
+                np.array([-wt, -wt, wt, wt]) / 2,
+                np.full(4, zt),
+            ),
+        ]
+    )
+    glass.add(
+        *_convex(
+            cabin,
+            [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]],
+        )
+    )
+    top = (xt[0] - 0.04, xt[1] + 0.04)
+    corners = at(
+        np.array([top[0], top[1]]),
+        np.array([-wt / 2 - 0.03, wt / 2 + 0.03]),
+        np.array([zt - 0.02, roof_h]),
+    )
+    body_geo.add(*box(corners.min(axis=0), corners.max(axis=0)))
+    r = 0.31
+    zc = r * np.cos(np.pi / 10)  # a decagon's lowest edge on the road
+    for x in (-0.31 * L, 0.31 * L):
+        for sgn in (-1.0, 1.0):
+            inner = at(x, sgn * (width / 2 - 0.22), zc)
+            outer = at(x, sgn * (width / 2 + 0.005), zc)
+            tyres.add(*cylinder(inner, outer, r, sides=10))
+    pts = np.concatenate([*body_geo.v, *tyres.v])
     parts = [
         (body_geo, b.mats["cars"][int(rng.integers(len(b.mats["cars"])))]),
-        (dark, b.mats["car_dark"]),
+        (glass, b.mats["car_glass"]),
+        (tyres, b.mats["tyre"]),
     ]
-    b.place("car", parts, [whole], SceneClass.VEHICLE)
+    b.place("car", parts, [(pts.min(axis=0), pts.max(axis=0))], SceneClass.VEHICLE)
 
 
 def _street_furniture(b: _Builder, strips: list[_Strip], rng: np.random.Generator) -> None:
@@ -485,7 +767,7 @@ def city(bounds: np.ndarray, spec: CitySpec, rng: np.random.Generator) -> City:
     centre = bounds.mean(axis=0)
     xs = _spans(bounds[0, 0], bounds[1, 0], centre[0], spec)
     ys = _spans(bounds[0, 1], bounds[1, 1], centre[1], spec)
-    mats = _materials(spec)
+    mats = _materials(spec, rng)
     b = _Builder(bounds, spec, mats)
     b.meshes += _ground_meshes(xs, ys, spec, mats, b.ids)
     marks = _markings(xs, ys, spec, mats["marking"], next(b.ids))
