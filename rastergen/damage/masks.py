@@ -28,8 +28,15 @@ edge of a hole is not a crack.
 Spalls (Figure 9): a blob ``S_b`` of radius ``Rs`` times the panel's longer side,
 centred by the compression damage; ``S_E`` = texels inside it whose compression damage
 (blurred like the strain, so that spalls do not follow the element grid) exceeds the
-blob's mean; the spall is ``S_b & S_E``; blobs are added until the spalled share
-reaches the area ratio ``As`` (or a cap on tries).
+blob's mean. The paper's spall is ``S_b & S_E``, but inside a blob the level sets of a
+real FE field run in thin wings (spalls that read as stars or birds), so ``S_b & S_E``
+says only where and how much: the spall is a compact patch of its area (``spall_outline``:
+a smooth blob of three waves chipped by four octaves of piecewise-straight angular
+noise, as broken concrete and plaster break) at the centroid of its part not spalled yet
+(a blob that falls on a spall grows it along the crushed zone). Blobs are added until
+the spalled share reaches the area ratio ``As`` (or a cap on tries). A spall's rim
+(``spall_rim``, about ``RIM_MM`` wide) is where only the finish broke off: a flat ledge
+``LEDGE_MM`` deep before the cavity.
 
 Components with several faces (columns, beams) have one sheet per face: blobs are
 centred over all sheets together, thresholds and normalisations are shared.
@@ -40,8 +47,9 @@ reaches the steel at all.
 
 Depths: a crack's depth grows with the plastic strain under it,
 ``depth = max_depth sqrt(eps / eps_max)`` (a heuristic, as in the paper); a spall's
-depth is fractal (fBm, Musgrave-like) noise, tapered to zero at the spall's edge over
-``edge_mm`` and bounded by the cover (concrete members) or the brick depth (walls).
+depth is the rim's ledge, then fractal (fBm, Musgrave-like) noise inside it, tapered
+from the ledge over ``edge_mm`` and bounded by the cover (concrete members) or the brick
+depth (walls).
 """
 
 from __future__ import annotations
@@ -68,6 +76,9 @@ class Masks:
     # (H, W) bool, the cracks' centre lines (the edge texels the crack mask widens to
     # W); None where not made
     crack_line: np.ndarray | None = None
+    # (H, W) bool, the spalls' rims where only the finish broke off (a subset of spall,
+    # ``spall_rim``); None where not made
+    spall_rim: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -120,8 +131,15 @@ def blob_patch(
     of the crop's corner). Blobs are small beside a texture; every operation on one works
     on its crop. The fixed-point polygon is shifted by whole texels, so the crop holds
     exactly the texels of the full-image blob."""
-    r = blob_radius(radius, rng, waves, roughness, samples)
-    t = _angles(samples)
+    return polygon_patch(shape, centre, blob_radius(radius, rng, waves, roughness, samples))
+
+
+def polygon_patch(
+    shape: tuple[int, int], centre: tuple[float, float], r: np.ndarray
+) -> tuple[np.ndarray, tuple[int, int]]:
+    """The star-shaped region of radius ``r`` (at angles ``2 pi k / len(r)``) about
+    ``centre`` (row, col), cropped as ``blob_patch``."""
+    t = _angles(len(r))
     pts = np.stack([centre[1] + r * np.cos(t), centre[0] + r * np.sin(t)], -1)
     fixed = np.round(pts * 16).astype(np.int64)
     reach = int(np.ceil(r.max())) + 2
@@ -132,6 +150,27 @@ def blob_patch(
         local = (fixed - np.array([c0 * 16, r0 * 16])).astype(np.int32)
         cv2.fillPoly(mask, [local], 1, lineType=cv2.LINE_8, shift=4)
     return mask.astype(bool), (r0, c0)
+
+
+def spall_outline(
+    radius: float, rng: np.random.Generator, chips: float = 0.08, samples: int = 256
+) -> np.ndarray:
+    """(samples,) radius of a spall's outline at angles ``2 pi k / samples``: a compact
+    blob (three waves, low roughness) chipped at four octaves of angular noise, each
+    octave twice as many straight pieces as the one before (periodic piecewise-linear
+    noise: broken edges run straight between corners) at ``chips`` x 0.6^o of the
+    radius."""
+    r = blob_radius(radius, rng, waves=3, roughness=0.18, samples=samples)
+    t = _angles(samples) / (2 * np.pi)
+    chipped = np.zeros(samples)
+    for o in range(4):
+        knots = 8 * 2**o
+        values = rng.uniform(-1.0, 1.0, knots)
+        x = t * knots
+        k = np.floor(x).astype(np.int64)
+        f = x - k
+        chipped += chips * 0.6**o * ((1 - f) * values[k % knots] + f * values[(k + 1) % knots])
+    return r * (1 + chipped)
 
 
 def blob(
@@ -336,7 +375,7 @@ def spall_mask(
     plastic: np.ndarray,
     params: DamageParameters,
     rng: np.random.Generator,
-    max_tries: int = 24,
+    max_tries: int = 64,
     blobs: list[tuple[np.ndarray, float]] | None = None,
 ) -> np.ndarray:
     """(H, W) bool spalled texels; ``blobs``, if given, collects each ``(S_b, threshold)``
@@ -362,7 +401,7 @@ def spall_sheets(
     params: DamageParameters,
     rng: np.random.Generator,
     radius: float,
-    max_tries: int = 24,
+    max_tries: int = 64,
     blobs: list[SpallBlob] | None = None,
     valid: list[np.ndarray] | None = None,
 ) -> list[np.ndarray]:
@@ -386,7 +425,8 @@ def spall_sheets(
         if spalled >= params.spall_area_ratio * total:
             break
         i, centre = sampler.draw(rng)
-        s_b, (r0, c0) = blob_patch(compressions[i].shape, centre, radius, rng)
+        shape = compressions[i].shape
+        s_b, (r0, c0) = blob_patch(shape, centre, radius, rng)
         window = (slice(r0, r0 + s_b.shape[0]), slice(c0, c0 + s_b.shape[1]))
         if valid is not None:
             s_b &= valid[i][window]
@@ -394,11 +434,26 @@ def spall_sheets(
             continue
         comp = compressions[i][window]
         threshold = comp[s_b].mean()
-        before = int(spall[i][window].sum())
-        spall[i][window] |= s_b & (comp > threshold)
-        spalled += int(spall[i][window].sum()) - before
+        s_e = s_b & (comp > threshold)
+        if not s_e.any():
+            continue
+        # S_b & S_E says where and how much: a compact chipped spall of its area at the
+        # centroid of its part not spalled yet, so that blobs that fall on a spall grow
+        # it along the crushed zone (S_b & S_E itself follows the field's level sets into
+        # thin wings)
+        fresh = s_e & ~spall[i][window]
+        rows, cols = np.nonzero(fresh if fresh.any() else s_e)
+        at = (r0 + float(rows.mean()), c0 + float(cols.mean()))
+        outline = spall_outline(float(np.sqrt(s_e.sum() / np.pi)), rng)
+        patch, (q0, p0) = polygon_patch(shape, at, outline)
+        here = (slice(q0, q0 + patch.shape[0]), slice(p0, p0 + patch.shape[1]))
+        if valid is not None:
+            patch &= valid[i][here]
+        before = int(spall[i][here].sum())
+        spall[i][here] |= patch
+        spalled += int(spall[i][here].sum()) - before
         if blobs is not None:
-            blobs.append((i, s_b, (r0, c0), threshold))
+            blobs.append((i, patch, (q0, p0), threshold))
     return spall
 
 
@@ -447,21 +502,53 @@ def crack_depth(
     return np.where(crack, np.minimum(depth, max_depth_mm), 0).astype(np.float32)
 
 
+#: the finish's step at a spall's rim: paint and the outer plaster (or the cover's skin)
+#: break off over a ring ``RIM_MM`` wide (about, drawn per texel) at ``LEDGE_MM`` deep
+LEDGE_MM, RIM_MM = 4.0, 20.0
+
+
+def spall_rim(
+    spall: np.ndarray, texel_mm: float, rng: np.random.Generator, rim_mm: float = RIM_MM
+) -> np.ndarray:
+    """(H, W) bool: the ring of a spall, inside it, where only the finish broke off; its
+    width varies between half and one and a half ``rim_mm`` (fractal noise), at most a
+    third of the depth of the spall's inside (the largest distance from its edge: a
+    small spall keeps a cavity), and it always holds the spall's outermost texels."""
+    if not spall.any():
+        return np.zeros(spall.shape, bool)
+    inside = cv2.distanceTransform(np.pad(spall, 1).astype(np.uint8), cv2.DIST_L2, 3)[1:-1, 1:-1]
+    regions = np.asarray(cv2.connectedComponents(spall.astype(np.uint8))[1], np.int64)
+    deepest = np.zeros(int(regions.max()) + 1, np.float32)
+    np.maximum.at(deepest, regions, inside)
+    width = rim_mm * (0.5 + fbm_noise(spall.shape, rng, octaves=4, base_cells=8)) / texel_mm
+    return spall & (inside <= np.maximum(np.minimum(width, deepest[regions] / 3), 1.0))
+
+
 def spall_depth(
     spall: np.ndarray,
     max_depth_mm: float,
     texel_mm: float,
     rng: np.random.Generator,
     edge_mm: float = 15.0,
+    rim: np.ndarray | None = None,
+    ledge_mm: float = LEDGE_MM,
 ) -> np.ndarray:
-    """(H, W) float32 mm: fractal depth inside the spall, tapered at its edge."""
+    """(H, W) float32 mm: fractal depth inside the spall, tapered at its edge; with
+    ``rim`` (``spall_rim``) the rim is a flat ledge ``ledge_mm`` deep (at most the
+    bound) and the cavity inside it starts below the ledge and tapers from there."""
     if not spall.any():
         return np.zeros(spall.shape, np.float32)
-    inside = cv2.distanceTransform(spall.astype(np.uint8), cv2.DIST_L2, 3)
+    cavity = spall if rim is None else spall & ~rim
+    ledge = 0.0 if rim is None else min(ledge_mm, max_depth_mm)
+    inside = cv2.distanceTransform(cavity.astype(np.uint8), cv2.DIST_L2, 3)
     inside = np.minimum(inside, 1e6) * texel_mm  # a sheet spalled all over has no edge
     taper = np.clip(inside / edge_mm, 0, 1)
     noise = 0.35 + 0.65 * fbm_noise(spall.shape, rng)
-    return np.where(spall, max_depth_mm * taper * noise, 0).astype(np.float32)
+    deep = ledge + (max_depth_mm - ledge) * taper * noise
+    out = np.where(cavity, deep, 0)
+    if rim is not None:
+        out = np.where(rim, ledge, out)
+    return out.astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -534,7 +621,8 @@ def sheet_masks(
     out = []
     for k, (crack, spall) in enumerate(zip(cracks, spalls, strict=True)):
         crack &= ~spall  # a spalled texel shows the spall
-        sd = spall_depth(spall, depth_bound, texel_mm, rng)
+        rim = spall_rim(spall, texel_mm, rng)
+        sd = spall_depth(spall, depth_bound, texel_mm, rng, rim=rim)
         rebar = np.zeros(spall.shape, bool)
         if steel is not None and params.exposed_rebar:
             rebar = spall & steel[k].mask & (sd > steel[k].depth_mm)
@@ -547,6 +635,7 @@ def sheet_masks(
                 sd,
                 rebar,
                 lines[k] & crack,
+                rim,
             )
         )
     return out

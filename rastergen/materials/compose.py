@@ -16,8 +16,10 @@ Layers, outermost first (``rastergen.materials.textures``):
 
 Damage decides the visible layer texel by texel, from the component's atlas masks
 (``rastergen.damage``): a spall removes finish and plaster and shows the core's
-fracture surface (brick or concrete, darker and rougher), sunk by the spall-depth
-map; exposed rebar shows rust-coloured steel at the steel's depth. The damage label
+fracture surface (brick with its mortar joints in the spec's mortar colour, or
+concrete; darker and rougher, and darker with depth), sunk by the spall-depth map,
+inside a rim where only the finish broke off (``Masks.spall_rim``: raw plaster or
+concrete, lighter, at a shallow ledge, its outer edge a thin dark line); exposed rebar shows rust-coloured steel at the steel's depth. The damage label
 texture is built from the same masks (rebar over spall), so a texel the label calls
 spall is exactly a texel drawn as spall, and a texel it calls nothing keeps the
 undamaged colour, height and normal. Normals come from the height map (central
@@ -39,6 +41,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 
 from rastergen import progress as progress_
@@ -100,7 +103,7 @@ def building_look(building: Building, seeds: Seeds) -> Look:
         concrete=_vary(tx.hex_linear(f.concrete), rng, 0.04),
         frame_paint=None if frame is None else _vary(frame, rng, 0.04),
         brick=_vary(tx.hex_linear(f.brick), rng, 0.08),
-        mortar=_vary(np.array([0.42, 0.40, 0.36], np.float32), rng, 0.05),
+        mortar=_vary(tx.hex_linear(f.mortar), rng, 0.05),
         brick_mm=(brick.length * 1000, brick.height * 1000),
         joint_mm=brick.mortar * 1000,
         window_frame=_vary(tx.hex_linear(f.window_frame), rng, 0.04),
@@ -196,6 +199,41 @@ def _streaks(building: Building, comp: Component) -> list[tuple[int, float, floa
     return [(k, a0, a1, op.sill * 1000)]
 
 
+#: a spall's look: the finish's broken rim is its raw material (plaster, or concrete)
+#: this much lighter than weathered, its outermost texels this dark (the shaded edge of
+#: the finish's step); the cavity darkens with depth to this factor at its deepest
+RIM_LIGHTER, RIM_EDGE, DEEP_DARK = 1.12, 0.5, 0.6
+
+
+def _rim(comp: Component, damage: ComponentDamage, spall: np.ndarray) -> np.ndarray:
+    """The spalls' rims over the atlas (``Masks.spall_rim``; none where not made)."""
+    if any(sh.masks.spall_rim is None for sh in damage.sheets):
+        return np.zeros(spall.shape, bool)
+    return atlas_layer(comp, damage, "spall_rim")
+
+
+def _spall_surface(
+    hole: tx.Layer, raw: tx.Layer, spall: np.ndarray, rim: np.ndarray, depth: np.ndarray
+) -> tx.Layer:
+    """The layers of a spall over its bounding box: in the cavity the fracture surface
+    ``hole``, darker with depth (the shading a cavity's walls give its floor, beside the
+    baked AO, which resolves only a few centimetres); on the rim the raw finish ``raw``
+    (plaster under the paint, or the concrete), lighter than weathered, at the rim's
+    depth, its outermost texels (next to the intact finish) dark: the edge of the
+    finish's step. Heights are ``hole``'s (or ``raw``'s) relief minus the spall depth."""
+    deepest = max(float(depth[spall].max()), 1e-3)
+    shade = 1 - (1 - DEEP_DARK) * np.clip(depth / deepest, 0, 1)
+    base = hole.base * shade[..., None]
+    rough, height = hole.roughness, hole.height_mm - depth
+    if rim.any():
+        edge = rim & ~(cv2.erode(spall.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+        lit = np.clip(raw.base * RIM_LIGHTER, 0, 1) * np.where(edge, RIM_EDGE, 1)[..., None]
+        base = np.where(rim[..., None], lit, base)
+        rough = np.where(rim, np.maximum(raw.roughness, 0.92), rough)
+        height = np.where(rim, raw.height_mm - depth, height)
+    return tx.Layer(base.astype(np.float32), rough, hole.metallic, height)
+
+
 def component_textures(
     building: Building,
     comp: Component,
@@ -220,6 +258,7 @@ def component_textures(
         return ComponentTextures(
             layer, normals_from_height(height, s.texel_mm), np.zeros(s.shape, np.uint8)
         )
+    render: tx.Layer | None = None  # the plaster under a wall's paint
     if comp.cls == C.WALL:
         core = tx.masonry(
             s, _vary(look.brick, rng, 0.04), look.mortar, look.brick_mm, look.joint_mm, rng
@@ -248,9 +287,12 @@ def component_textures(
         if spall.any():  # layers of the damage are made over its bounding box only
             w = _bbox(spall)
             sub = tx.crop(s, w)
-            hole = tx.fracture(sub, core.crop(w), rng)
-            hole = tx.Layer(
-                hole.base, hole.roughness, hole.metallic, hole.height_mm - spall_depth[w]
+            hole = _spall_surface(
+                tx.fracture(sub, core.crop(w), rng),
+                core.crop(w) if render is None else render.crop(w),
+                spall[w],
+                _rim(comp, damage, spall)[w],
+                spall_depth[w],
             )
             layer.paste(w, spall[w], hole)
         if rebar.any():

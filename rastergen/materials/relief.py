@@ -3,9 +3,12 @@
 A damaged component's face mesh is drawn with its spall (and rebar) texels cut out
 (``SceneMesh.cut``: every pass discards them by the same nearest-texel test), and the
 relief mesh fills the hole from behind: a grid over the spalled texels of each sheet,
-``step`` texels a cell, every cell holding a spalled texel kept, each corner sunk along
-the face's inward normal by the mean spall depth of the texels around it (at least
-``floor_mm``, so that beside the hole the face always wins the depth test). It carries
+``step`` texels a cell (``relief_step``: about 2 cm), every cell holding a spalled texel
+kept, each corner sunk along the face's inward normal by the mean spall depth of the
+texels around it (at least ``floor_mm``, so that beside the hole the face always wins
+the depth test); corners within a cell of the spall's rim (``Masks.spall_rim``, where
+only the finish broke off) sit on the rim's ledge, so the relief steps from the ledge
+down into the cavity. It carries
 the component's own UVs, material and labels, so its colour, normal map and damage
 label are the texture's; only the geometry changes, and it changes the depth pass too:
 a spall reads as a hole at grazing angles and its depth is that of its floor.
@@ -13,6 +16,7 @@ a spall reads as a hole at grazing angles and its depth is that of its floor.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from rastergen.core.primitives import cylinder
@@ -20,12 +24,43 @@ from rastergen.damage.building import ComponentDamage
 from rastergen.damage.members import face_frame, member_section
 from rastergen.geometry import Component
 
+#: the relief's cell: about this many millimetres, at least ``MIN_STEP`` texels
+CELL_MM, MIN_STEP = 20.0, 3
+
+
+def relief_step(texel_mm: float) -> int:
+    """Texels per relief cell at ``texel_mm``: cells of about ``CELL_MM``, so that the
+    finish's ledge (``rastergen.damage.masks.RIM_MM``) spans a cell or two."""
+    return max(MIN_STEP, round(CELL_MM / texel_mm))
+
+
+def _corner_depths(
+    depth: np.ndarray, spall: np.ndarray, rim: np.ndarray | None, step: int
+) -> np.ndarray:
+    """(h + 1, w + 1) mm at the texel corners: the mean of the (up to 4) texels that
+    share the corner; with a ``rim``, every corner within about a cell of a texel that
+    is not cavity (the rim, or outside the spall) sits on the ledge (the rim's depth), so
+    that the ledge is flat over at least one cell before the cavity drops."""
+    h, w = depth.shape
+    d = np.zeros((h + 2, w + 2), np.float32)
+    d[1:-1, 1:-1] = depth
+    corner = (d[:-1, :-1] + d[1:, :-1] + d[:-1, 1:] + d[1:, 1:]) / 4
+    if rim is None or not rim.any():
+        return corner
+    cavity = np.zeros((h + 2, w + 2), np.uint8)
+    cavity[1:-1, 1:-1] = spall & ~rim
+    whole = (cavity[:-1, :-1] & cavity[1:, :-1] & cavity[:-1, 1:] & cavity[1:, 1:]).astype(np.uint8)
+    deep = cv2.erode(whole, np.ones((step + 1, step + 1), np.uint8)) > 0
+    return np.where(deep, corner, np.float32(depth[rim].max()))
+
 
 def spall_relief(
-    comp: Component, damage: ComponentDamage, step: int = 6, floor_mm: float = 2.0
+    comp: Component, damage: ComponentDamage, step: int | None = None, floor_mm: float = 2.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """(vertices (V, 3) float32, normals (V, 3) float32, uvs (V, 2) float32, faces (F, 3)
-    uint32) of the relief behind ``comp``'s spalls, or None without spalls."""
+    uint32) of the relief behind ``comp``'s spalls, or None without spalls; ``step``
+    texels a cell (None: ``relief_step``)."""
+    step = relief_step(comp.texel_mm) if step is None else step
     charts = {c.name: c for c in comp.charts}
     atlas = np.asarray(comp.atlas_size, np.float64)
     t = comp.texel_mm / 1000
@@ -42,10 +77,8 @@ def spall_relief(
         pad = np.zeros((ny * step, nx * step), bool)
         pad[:h, :w] = spall
         cells = pad.reshape(ny, step, nx, step).any(axis=(1, 3))
-        # corner depths: the mean over the (up to 4) texels that share the corner
-        d = np.zeros((h + 2, w + 2), np.float32)
-        d[1:-1, 1:-1] = depth
-        corner = (d[:-1, :-1] + d[1:, :-1] + d[:-1, 1:] + d[1:, 1:]) / 4  # (h + 1, w + 1)
+        rim = sheet.masks.spall_rim
+        corner = _corner_depths(depth, spall, None if rim is None else rim[::-1], step)
         rows = np.minimum(np.arange(ny + 1) * step, h)
         cols = np.minimum(np.arange(nx + 1) * step, w)
         sunk = np.maximum(corner[np.ix_(rows, cols)], floor_mm) / 1000

@@ -168,8 +168,50 @@ class Finish(SpecModel):
     frame_paint: Colour | None = Field(None, description="paint on columns/beams; null = bare")
     concrete: Colour = "#a19d96"
     brick: Colour = "#a4553a"
+    mortar: Colour = Field("#8c877e", description="cement mortar of the infill's joints")
     window_frame: Colour = "#3c3c3c"
     door: Colour = "#5a3b22"
+
+
+class Fixtures(SpecModel):
+    """What else is on the facades, labelled as what it is and never as damage: the
+    edges that crack detectors mistake for cracks (hard negatives). Downpipes and
+    facade cables are meshes (scene classes ``fixture`` and ``cable``); formwork
+    joints, tie holes, sealant joints and rain-wash stains live in the textures only."""
+
+    downpipes: int = Field(2, ge=0, le=8, description="downpipes from the roof to the ground")
+    downpipe_diameter: float = Field(0.1, ge=0.04, le=0.25, description="pipe diameter (m)")
+    downpipe_colour: Colour = "#8a8d8f"
+    cables: int = Field(
+        2, ge=0, le=8, description="facade cable runs, each along one slab edge of a facade"
+    )
+    cable_diameter: float = Field(0.012, ge=0.004, le=0.05, description="cable diameter (m)")
+    cable_clip_spacing: float = Field(
+        0.5, ge=0.2, le=2.0, description="distance between the clips that hold a cable (m)"
+    )
+    cable_sag: float = Field(
+        0.012, ge=0.0, le=0.1, description="a cable's sag between two clips (m)"
+    )
+    cable_colour: Colour = "#202020"
+    formwork: bool = Field(
+        True, description="formwork panel joints and tie holes on concrete members"
+    )
+    formwork_panel: list[Annotated[float, Field(ge=0.2, le=6.0)]] = Field(
+        [0.6, 1.2],
+        min_length=2,
+        max_length=2,
+        description="formwork panel width (across a member) and height (along it) (m)",
+    )
+    sealant_joints: bool = Field(
+        True, description="vertical sealant joints where an infill panel meets its columns"
+    )
+    rain_stains: float = Field(
+        1.0,
+        ge=0.0,
+        le=2.0,
+        description="strength of rain-wash stains below sills and window corners and down "
+        "from the roof edge (0: none)",
+    )
 
 
 def _running_sum(values: list[float]) -> np.ndarray:
@@ -203,6 +245,7 @@ class BuildingSpec(SpecModel):
     steel: Steel = Steel()
     cover: Metres = Field(0.04, le=0.2, description="concrete cover to the bars (m)")
     finish: Finish = Finish()
+    fixtures: Fixtures = Fixtures()
 
     @model_validator(mode="before")
     @classmethod

@@ -71,18 +71,67 @@ def test_cracks_lie_where_the_plastic_strain_is_high():
     assert plastic[crack].mean() > np.quantile(plastic, 0.75)
 
 
-def test_spalls_are_inside_their_blobs_and_the_crushed_zone():
+def test_spalls_are_their_blobs_in_the_crushed_zone():
     plastic, comp = _diagonal_field()
     blobs = []
     spall = spall_mask(comp, plastic, _params(area=0.05), Seeds(4).rng(), blobs=blobs)
     assert spall.any() and blobs
-    # S = union of (S_b & S_E): every spalled texel lies in a blob, above its blob's mean
+    # S = the union of the compact spall blobs, each of the area of S_b & S_E, where the
+    # compression exceeds its S_b's mean
     explained = np.zeros_like(spall)
-    for s_b, threshold in blobs:
-        explained |= s_b & (comp > threshold)
+    for patch, threshold in blobs:
+        explained |= patch
+        assert comp[patch].mean() > threshold
     assert np.array_equal(spall, explained)
     assert comp[spall].mean() > 3 * comp.mean()  # blobs start where crushing is
-    assert spall.mean() <= 0.05 + 0.05  # sized by the area ratio (one blob of overshoot)
+    assert 0.05 <= spall.mean() <= 0.05 + 0.05  # sized by the area ratio (one blob over)
+
+
+def _solidity(region: np.ndarray) -> float:
+    """Area over the area of the convex hull of the region's texel centres' outline."""
+    contours, _ = cv2.findContours(
+        region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
+    )
+    hull = np.zeros(region.shape, np.uint8)
+    cv2.fillPoly(hull, [cv2.convexHull(np.concatenate(contours))], 1)
+    return float(region.sum() / hull.sum())
+
+
+def test_spalls_are_compact_chipped_patches_on_a_rough_field():
+    """On a rough compression field (many ridges, as a real FE field), whose level sets
+    inside a blob are thin wings, every spall is still a compact patch: solidity (area
+    over convex hull area) above 0.75 and a deep inside (largest inscribed radius at
+    least half the radius of a disc of its area); the outline is chipped (more corners
+    than a smooth blob's)."""
+    plastic, corners = _diagonal_field()
+    for seed in range(4):
+        rng = np.random.default_rng(seed)  # the test's field only
+        ridges = cv2.GaussianBlur(rng.random((H, W)).astype(np.float32), (0, 0), 10)
+        ridges = (ridges - ridges.min()) / (ridges.max() - ridges.min())
+        comp = np.clip(ridges**3 + 0.5 * corners, 0, 1).astype(np.float32)
+        spall = spall_mask(comp, plastic, _params(area=0.05), Seeds(seed).rng())
+        assert 0.05 <= spall.mean() <= 0.1  # the area ratio As
+        assert comp[spall].mean() > 1.5 * comp.mean()  # where the compression damage is
+        n, regions = cv2.connectedComponents(spall.astype(np.uint8))
+        assert n > 2
+        for k in range(1, n):
+            region = regions == k
+            assert _solidity(region) > 0.75
+            inner = cv2.distanceTransform(np.pad(region, 1).astype(np.uint8), cv2.DIST_L2, 5)
+            assert inner.max() > 0.5 * np.sqrt(region.sum() / np.pi)
+
+
+def test_spall_outlines_are_chipped():
+    from rastergen.damage.masks import spall_outline
+
+    rng = Seeds(9).rng()
+    for _ in range(10):
+        r = spall_outline(40.0, rng)
+        assert (r > 0.5 * 40).all() and (r < 1.5 * 40).all()
+        # piecewise straight between corners at four octaves: the radius' second
+        # difference has many sharp kinks (a smooth blob's has none)
+        kinks = np.abs(np.diff(np.r_[r, r[:2]], 2)) > 0.05
+        assert kinks.sum() >= 16
 
 
 def test_ds0_has_no_spalls_and_only_hairline_cracks():
@@ -122,6 +171,25 @@ def test_depth_maps_are_bounded_and_where_their_masks_are():
     # deeper cracks where the plastic strain is higher
     c = m.crack
     assert np.corrcoef(m.crack_depth_mm[c], plastic[c])[0, 1] > 0.8
+
+
+def test_a_spall_has_a_ledge_rim_before_its_cavity():
+    from rastergen.damage.masks import LEDGE_MM, RIM_MM
+
+    plastic, comp = _diagonal_field()
+    texel = 2.0
+    m = component_masks(plastic, comp, plastic, _params(state=3), texel, (H, W), Seeds(8).rng())
+    rim, spall, depth = m.spall_rim, m.spall, m.spall_depth_mm
+    assert rim is not None and rim.any() and not (rim & ~spall).any()
+    # the rim holds every spall texel on the outline, and reaches no farther in than
+    # 1.5 RIM_MM
+    outline = spall & ~(cv2.erode(spall.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    assert not (outline & ~rim).any()
+    inside = cv2.distanceTransform(np.pad(spall, 1).astype(np.uint8), cv2.DIST_L2, 3)[1:-1, 1:-1]
+    assert inside[rim].max() * texel <= 1.5 * RIM_MM + texel
+    assert (spall & ~rim).sum() > 0.25 * spall.sum()  # a cavity inside the ring
+    assert np.array_equal(depth[rim], np.full(rim.sum(), LEDGE_MM, np.float32))  # a flat ledge
+    assert (depth[spall & ~rim] > LEDGE_MM).all()  # the cavity starts below it
 
 
 def test_fractal_noise_is_seeded_and_normalised():

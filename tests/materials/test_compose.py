@@ -165,6 +165,92 @@ def test_running_bond_has_the_spec_brick_and_joint():
     assert period == pytest.approx(H + j, abs=2.0)
 
 
+def _wall_with_spalls(damaged):
+    building, dmg = damaged
+    wall = max((d for d in dmg.values() if d.cls == "wall"), key=lambda d: d.share("spall"))
+    return building, dmg, next(c for c in building.components if c.name == wall.name), wall
+
+
+def test_a_spall_shows_a_broken_finish_rim_and_a_shaded_cavity(damaged):
+    """The rim (``Masks.spall_rim``) is raw plaster, lighter than the cavity and close to
+    the plaster's colour, with a dark line where it meets the intact finish; the cavity
+    darkens with depth."""
+    building, _, comp, wall = _wall_with_spalls(damaged)
+    look = building_look(building, SEEDS)
+    got = component_textures(building, comp, look, SEEDS, wall)
+    spall = atlas_layer(comp, wall, "spall")
+    rim = atlas_layer(comp, wall, "spall_rim")
+    depth = atlas_layer(comp, wall, "spall_depth_mm")
+    assert rim.any() and (rim & ~spall).sum() == 0
+    cavity = spall & ~rim
+    lum = _lum(got.layer.base)
+    edge = rim & ~(cv2.erode(spall.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    inner = rim & ~edge
+    assert edge.any() and inner.any()
+    assert np.median(lum[inner]) > 1.5 * np.median(lum[cavity])  # raw plaster, light
+    assert np.median(lum[edge]) < 0.7 * np.median(lum[inner])  # the step's dark edge
+    plaster = float(_lum(look.plaster))
+    assert np.median(lum[inner]) == pytest.approx(plaster * 1.12, rel=0.15)
+    # deeper is darker: the deepest third of the cavity against its shallowest third
+    lo, hi = np.quantile(depth[cavity], [1 / 3, 2 / 3])
+    assert lum[cavity & (depth >= hi)].mean() < 0.9 * lum[cavity & (depth <= lo)].mean()
+
+
+def test_masonry_spalls_show_mortar_joints_in_mortar_colour(damaged):
+    building, _, comp, wall = _wall_with_spalls(damaged)
+    look = building_look(building, SEEDS)
+    got = component_textures(building, comp, look, SEEDS, wall)
+    cavity = atlas_layer(comp, wall, "spall") & ~atlas_layer(comp, wall, "spall_rim")
+    s = tx.surface(comp)
+    (L, H), j = look.brick_mm, look.joint_mm
+    row = s.b_mm // (H + j)
+    la = (s.a_mm + (row % 2) * (L + j) / 2) % (L + j)
+    joint = ((la > L) | (s.b_mm % (H + j) > H)) & (s.chart >= 0)
+    mortar, brick = cavity & joint, cavity & ~joint
+    assert mortar.sum() > 20 and brick.sum() > 20
+    rgb = got.layer.base
+    m = rgb[mortar].mean(axis=0)
+    cosine = m @ look.mortar / (np.linalg.norm(m) * np.linalg.norm(look.mortar))
+    assert cosine > 0.995  # the mortar's grey, not the paint's or the brick's hue
+    paint_cosine = m @ look.paint / (np.linalg.norm(m) * np.linalg.norm(look.paint))
+    assert paint_cosine < cosine
+    assert _lum(m) < 0.6 * _lum(look.paint)  # broken mortar reads darker than the paint
+    r, g, _ = rgb[brick].mean(axis=0)
+    assert r > 1.8 * g  # bricks in brick colour
+
+
+@pytest.mark.gl
+def test_a_spall_steps_from_the_finish_ledge_into_its_cavity(damaged, renderer):
+    """The relief has a shallow ledge at the rim (``LEDGE_MM`` behind the face) before
+    the cavity drops; seen head-on, the depth pass shows both levels."""
+    from rastergen.cameras import camera_from_sensor, look_at
+    from rastergen.damage.masks import LEDGE_MM
+    from rastergen.materials.compose import textured_meshes
+    from rastergen.scene import building_scene
+
+    building, dmg, comp, wall = _wall_with_spalls(damaged)
+    scene = building_scene(building, textured_meshes(building, SEEDS, list(dmg.values())))
+    p = comp.panel
+    o, u, v = (np.asarray(x, float) for x in (p.origin, p.u, p.v))
+    n = np.cross(u, v)
+    m = wall.masks
+    inner = cv2.distanceTransform(m.spall.astype(np.uint8), cv2.DIST_L2, 3)
+    r, c = np.unravel_index(np.argmax(inner), inner.shape)
+    t_m = comp.texel_mm / 1000
+    spot = o + u * (c + 0.5) * t_m + v * (m.shape[0] - r - 0.5) * t_m
+    R, t = look_at(spot + n * 1.0, spot)
+    cam = camera_from_sensor("dji_phantom3", 160, 120, R, t)
+    f = renderer.render(scene, cam)
+    origin, rays = cam.rays()
+    plane = (n @ (o - origin)) / (rays @ n) * (rays @ cam.R[2])
+    on = (f["instance"] == comp.instance_id) & (f["damage"] == SPALL)
+    behind = ((f["depth"] - plane) * 1000)[on]
+    assert on.sum() > 200
+    ledge = np.abs(behind - LEDGE_MM) < 0.5
+    assert ledge.mean() > 0.05 and (behind > LEDGE_MM + 4).mean() > 0.3
+    assert (behind > 1.0).all()  # nowhere the face: the spall is a hole down to its ledge
+
+
 def test_coarser_texture_covers_the_same_charts():
     building = build_building(SPEC, texel_mm=10.0)
     slab = building.of_class(C.SLAB)[0]
