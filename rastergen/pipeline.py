@@ -48,6 +48,7 @@ from rastergen.render.bake import bake_ambient
 from rastergen.render.upload import plan_upload
 from rastergen.scene.building import ground_mesh, plain_meshes
 from rastergen.scene.city import City, city
+from rastergen.scene.fixtures import fixtures
 from rastergen.scene.solar import Lighting, random_lighting
 from rastergen.seeding import Seeds
 from rastergen.spec import RunConfig
@@ -188,11 +189,14 @@ def materials(
 ) -> list[SceneMesh]:
     """The building's scene meshes: procedural layered materials showing ``damage``
     (spall reliefs, rebar, crack fields); with ``damage`` None, plain per-class
-    materials."""
+    materials; either way with its fixtures (downpipes, facade cables) from its own
+    ``fixtures`` stream."""
     with stage(timing, "materials"):
         if damage is None:
-            return plain_meshes(building)
-        return textured_meshes(building, config.building_seeds(k), damage)
+            meshes = plain_meshes(building)
+        else:
+            meshes = textured_meshes(building, config.building_seeds(k), damage)
+        return meshes + fixtures(building, config.building_seeds(k).child("fixtures").rng())
 
 
 def context(config: RunConfig, building: Building, k: int = 0) -> City | None:
