@@ -48,8 +48,22 @@ CRACK_ZERO = 128
 CRACK_STEPS = 127
 #: The stored value of "no crack near": both axes at + range.
 CRACK_FAR = CRACK_ZERO + CRACK_STEPS
-#: A crack's opening seen from outside: a dark cavity (linear albedo factor).
-CRACK_ALBEDO = 0.12
+#: The local width of a crack: its sampled half width times a factor stored per texel
+#: (the factor at the texel's foot on the centre line) as round(factor * WIDTH_STEPS).
+CRACK_WIDTH_STEPS = 100
+#: The factor's bounds: at most this wide (x the sampled width), a tip this thin.
+CRACK_WIDTH_MAX = 1.6
+CRACK_WIDTH_TIP = 0.15
+#: A crack's opening seen from outside, a dark cavity deeper towards its centre line:
+#: linear albedo factor CRACK_ALBEDO on the line, CRACK_ALBEDO_RIM at the lips, between
+#: them quadratic in the distance across (the mean over the width: ALBEDO + (RIM -
+#: ALBEDO) / 3).
+CRACK_ALBEDO = 0.05
+CRACK_ALBEDO_RIM = 0.4
+#: The chipped lips beside a crack: a zone CRACK_LIP x the local half width x the local
+#: width factor wide (chips where the crack opens wide), lighter by up to CRACK_LIP_LIGHT.
+CRACK_LIP = 0.6
+CRACK_LIP_LIGHT = 0.15
 #: Slope of a crack's lips towards its centre line (normal tilt in the image shader).
 CRACK_TILT = 0.8
 
@@ -82,7 +96,12 @@ SHARED: tuple[Shared, ...] = (
     Shared("FOOT_SPREAD", FOOT_SPREAD, "float"),
     Shared("CRACK_ZERO", CRACK_ZERO, "float"),
     Shared("CRACK_STEPS", CRACK_STEPS, "float"),
+    Shared("CRACK_WIDTH_STEPS", CRACK_WIDTH_STEPS, "float"),
+    Shared("CRACK_WIDTH_MAX", CRACK_WIDTH_MAX, "float"),
     Shared("CRACK_ALBEDO", CRACK_ALBEDO, "float"),
+    Shared("CRACK_ALBEDO_RIM", CRACK_ALBEDO_RIM, "float"),
+    Shared("CRACK_LIP", CRACK_LIP, "float"),
+    Shared("CRACK_LIP_LIGHT", CRACK_LIP_LIGHT, "float"),
     Shared("CRACK_TILT", CRACK_TILT, "float"),
     Shared("ACES_A", ACES_A, "float"),
     Shared("ACES_B", ACES_B, "float"),

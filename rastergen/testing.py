@@ -184,7 +184,8 @@ def _damage_targets(scene: Scene, n: int) -> list[tuple[np.ndarray, np.ndarray]]
         mask = m.damage_map > 0
         if m.crack_map is not None:
             o = (m.crack_map.offsets.astype(np.float32) - 128) / 127 * m.crack_map.range
-            mask |= np.hypot(o[..., 0], o[..., 1]) < m.crack_map.half_width + 0.5
+            local = m.crack_map.half_width * m.crack_map.offsets[..., 2] / 100  # width factor
+            mask |= np.hypot(o[..., 0], o[..., 1]) < local + 0.5
         count = int(mask.sum())
         if count:
             ranked.append((-m.damage_state, -count, i, mask))

@@ -74,8 +74,9 @@ void main() {
     }
 #if defined(CRACK)
     if (damage == DAMAGE_NONE && v_crack.x > 0.0) {
-        vec4 field = crack_field(v_uv, v_crack, v_crack.x + CORNER_SLACK);
-        if (crack_inside(field, v_crack)) damage = DAMAGE_CRACK;
+        float half_width;  // the crack's local half width (texels)
+        vec4 field = crack_field(v_uv, v_crack, v_crack.x * CRACK_WIDTH_MAX + CORNER_SLACK, half_width);
+        if (crack_inside(field, v_crack, half_width)) damage = DAMAGE_CRACK;
     }
 #endif
     out_class = v_ids.x;

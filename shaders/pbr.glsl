@@ -9,7 +9,7 @@
 // texels are holes, as in the label pass) and CRACK (cracks from a distance field,
 // drawn with their coverage of the pixel). On llvmpipe both sides of a branch cost
 // time, so features are compiled in or out rather than switched by uniforms.
-// GLOSSY_BELOW, CRACK_ALBEDO, CRACK_TILT and CORNER_SLACK are #defines that the loader
+// GLOSSY_BELOW, CRACK_TILT (and crack.glsl's constants) are #defines that the loader
 // generates from rastergen.constants.
 
 #if defined(VERTEX_SHADER)
@@ -133,25 +133,21 @@ void main() {
     rough *= surface.b;
     metal *= surface.a;
 #endif
-    float crack = 0.0;  // the crack's coverage of this pixel's footprint
+    float crack = 0.0;  // the weight of the normal's tilt into the crack
     vec2 crack_dir = vec2(0.0);
 #if defined(CRACK)
     // the pixel's footprint in texels (derivatives outside the branch)
     vec2 st = v_uv * vec2(textureSize(u_crack_map, 0));
     float fw = max(max(length(dFdx(st)), length(dFdy(st))), 1e-4);
     if (v_crack.x > 0.0) {
-        vec4 c = crack_field(v_uv, v_crack, v_crack.x + CORNER_SLACK + 0.5 * fw);
-        // the label pass's test at the pixel centre; around it a box filter across the
-        // line over the footprint (RGB anti-aliased, labels exact)
-        if (c.w < v_crack.x + CORNER_SLACK + 0.5 * fw && c.z - 0.5 * fw < v_crack.x) {
-            float covered = min(c.z + 0.5 * fw, v_crack.x) - max(c.z - 0.5 * fw, -v_crack.x);
-            crack = clamp(covered / fw, 0.0, 1.0);
-            if (crack_inside(c, v_crack)) crack = max(crack, 0.5);  // labelled: reads dark
-            crack_dir = c.z > 1e-4 ? c.xy / c.z : vec2(0.0);
-        }
+        // the label pass's test at the pixel centre; around it the opening's depth
+        // shading and the chipped lips over the footprint (RGB anti-aliased, labels exact)
+        CrackLook look = crack_look(v_uv, v_crack, fw);
+        base.rgb *= look.albedo;
+        rough = mix(rough, 1.0, look.rough);
+        crack = look.tilt;
+        crack_dir = look.dir;
     }
-    base.rgb *= mix(1.0, CRACK_ALBEDO, crack);
-    rough = mix(rough, 1.0, crack);
 #endif
     rough = clamp(rough, 0.03, 1.0);
     vec3 n = normalize(v_normal);

@@ -36,12 +36,14 @@ class Material:
 class CrackMap:
     """Cracks of a mesh as a vector distance field (``rastergen.materials.cracks``).
 
-    ``offsets`` (H, W, 2) uint8 is an image over the UV atlas like every texture here
-    (row 0 at the top, v = 1); per texel, the vector from its centre to the nearest
-    point of a crack's centre line, in texels along +u and +v, stored as
-    ``round(o / range * 127) + 128``. A point is in a crack where the bilinear
-    interpolation of its cell's four vectors is shorter than ``half_width`` (texels)
-    and a corner of its cell lies within ``half_width + 0.75`` texels of a line."""
+    ``offsets`` (H, W, 3) uint8 is an image over the UV atlas like every texture here
+    (row 0 at the top, v = 1); per texel, in its first two channels the vector from its
+    centre to the nearest point of a crack's centre line, in texels along +u and +v,
+    stored as ``round(o / range * 127) + 128``, in the third the crack's width factor
+    at that point, ``round(factor * 100)``. A point is in a crack where the bilinear
+    interpolation of its cell's four vectors is shorter than the local half width (the
+    bilinear interpolation of the four factors times ``half_width``, texels) and a
+    corner of its cell lies within that + 0.75 texels of a line."""
 
     offsets: np.ndarray
     half_width: float

@@ -309,6 +309,7 @@ def component_textures(
             comp.atlas_size,
             damage.params.crack_width_mm,
             s.texel_mm,
+            seeds.child("materials", comp.name, "crack_width").rng(),  # its own stream
         )
     normal = normals_from_height(finish.height_mm, s.texel_mm)
     if broken.any():

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from rastergen.constants import CRACK_FAR
+from rastergen.constants import CRACK_FAR, CRACK_WIDTH_STEPS
 from rastergen.core.scene import SceneMesh
 from rastergen.render.pages import pack, paste
 
@@ -44,8 +44,8 @@ MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 @dataclass(frozen=True, eq=False)
 class TextureData:
     """One texture: ``kind`` "base" (sRGB RGBA8: colour, damage labels in alpha),
-    "surface" (RGBA8: normal x and y, roughness, metal), "crack" (RG8 offsets,
-    nearest, one level) or "ao" (RG8: ambient occlusion, sky visibility;
+    "surface" (RGBA8: normal x and y, roughness, metal), "crack" (RGB8: offsets,
+    width factor; nearest, one level) or "ao" (RG8: ambient occlusion, sky visibility;
     ``rastergen.render.bake``); ``levels`` in GL orientation (row 0 at v = 0), level 0 first."""
 
     kind: str
@@ -437,7 +437,9 @@ def _pages(tex: _Textures, sizes, slots: list[SceneMesh], places) -> list[dict[s
         surface = _filled((h, w), (MAP_FILL["normal"],) * 2 + (MAP_FILL["mr"],) * 2)
         arrays = {"base": base, "surface": surface}
         if any(m.crack_map is not None for m, _ in here):
-            arrays["crack"] = np.full((h, w, 2), MAP_FILL["crack"], np.uint8)
+            # no crack near: offsets at + range, width factor 1
+            arrays["crack"] = np.full((h, w, 3), MAP_FILL["crack"], np.uint8)
+            arrays["crack"][..., 2] = CRACK_WIDTH_STEPS
         for m, p in here:
             for name, image in mesh_maps(m).items():
                 paste(arrays[name], p, image)

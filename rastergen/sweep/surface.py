@@ -20,7 +20,8 @@ Cracks are sampled on their centre lines (``CrackMap``): every texel whose store
 to the centre line is at most half a texel long gives one sample at the foot of that
 vector, so a crack of length L has about L / texel samples whatever its direction
 (a band one texel wide holds one texel centre per texel of length on average); each
-carries the crack's width in mm (``2 half_width`` texels at the mesh's texel size), its
+carries the crack's local width in mm (``2 half_width`` texels times the width factor
+stored at the foot, at the mesh's texel size), its
 component's damage state and one texel of length. Cracks under a spall's hole and where
 the damage map holds another damage id are not samples (the label pass shows the spall
 there).
@@ -38,7 +39,7 @@ import numpy as np
 
 from rastergen.core.scene import SceneMesh
 from rastergen.labels import COMPONENT_CLASS, DAMAGE, SceneClass
-from rastergen.materials.cracks import decode
+from rastergen.materials.cracks import decode, decode_width
 
 FACADES = ("south", "east", "north", "west", "top", "bottom")
 NONE, CRACK, SPALL, REBAR = (DAMAGE.by_name(n).id for n in ("none", "crack", "spall", "rebar"))
@@ -247,7 +248,8 @@ def _crack_samples(mesh: SceneMesh) -> dict[str, np.ndarray] | None:
     return {
         "points": p,
         "normals": n,
-        "width_mm": np.full(k, 2 * cmap.half_width * texel_m * 1000.0),
+        # the local width: the sampled one times the stored factor at the foot
+        "width_mm": 2 * cmap.half_width * decode_width(stored[y, x][keep]) * texel_m * 1000.0,
         "length_m": np.full(k, texel_m),
     }
 

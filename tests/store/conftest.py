@@ -31,7 +31,7 @@ def tiny_meshes(seed: int = 0) -> tuple[SceneMesh, ...]:
         return rng.integers(0, 256, (h, w, c), dtype=np.uint8)
 
     damage = rng.integers(0, 4, (32, 48), dtype=np.uint8)
-    cracks = CrackMap(img(32, 48, 2), 0.8, 6.0)
+    cracks = CrackMap(img(32, 48, 3), 0.8, 6.0)  # offsets and width factors
     wall = Material(
         "wall", (0.9, 0.8, 0.7, 1.0), 0.7, 0.0, img(32, 48, 3), img(32, 48, 3), img(32, 48, 3)
     )

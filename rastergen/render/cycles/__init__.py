@@ -19,8 +19,9 @@ PBR texture sets as Principled BSDF inputs (base colour x factor, glTF roughness
 metal channels, tangent-space normal maps); spall holes cut by the same nearest-texel
 test (a transparent mix) with the relief and the rebar cylinders behind; the crack
 distance fields evaluated by the same test as ``shaders/common/crack.glsl`` in shader
-nodes (the four corner texels, bilinear offsets, the corner and feet guards), darkening
-and roughening the image and labelling crack; the sun (its
+nodes (the four corner texels, bilinear offsets and width factors, the corner and feet
+guards), darkening the image by the opening's depth profile, lightening the chipped
+lips, roughening both and labelling crack at the same local widths; the sun (its
 direction, irradiance, a 0.53 degree disc) and the same analytic sky as an
 environment image; the same intrinsics and pose (sensor fit and lens shift give K
 exactly); linear radiance tone-mapped by the raster backend's exposure, ACES curve
@@ -136,12 +137,11 @@ def export_scene(scene: Scene, folder: Path) -> None:
         damage = image(m.damage_map, "damage") if m.damage_map is not None else None
         cut = bool(m.cut and damage)
         crack = None
-        if m.crack_map is not None:  # RG offsets in the PNG's red and green channels
-            rg = m.crack_map.offsets
-            rgb = np.concatenate([rg, np.full((*rg.shape[:2], 1), 128, np.uint8)], -1)
+        if m.crack_map is not None:  # RG offsets and B width factor in the PNG's RGB
+            rgb = m.crack_map.offsets
             crack = {
                 "map": image(rgb, "crack", key=m.crack_map),
-                "size": [int(rg.shape[1]), int(rg.shape[0])],
+                "size": [int(rgb.shape[1]), int(rgb.shape[0])],
                 "half_width": float(m.crack_map.half_width),
                 "range": float(m.crack_map.range),
             }

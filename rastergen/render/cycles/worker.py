@@ -115,18 +115,23 @@ def _material(spec: dict, folder: str, k: dict[str, float]):
         nm.space, nm.uv_map = "TANGENT", "UV"
         links.new(tex.outputs["Color"], nm.inputs["Color"])
         links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
-    crack = _crack(nodes, links, uv, spec["crack"], folder, k) if spec.get("crack") else None
-    if crack is not None:  # the crack's dark, rough opening (as pbr.glsl)
+    crack = None
+    if spec.get("crack"):
+        crack, albedo, roughen = _crack(nodes, links, uv, spec["crack"], folder, k)
+        # the crack's dark, depth-shaded, rough opening and its lips (as crack_look in
+        # shaders/common/crack.glsl; the path tracer's pixel filter anti-aliases them)
         dark = nodes.new("ShaderNodeMix")
         dark.data_type, dark.blend_type = "RGBA", "MULTIPLY"
-        links.new(crack, dark.inputs["Factor"])
+        dark.inputs["Factor"].default_value = 1.0
         source = bsdf.inputs["Base Color"].links
         if source:
             links.new(source[0].from_socket, dark.inputs["A"])
         else:
             dark.inputs["A"].default_value = bsdf.inputs["Base Color"].default_value
-        albedo = float(k["CRACK_ALBEDO"])
-        dark.inputs["B"].default_value = (albedo, albedo, albedo, 1.0)
+        grey = nodes.new("ShaderNodeCombineColor")
+        for channel in ("Red", "Green", "Blue"):
+            links.new(albedo, grey.inputs[channel])
+        links.new(grey.outputs["Color"], dark.inputs["B"])
         links.new(dark.outputs["Result"], bsdf.inputs["Base Color"])
         rough = nodes.new("ShaderNodeMath")
         rough.operation = "MAXIMUM"
@@ -135,7 +140,7 @@ def _material(spec: dict, folder: str, k: dict[str, float]):
             links.new(source[0].from_socket, rough.inputs[0])
         else:
             rough.inputs[0].default_value = bsdf.inputs["Roughness"].default_value
-        links.new(crack, rough.inputs[1])
+        links.new(roughen, rough.inputs[1])
         links.new(rough.outputs["Value"], bsdf.inputs["Roughness"])
     keep = _label_aovs(nodes, links, uv, spec, folder, k, crack)
     if keep is not None:  # spall and rebar texels are holes: the relief behind shows
@@ -169,26 +174,34 @@ def _math(nodes, links, op: str, a, b=None, vector: bool = False):
 
 def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
     """The crack test of ``shaders/common/crack.glsl`` (numpy twin:
-    ``rastergen.materials.cracks.crack_at``) as nodes: 1 in a crack, else 0."""
+    ``rastergen.materials.cracks.crack_at``) as nodes: (1 in a crack else 0, the albedo
+    factor of the depth-shaded opening and its lips, the roughness they take)."""
     w, h = crack["size"]
     hw, reach = crack["half_width"], crack["range"]
     img = _image(os.path.join(folder, crack["map"]), non_color=True)
 
-    def offset(at):  # decoded offset (texels) of the texel nearest ``at`` (a UV socket)
+    def texel(at):  # (offset (texels), width factor) of the texel nearest ``at`` (UV)
         tex = nodes.new("ShaderNodeTexImage")
         tex.image, tex.interpolation, tex.extension = img, "Closest", "EXTEND"
         links.new(at, tex.inputs["Vector"])
         sep = nodes.new("ShaderNodeSeparateColor")
         links.new(tex.outputs["Color"], sep.inputs["Color"])
-        xyz = nodes.new("ShaderNodeCombineXYZ")
-        for channel, axis in (("Red", "X"), ("Green", "Y")):
-            byte = _math(
+
+        def byte(channel):
+            return _math(
                 nodes, links, "ROUND", _math(nodes, links, "MULTIPLY", sep.outputs[channel], 255.0)
             )
-            centred = _math(nodes, links, "SUBTRACT", byte, float(k["CRACK_ZERO"]))
+
+        xyz = nodes.new("ShaderNodeCombineXYZ")
+        for channel, axis in (("Red", "X"), ("Green", "Y")):
+            centred = _math(nodes, links, "SUBTRACT", byte(channel), float(k["CRACK_ZERO"]))
             value = _math(nodes, links, "MULTIPLY", centred, reach / k["CRACK_STEPS"])
             links.new(value, xyz.inputs[axis])
-        return xyz.outputs["Vector"]
+        width = _math(nodes, links, "DIVIDE", byte("Blue"), float(k["CRACK_WIDTH_STEPS"]))
+        return xyz.outputs["Vector"], width
+
+    def offset(at):
+        return texel(at)[0]
 
     size = (float(w), float(h), 1.0)
     st = _math(
@@ -202,12 +215,12 @@ def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
     i0 = _math(nodes, links, "FLOOR", st, None, True)
     f = nodes.new("ShaderNodeSeparateXYZ")
     links.new(_math(nodes, links, "SUBTRACT", st, i0, True), f.inputs["Vector"])
-    corners, feet = {}, []
+    corners, widths, feet = {}, {}, []
     for dx in (0, 1):
         for dy in (0, 1):
             centre = _math(nodes, links, "ADD", i0, (dx + 0.5, dy + 0.5, 0.0), True)
-            o = offset(_math(nodes, links, "DIVIDE", centre, size, True))
-            corners[dx, dy] = o
+            o, wf = texel(_math(nodes, links, "DIVIDE", centre, size, True))
+            corners[dx, dy], widths[dx, dy] = o, wf
             feet.append(_math(nodes, links, "ADD", o, (float(dx), float(dy), 0.0), True))
 
     def lerp(a, b, t):
@@ -232,18 +245,77 @@ def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
     spread = _math(
         nodes, links, "LENGTH", _math(nodes, links, "SUBTRACT", hi, lo, True), None, True
     )
+
+    def mix(a, b, t):  # a + t (b - a), scalars
+        return _math(
+            nodes,
+            links,
+            "ADD",
+            a,
+            _math(nodes, links, "MULTIPLY", t, _math(nodes, links, "SUBTRACT", b, a)),
+        )
+
+    factor = mix(mix(widths[0, 0], widths[1, 0], fx), mix(widths[0, 1], widths[1, 1], fx), fy)
+    local = _math(nodes, links, "MULTIPLY", factor, hw)  # the local half width (texels)
     near_texel = _math(nodes, links, "LENGTH", offset(uv.outputs["UV"]), None, True)
     slack = k["CORNER_SLACK"]
+    one_line = _math(nodes, links, "LESS_THAN", spread, float(k["FOOT_SPREAD"]))
+    reach_ok = _math(nodes, links, "LESS_THAN", near_texel, hw * k["CRACK_WIDTH_MAX"] + slack)
     tests = [
-        _math(nodes, links, "LESS_THAN", d, hw),
-        _math(nodes, links, "LESS_THAN", nearest, hw + slack),
-        _math(nodes, links, "LESS_THAN", spread, float(k["FOOT_SPREAD"])),
-        _math(nodes, links, "LESS_THAN", near_texel, hw + slack + 1e-6),
+        _math(nodes, links, "LESS_THAN", d, local),
+        _math(nodes, links, "LESS_THAN", nearest, _math(nodes, links, "ADD", local, slack)),
+        one_line,
+        reach_ok,
     ]
     inside = tests[0]
     for x in tests[1:]:
         inside = _math(nodes, links, "MULTIPLY", inside, x)
-    return inside
+    # the opening: albedo CRACK_ALBEDO on the line, CRACK_ALBEDO_RIM at the rim
+    r = _math(nodes, links, "MINIMUM", _math(nodes, links, "DIVIDE", d, local), 1.0)
+    rim, deep = float(k["CRACK_ALBEDO_RIM"]), float(k["CRACK_ALBEDO"])
+    depth = _math(
+        nodes,
+        links,
+        "ADD",
+        _math(nodes, links, "MULTIPLY", _math(nodes, links, "MULTIPLY", r, r), rim - deep),
+        deep,
+    )
+    dark = _math(nodes, links, "MULTIPLY", inside, _math(nodes, links, "SUBTRACT", 1.0, depth))
+    # the lips: CRACK_LIP x the local half width x its factor wide, lighter at the rim
+    lip = _math(
+        nodes,
+        links,
+        "MULTIPLY",
+        local,
+        _math(nodes, links, "MULTIPLY", factor, float(k["CRACK_LIP"])),
+    )
+    beyond = _math(nodes, links, "SUBTRACT", d, local)
+    fade = _math(
+        nodes,
+        links,
+        "SUBTRACT",
+        1.0,
+        _math(nodes, links, "DIVIDE", beyond, _math(nodes, links, "MAXIMUM", lip, 1e-6)),
+    )
+    chip = _math(nodes, links, "MAXIMUM", fade, 0.0)
+    for x in (
+        _math(nodes, links, "GREATER_THAN", beyond, 0.0),
+        _math(
+            nodes,
+            links,
+            "LESS_THAN",
+            nearest,
+            _math(nodes, links, "ADD", _math(nodes, links, "ADD", local, lip), slack),
+        ),
+        one_line,
+    ):
+        chip = _math(nodes, links, "MULTIPLY", chip, x)
+    lighter = _math(
+        nodes, links, "ADD", 1.0, _math(nodes, links, "MULTIPLY", chip, float(k["CRACK_LIP_LIGHT"]))
+    )
+    albedo = _math(nodes, links, "MULTIPLY", _math(nodes, links, "SUBTRACT", 1.0, dark), lighter)
+    roughen = _math(nodes, links, "MAXIMUM", inside, _math(nodes, links, "MULTIPLY", chip, 0.5))
+    return inside, albedo, roughen
 
 
 def _label_aovs(nodes, links, uv, spec: dict, folder: str, k: dict[str, float], crack=None):
