@@ -62,7 +62,7 @@ _WINDOW = 5  # skeleton smoothing window, texels
 # plus a rough one a few texels long (the ragged lips), and a tip opening that grows as
 # the square root of the distance from the tip (a linear-elastic crack's) over _TIP_MM
 _UNDULATION_MM, _UNDULATION = 60.0, 0.3
-_ROUGH_TEXELS, _ROUGH = 1.5, 0.12
+_ROUGH_TEXELS, _ROUGH = 1.0, 0.15
 _TIP_MM = 40.0
 _NEIGHBOURS = [(dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx]
 
