@@ -184,19 +184,58 @@ def _angle(n1: np.ndarray, n2: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip((n1 * n2).sum(-1), -1, 1)))
 
 
-def _streaks(building: Building, comp: Component) -> list[tuple[int, float, float, float]]:
-    """(chart, a0, a1, sill) in mm for the opening of a wall, on its exterior chart."""
+def _panel_chart(comp: Component) -> int:
+    return next(i for i, c in enumerate(comp.charts) if c.name == comp.panel.chart)
+
+
+def _streaks(building: Building, comp: Component) -> list[tx.Streak]:
+    """Rain-wash stains (mm, on the component's charts), scaled by the spec's
+    ``fixtures.rain_stains`` (0 keeps the same draws and stains nothing): below a wall's
+    window sill, longer and darker from the sill's ends (water runs off them); on the
+    top story's walls and columns and on the parapets, down from the roof edge."""
+    spec = building.spec
+    k_rain = spec.fixtures.rain_stains
+    out: list[tx.Streak] = []
+    roof = comp.cls == C.PARAPET or (comp.story == spec.stories and comp.cls in (C.WALL, C.COLUMN))
+    if roof:
+        for k, c in enumerate(comp.charts):
+            if c.v[2] > 0.99:  # an upright face: b runs up to its top edge
+                w, h = c.size[0] * 1000, c.size[1] * 1000
+                out.append(tx.Streak(k, 0.0, w, h, 900.0, 0.55 * k_rain))
     if comp.cls != C.WALL:
-        return []
+        return out
     assert comp.facade is not None and comp.bay is not None  # a wall fills a facade bay
-    _, op = building.spec.opening_at(comp.facade, comp.story, comp.bay)
+    _, op = spec.opening_at(comp.facade, comp.story, comp.bay)
     if op.kind != "window":
-        return []
-    width = building.spec.clear_span(comp.facade, comp.bay)
+        return out
+    width = spec.clear_span(comp.facade, comp.bay)
     centre = width / 2 + op.offset
-    k = next(i for i, c in enumerate(comp.charts) if c.name == comp.panel.chart)
+    k = _panel_chart(comp)
     a0, a1 = (centre - op.width / 2) * 1000, (centre + op.width / 2) * 1000
-    return [(k, a0, a1, op.sill * 1000)]
+    sill = op.sill * 1000
+    out.append(tx.Streak(k, a0, a1, sill, 600.0, k_rain))
+    for end in (a0, a1):
+        out.append(tx.Streak(k, end - 60.0, end + 60.0, sill, 1400.0, 1.4 * k_rain))
+    return out
+
+
+def _hard_negatives(building: Building, comp: Component, s: tx.Surface, finish: tx.Layer):
+    """``finish`` with the edges that are not damage (``spec.fixtures``): formwork
+    joints and tie holes on formed concrete, sealant joints where a wall meets its
+    columns. Base colour, roughness and relief only: never the damage labels."""
+    fx = building.spec.fixtures
+    if comp.cls == C.WALL and fx.sealant_joints:
+        k, width = _panel_chart(comp), comp.panel.width * 1000
+        return tx.sealant(s, finish, [(k, 8.0), (k, width - 8.0)])
+    if comp.cls in (C.COLUMN, C.BEAM, C.SLAB, C.BALCONY) and fx.formwork:
+        axis = {"x": 0, "y": 1, "z": 2}.get(comp.axis or "")
+        along_a = np.array([axis is not None and abs(c.u[axis]) > 0.99 for c in comp.charts])
+        size = np.array([c.size for c in comp.charts], np.float32) * 1000
+        formed = np.array([c.normal[2] < 0.5 for c in comp.charts])  # not a trowelled top
+        painted = comp.cls in (C.COLUMN, C.BEAM) and building.spec.finish.frame_paint is not None
+        panel = (fx.formwork_panel[0] * 1000, fx.formwork_panel[1] * 1000)
+        return tx.formwork(s, finish, panel, along_a, size, formed, painted)
+    return finish
 
 
 #: a spall's look: the finish's broken rim is its raw material (plaster, or concrete)
@@ -272,6 +311,7 @@ def component_textures(
             finish = tx.paint(s, core, _vary(colour, rng, 0.02), rng)
         else:
             finish = core
+    finish = _hard_negatives(building, comp, s, finish)
     finish = tx.dirt(s, finish, rng, streaks=_streaks(building, comp))
     labels = np.zeros(s.shape, np.uint8)
     layer = finish

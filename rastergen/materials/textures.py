@@ -16,8 +16,11 @@ the layer's nominal surface, negative into it). Layers:
   height variation from the component's stream, recessed mortar, worn edges.
 * ``plaster``: cement stucco, fine fractal relief.
 * ``paint``: the finish colour over plaster or concrete, near-uniform roughness; dirt
-  (``dirt``): grime rising from the ground (an exponential in world height) and rain
-  streaks below openings (noise stretched along ``b``, fading down from the sill).
+  (``dirt``): grime rising from the ground (an exponential in world height) and
+  rain-wash stains (``Streak``: noise stretched along ``b``, fading down from the edge
+  that sheds the water: a sill, its ends, the roof edge).
+* hard negatives, edges that are not damage: ``formwork`` panel joints and tie holes
+  on formed concrete, ``sealant`` joints where infill meets a column.
 * ``fracture``: the rough, darker surface of a spall or crack wall, for concrete and
   for brick.
 * ``rust``: the exposed steel of bars and ties (rust colour, partly metallic).
@@ -180,6 +183,65 @@ def concrete(
     return _layer(base, rough, np.zeros(s.shape), height)
 
 
+def formwork(
+    s: Surface,
+    layer: Layer,
+    panel_mm: tuple[float, float],
+    along_a: np.ndarray,
+    size_mm: np.ndarray,
+    formed: np.ndarray,
+    painted: bool,
+) -> Layer:
+    """Formwork panel joints and tie holes on the ``formed`` charts of a concrete member
+    (hard negatives: long straight edges and small dark holes that are not damage).
+    Per chart (index = chart id): ``along_a`` whether its ``a`` runs along the member's
+    axis, ``size_mm`` its (a, b) extent, ``formed`` whether it was cast against
+    formwork (not a trowelled top). Joints every ``panel_mm[0]`` across the member and
+    ``panel_mm[1]`` along it leave a fine grout ridge; tie holes (25 mm) sit mid-panel
+    across (one row on a face narrower than 1.5 panels) every half panel along. Paint
+    fills them a little: less colour, shallower. Draws nothing from a random stream."""
+    t = s.texel_mm
+    k = np.clip(s.chart, 0, None)
+    on = (s.chart >= 0) & formed[k]
+    flip = along_a[k]
+    across, along = np.where(flip, s.b_mm, s.a_mm), np.where(flip, s.a_mm, s.b_mm)
+    width = np.where(flip, size_mm[k, 1], size_mm[k, 0])
+    pw, ph = panel_mm
+    half = max(1.5, 0.6 * t)  # a joint is a texel wide at least, so that it survives
+    d_across = np.abs(((across + pw / 2) % pw) - pw / 2)
+    d_along = np.abs(((along + ph / 2) % ph) - ph / 2)
+    joint = on & (
+        ((d_across < half) & (across > pw / 2) & (across < width - half))
+        | ((d_along < half) & (along > ph / 2))
+    )
+    centre = np.where(width < 1.5 * pw, width / 2, (np.floor(across / pw) + 0.5) * pw)
+    step = ph / 2
+    r = np.hypot(across - centre, along - (np.floor(along / step) + 0.5) * step)
+    radius = max(12.5, t)
+    tie = on & (r < radius) & (along > step / 2)
+    dark = 0.93 if painted else 0.78
+    shade = np.where(joint, dark, 1.0) * np.where(tie, dark - 0.25 * (1 - r / radius), 1.0)
+    depth = (2.0 if painted else 7.0) * np.clip(1 - r / radius, 0, 1)
+    height = layer.height_mm + np.where(joint, 0.4, 0.0) - np.where(tie, depth, 0.0)
+    rough = layer.roughness + np.where(joint | tie, 0.05, 0.0)
+    return _layer(layer.base * shade[..., None], rough, layer.metallic, height)
+
+
+def sealant(s: Surface, layer: Layer, joints: Sequence[tuple[int, float]]) -> Layer:
+    """Vertical sealant joints (hard negatives: a dark line beside a column): per
+    (chart, a mm) a strip 12 mm wide of grey elastomer, satin, tooled 1 mm concave.
+    Draws nothing from a random stream."""
+    half = max(6.0, 0.6 * s.texel_mm)
+    strip = np.zeros(s.shape, bool)
+    for k, a in joints:
+        strip |= (s.chart == k) & (np.abs(s.a_mm - a) < half)
+    grey = np.array([0.16, 0.16, 0.17], np.float32)
+    base = np.where(strip[..., None], grey, layer.base)
+    rough = np.where(strip, 0.45, layer.roughness)
+    height = np.where(strip, layer.height_mm - 1.0, layer.height_mm)
+    return _layer(base, rough, layer.metallic, height)
+
+
 def masonry(
     s: Surface,
     colour: np.ndarray,
@@ -229,15 +291,29 @@ def paint(s: Surface, under: Layer, colour: np.ndarray, rng: np.random.Generator
     return _layer(base, 0.7 + 0.05 * fbm(s.shape, t, 300.0, rng), under.metallic, under.height_mm)
 
 
+@dataclass(frozen=True)
+class Streak:
+    """Rain-wash running down a chart from an edge that sheds water: texels of chart
+    ``chart`` with ``a0 < a < a1`` (mm) below ``top`` (b, mm), fading over ``fade``
+    mm, at ``strength`` (1: the stain under a sill)."""
+
+    chart: int
+    a0: float
+    a1: float
+    top: float
+    fade: float = 600.0
+    strength: float = 1.0
+
+
 def dirt(
     s: Surface,
     layer: Layer,
     rng: np.random.Generator,
     ground_z: float = 0.0,
-    streaks: Sequence[tuple[int, float, float, float]] = (),
+    streaks: Sequence[Streak] = (),
 ) -> Layer:
-    """Grime rising from the ground and rain streaks below openings; ``streaks`` holds
-    (chart index, a0 mm, a1 mm, sill b mm) of each opening's sill on its chart."""
+    """Grime rising from the ground and rain-wash stains (``Streak``): below sills,
+    stronger and longer from a sill's ends, down from the roof edge."""
     t = s.texel_mm
     grime = np.exp(-np.clip(s.z_m - ground_z, 0, None) / 0.35) * (
         0.6 + 0.4 * value_noise(s.shape, 150 / t, rng)
@@ -246,10 +322,12 @@ def dirt(
     if streaks:
         stripes = value_noise(s.shape, max(1.0, 25 / t), rng)  # fine across, then
         along = cv2.blur(stripes, (1, max(1, round(300 / t))))  # stretched along b
-        for k, a0, a1, sill in streaks:
-            on = (s.chart == k) & (s.a_mm > a0) & (s.a_mm < a1) & (s.b_mm < sill)
-            fade = np.exp(-np.clip(sill - s.b_mm, 0, None) / 600.0)
-            streak = np.where(on, np.maximum(streak, fade * np.clip(2 * along - 0.6, 0, 1)), streak)
+        runs = np.clip(2 * along - 0.6, 0, 1)
+        for st in streaks:
+            on = (s.chart == st.chart) & (s.a_mm > st.a0) & (s.a_mm < st.a1) & (s.b_mm < st.top)
+            fade = st.strength * np.exp(-np.clip(st.top - s.b_mm, 0, None) / st.fade)
+            streak = np.where(on, np.maximum(streak, fade * runs), streak)
+        streak = np.clip(streak, 0, 1)
     darken = 1 - 0.35 * grime - 0.3 * streak
     grey = np.array([0.09, 0.085, 0.075], np.float32)
     base = layer.base * darken[..., None] + grey * (1 - darken[..., None]) * 0.5
