@@ -102,6 +102,7 @@ class Testbed:
             linear_rgb=cfg.render.camera_model is not None,
             ambient_occlusion=cfg.render.ambient_occlusion,
             ao_directions=cfg.render.ambient_occlusion_directions,
+            windows=cfg.render.windows,
         )
         return cls(run, renderer)
 

@@ -7,10 +7,12 @@
 // (roughness < GLOSSY_BELOW: reflect the sky itself), SHADOW, AO and GROUND_AO (baked
 // ambient occlusion over the page UVs, or over the ground by world x, y), CUT (spall and rebar
 // texels are holes, as in the label pass) and CRACK (cracks from a distance field,
-// drawn with their coverage of the pixel). On llvmpipe both sides of a branch cost
+// drawn with their coverage of the pixel) and WINDOW (panes: the room behind them and
+// the block reflected in them, common/window.glsl). On llvmpipe both sides of a branch cost
 // time, so features are compiled in or out rather than switched by uniforms.
 // GLOSSY_BELOW, CRACK_TILT (and crack.glsl's constants) are #defines that the loader
-// generates from rastergen.constants.
+// generates from rastergen.constants. CAPTURE: the environment map of the windows
+// (rastergen.render.windows), drawn without the inspected building.
 
 #if defined(VERTEX_SHADER)
 #include "common/camera.glsl"
@@ -21,6 +23,16 @@ in vec3 in_normal;
 in vec2 in_uv;
 in vec4 in_tangent;
 in vec2 in_crack;
+#if defined(WINDOW)
+in uvec4 in_ids;   // component class, instance id, damage state, scene class
+in vec4 in_room;   // the pane's point in its room (metres) and the room's size
+out vec4 v_room;
+flat out uint v_pane;
+#endif
+#if defined(CAPTURE)
+in uvec4 in_ids;
+flat out uint v_scene;
+#endif
 out vec3 v_world;
 flat out vec2 v_crack;
 out vec3 v_normal;
@@ -36,6 +48,13 @@ void main() {
     v_uv = in_uv;
     v_tangent = in_tangent;
     v_crack = in_crack;
+#if defined(CAPTURE)
+    v_scene = in_ids.w;
+#endif
+#if defined(WINDOW)
+    v_room = in_room;
+    v_pane = in_ids.y;
+#endif
     v_light = u_light * vec4(in_position, 1.0);
     v_light_fine = u_light_fine * vec4(in_position, 1.0);
     gl_Position = u_proj * (u_view * vec4(in_position, 1.0));
@@ -53,6 +72,15 @@ uniform sampler2D u_damage;  // base map: damage class in its alpha
 #endif
 #if defined(CRACK)
 #include "common/crack.glsl"
+#endif
+#if defined(WINDOW)
+#include "common/window.glsl"
+in vec4 v_room;
+flat in uint v_pane;
+#endif
+#if defined(CAPTURE)
+flat in uint v_scene;
+uniform uint u_skip_scene;  // the environment map leaves out the inspected building
 #endif
 uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
@@ -120,6 +148,9 @@ float sun_visibility(float nol) {
 }
 
 void main() {
+#if defined(CAPTURE)
+    if (v_scene == u_skip_scene) discard;
+#endif
 #if defined(CUT)
     if (cut_here(u_damage, v_uv)) discard;
 #endif
@@ -184,7 +215,12 @@ void main() {
     vec3 env_spec = irradiance;
 #if defined(GLOSSY)
     vec3 r = reflect(-v, n);
+#if defined(WINDOW)
+    // the glass mirrors the block around the building (box-projected environment)
+    env_spec = mix(environment(v_world, r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
+#else
     env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
+#endif
 #endif
     // baked ambient occlusion (rastergen.render.bake): R the open share of the
     // hemisphere, G of its sky; diffuse light bounces between occluders (multi-bounce)
@@ -201,6 +237,16 @@ void main() {
         + env_spec * env_brdf(f0, rough, nov) * open_sky.g;
 #else
     color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
+#endif
+#if defined(WINDOW)
+    // the room behind the glass, through what the glass does not reflect
+    vec3 pane_n = normalize(v_normal);
+    if (v_room.z > 0.0 && dot(pane_n, v) > 0.0 && abs(pane_n.z) < 0.5) {
+        float fr = f_schlick(nov, vec3(0.04)).r;
+        color += (1.0 - fr) * GLASS_TRANSMISSION
+            * interior(v_room, pane_n, -v, v_pane, (sh_irradiance(pane_n)
+                + u_sun_radiance * max(dot(pane_n, u_sun_dir), 0.0) * sun_visibility(nol)) / PI);
+    }
 #endif
 #if defined(LINEAR)
     out_color = vec4(color, 1.0);  // linear radiance for the camera model (float target)

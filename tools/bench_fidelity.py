@@ -167,6 +167,11 @@ def main() -> None:
     ap.add_argument(
         "--no-ao", action="store_true", help="raster backend without the baked ambient occlusion"
     )
+    ap.add_argument(
+        "--windows",
+        choices=("interior", "plain"),
+        help="raster window panes (default: the config's render.windows)",
+    )
     args = ap.parse_args()
 
     import cv2
@@ -180,6 +185,7 @@ def main() -> None:
 
     config = load_config(args.config)
     ao = config.render.ambient_occlusion and not args.no_ao
+    windows = args.windows or config.render.windows
     run = BuildingRun(config, 0, cache=SceneCache())
     lo, hi = run.building.bounds()
     chosen = [v for v in views() if not args.only or v.name in args.only]
@@ -187,7 +193,7 @@ def main() -> None:
         args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     cycles = CyclesRenderer(samples=args.samples, denoise=True)
-    with RasterRenderer(ambient_occlusion=ao) as raster, cycles as cyc:
+    with RasterRenderer(ambient_occlusion=ao, windows=windows) as raster, cycles as cyc:
         for v in chosen:
             az, el, overcast = SUNS[v.sun]
             sun, sky = daylight_at(az, el, overcast)
@@ -222,8 +228,8 @@ def main() -> None:
 
     print(
         f"\nraster vs Cycles ({args.samples} samples, denoised), {args.width}x{args.height}, "
-        f"{args.config}, ambient occlusion {'on' if ao else 'off'}; mean FLIP (lower is "
-        "closer) and SSIM (higher is closer) per mask\n"
+        f"{args.config}, ambient occlusion {'on' if ao else 'off'}, windows {windows}; mean "
+        "FLIP (lower is closer) and SSIM (higher is closer) per mask\n"
     )
     head = ["view", "sun", *(f"FLIP {m}" for m in MASKS), *(f"SSIM {m}" for m in MASKS)]
     head += ["raster ms", "rgb 1080p ms"]

@@ -44,6 +44,8 @@ def measure(config_path: str, frames: int) -> dict[str, float]:
     kw = {}
     if "ambient_occlusion" in options:  # older trees have no such option
         kw["ambient_occlusion"] = config.render.ambient_occlusion
+    if "windows" in options:  # nor this one (rastergen.render.windows)
+        kw["windows"] = config.render.windows
     out = {}
     with RasterRenderer(**kw) as r:
         for v in bf.views():

@@ -50,6 +50,24 @@ class CrackMap:
     range: float
 
 
+@dataclass(frozen=True)
+class Room:
+    """The room behind a window pane (interior mapping, ``shaders/common/window.glsl``):
+    a box whose front is the wall panel the pane sits in, ``origin + a along + b up``
+    for ``0 <= a <= width``, ``0 <= b <= height``, reaching inward (``-(along x up)``)
+    to a depth drawn per window in the shader from the pane's instance id."""
+
+    origin: tuple[float, float, float]  # the panel's lower corner, world metres
+    along: tuple[float, float, float]  # unit, horizontal, along the facade seen from outside
+    width: float
+    height: float
+
+    def coordinates(self, points: np.ndarray) -> np.ndarray:
+        """(N, 2) float32: ``points`` (N, 3) in the room's (along, up) metres."""
+        d = np.asarray(points, np.float64) - np.asarray(self.origin)
+        return np.stack([d @ np.asarray(self.along), d[:, 2]], axis=1).astype(np.float32)
+
+
 @dataclass(frozen=True, eq=False)
 class SceneMesh:
     """One mesh to draw; labels are ids of the sets in ``rastergen.labels``."""
@@ -76,6 +94,14 @@ class SceneMesh:
     inside_spall: bool = False
     casts_shadow: bool = True
     scene_class: int = 0  # SCENE id: the inspected building (1), or what context it is
+    # a window pane: the room behind it, drawn by interior mapping (RGB only: a pane
+    # keeps its labels)
+    room: Room | None = None
+    # (H, W) uint8 over the atlas of ``damage_map``, the spalls' outline below a texel:
+    # per texel round(SPALL_ZERO + d x SPALL_STEPS), d its signed distance (texels,
+    # positive inside) to the outline (``rastergen.constants``); a ``cut`` mesh's holes
+    # follow it. None: a hole's edge runs between its texels' centres
+    spall_field: np.ndarray | None = None
 
     def bounds(self) -> np.ndarray:
         return np.stack([self.vertices.min(0), self.vertices.max(0)])

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from rastergen.core.scene import Material, SceneMesh
-from rastergen.geometry.building import Component
-from rastergen.labels import SceneClass
+from rastergen.core.scene import Material, Room, SceneMesh
+from rastergen.geometry.building import Building, Component
+from rastergen.labels import ComponentClass, SceneClass
 
 
 def component_mesh(
@@ -14,8 +14,10 @@ def component_mesh(
     material: Material,
     damage_state: int = 0,
     damage_map: np.ndarray | None = None,
+    room: Room | None = None,
 ) -> SceneMesh:
-    """The scene mesh of one building component, with its labels."""
+    """The scene mesh of one building component, with its labels (``room``: a window
+    pane's, ``window_rooms``)."""
     return SceneMesh(
         name=comp.name,
         vertices=comp.mesh.vertices.astype(np.float32),
@@ -28,4 +30,20 @@ def component_mesh(
         instance_id=comp.instance_id,
         damage_state=damage_state,
         damage_map=damage_map,
+        room=room,
     )
+
+
+def window_rooms(building: Building) -> dict[int, Room]:
+    """The room behind each window pane, by the pane's instance id: the box behind the
+    wall panel the window opens in (the bay between its columns, the story between its
+    slabs), so that rooms meet where the structure's members stand."""
+    walls = {c.instance_id: c for c in building.components if c.cls == ComponentClass.WALL}
+    rooms = {}
+    for c in building.components:
+        if c.cls == ComponentClass.WINDOW_PANE and c.parent in walls:
+            p = walls[c.parent].panel
+            origin = tuple(float(x) for x in p.origin)
+            along = tuple(float(x) for x in p.u)
+            rooms[c.instance_id] = Room(origin, along, float(p.width), float(p.height))  # type: ignore[arg-type]
+    return rooms

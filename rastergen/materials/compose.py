@@ -19,10 +19,14 @@ Damage decides the visible layer texel by texel, from the component's atlas mask
 fracture surface (brick with its mortar joints in the spec's mortar colour, or
 concrete; darker and rougher, and darker with depth), sunk by the spall-depth map,
 inside a rim where only the finish broke off (``Masks.spall_rim``: raw plaster or
-concrete, lighter, at a shallow ledge, its outer edge a thin dark line); exposed rebar shows rust-coloured steel at the steel's depth. The damage label
-texture is built from the same masks (rebar over spall), so a texel the label calls
-spall is exactly a texel drawn as spall, and a texel it calls nothing keeps the
-undamaged colour, height and normal. Normals come from the height map (central
+concrete, lighter, at a shallow ledge, its outer edge a thin dark line); exposed rebar
+shows rust-coloured steel at the steel's depth. The damage label texture is built from
+the same masks (rebar over spall), so a texel the label calls spall is exactly a texel
+drawn as spall, and a texel it calls nothing keeps the undamaged colour, height and
+normal. The spalls' outline below a texel (``Masks.spall_field``, a signed distance
+field) goes with the damage map (``SceneMesh.spall_field``, coded by ``spall_code``):
+every pass cuts the holes where its bilinear interpolation says inside, and at a texel
+centre that is the texel's label. Normals come from the height map (central
 differences in millimetres); inside spalls the fracture surface tilts them further by
 a random amount (a broken surface is rough at every scale).
 
@@ -45,11 +49,13 @@ import cv2
 import numpy as np
 
 from rastergen import progress as progress_
+from rastergen.constants import SPALL_ID_BITS, SPALL_STEPS, SPALL_ZERO
 from rastergen.core.colour import linear_to_srgb8
 from rastergen.core.scene import CrackMap, Material, SceneMesh
 from rastergen.damage.building import ComponentDamage, atlas_layer
 from rastergen.damage.masks import Masks
 from rastergen.geometry import Building, Component, component_mesh
+from rastergen.geometry.scene_mesh import window_rooms
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
 from rastergen.materials.cracks import crack_map
@@ -130,6 +136,8 @@ class ComponentTextures:
     normal: np.ndarray  # (H, W, 3) float32 unit, tangent space (x along u, y along v)
     damage: np.ndarray  # (H, W) uint8 DAMAGE ids (spall, rebar; cracks are in ``crack``)
     crack: CrackMap | None = None
+    # (H, W) uint8 the spalls' outline below a texel, coded as ``SceneMesh.spall_field``
+    spall_field: np.ndarray | None = None
 
     def scene_maps(self) -> dict[str, np.ndarray]:
         """uint8 images for ``rastergen.scene.Material`` (row 0 at the top, v = 1)."""
@@ -139,12 +147,15 @@ class ComponentTextures:
         mr[..., 0] = 255
         mr[..., 1] = np.round(self.layer.roughness * 255).astype(np.uint8)
         mr[..., 2] = np.round(self.layer.metallic * 255).astype(np.uint8)
-        return {
+        out = {
             "base_color_map": base[::-1].copy(),
             "normal_map": normal[::-1].copy(),
             "metallic_roughness_map": mr[::-1].copy(),
             "damage_map": self.damage[::-1].copy(),
         }
+        if self.spall_field is not None:
+            out["spall_field"] = self.spall_field[::-1].copy()
+        return out
 
 
 def normals_from_height(
@@ -273,6 +284,16 @@ def _spall_surface(
     return tx.Layer(base.astype(np.float32), rough, hole.metallic, height)
 
 
+def spall_code(distance: np.ndarray, hole: np.ndarray) -> np.ndarray:
+    """(H, W) uint8 ``SceneMesh.spall_field`` of a signed distance field (texels, positive
+    inside) and the texels labelled spall or rebar (``hole``): above ``SPALL_ZERO``
+    exactly on them, so that at a texel centre the cut is the label."""
+    top = 2 ** (8 - SPALL_ID_BITS) - 1
+    code = np.clip(np.round(SPALL_ZERO + distance * SPALL_STEPS), 0, top)
+    code = np.where(hole, np.maximum(code, SPALL_ZERO + 1), np.minimum(code, SPALL_ZERO))
+    return code.astype(np.uint8)
+
+
 def component_textures(
     building: Building,
     comp: Component,
@@ -367,7 +388,10 @@ def component_textures(
             other = normals_from_height(layer.height_mm, s.texel_mm, -tilt)
             damaged = np.where(flat[..., None], other, damaged)
         normal = np.where(broken[..., None], damaged, normal)
-    return ComponentTextures(layer, normal, labels, cracks)
+    field = None
+    if damage is not None and all(sh.masks.spall_field is not None for sh in damage.sheets):
+        field = spall_code(atlas_layer(comp, damage, "spall_field"), labels > 0)
+    return ComponentTextures(layer, normal, labels, cracks, field)
 
 
 def textured_meshes(
@@ -398,17 +422,23 @@ def textured_meshes(
         with ThreadPoolExecutor(max_workers=workers) as pool:  # numpy / OpenCV release the GIL
             textures = list(pool.map(maps, building.components))
     steel = Material("rebar", (0.19, 0.075, 0.03, 1.0), 0.6, 0.6)  # rusted, partly bare
-    meshes = []
+    meshes, rooms = [], window_rooms(building)
     for comp, (tex, cracks) in zip(building.components, textures, strict=True):
         d = by_name.get(comp.name)
         damage_map = tex.pop("damage_map") if d is not None else None
         tex.pop("damage_map", None)
+        field = tex.pop("spall_field", None)
         # glass: the map's roughness scaled to a glossy range (the GLOSSY variant)
         rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
         material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
         state = 0 if d is None else d.params.state + 1
         relief = spall_relief(comp, d) if d is not None else None
-        face = replace(component_mesh(comp, material, state, damage_map), crack_map=cracks)
+        room = rooms.get(comp.instance_id)
+        face = replace(
+            component_mesh(comp, material, state, damage_map, room),
+            crack_map=cracks,
+            spall_field=field if damage_map is not None else None,
+        )
         if relief is None:
             meshes.append(face)
             continue
@@ -428,6 +458,7 @@ def textured_meshes(
                     material=steel,
                     damage_map=_REBAR_MAP,
                     crack_map=None,
+                    spall_field=None,
                 )
             )
         # the spalls are holes in the face, filled from behind by their relief

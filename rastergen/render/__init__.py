@@ -20,4 +20,5 @@ def renderer_for(options):
         linear_rgb=linear,
         ambient_occlusion=options.ambient_occlusion,
         ao_directions=options.ambient_occlusion_directions,
+        windows=options.windows,
     )

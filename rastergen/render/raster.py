@@ -46,9 +46,10 @@ from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
 from rastergen.render.upload import TextureData, UploadPlan, plan_upload
+from rastergen.render.windows import ENV_SIZE, ROOM_DEPTH, atlas, face_cameras, street_box
 from rastergen.scene import Scene
 
-# one interleaved vertex layout for every program (72 bytes): attribute, format, bytes
+# one interleaved vertex layout for every program (88 bytes): attribute, format, bytes
 _LAYOUT = (
     ("in_position", "3f", 12),
     ("in_normal", "3f", 12),
@@ -56,12 +57,15 @@ _LAYOUT = (
     ("in_tangent", "4f", 16),
     ("in_ids", "4u", 16),
     ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
+    ("in_room", "4f", 16),  # a pane's point in its room and the room's size (SceneMesh.room)
 )
 _SRGB8_ALPHA8 = 0x8C43
 _BUILDING = SCENE.by_name("building").id
 # reversed z (``Camera.gl_projection(reversed_z=True)``) into float depth: near is 1,
 # far and "nothing drawn" 0, so nearer is greater
 _DEPTH_TIES = {"first": ">", "last": ">="}
+#: what a window pane shows (``RasterRenderer(windows=...)``, ``render.windows``)
+WINDOWS = ("plain", "interior")
 
 
 @dataclass
@@ -83,6 +87,7 @@ class _Group:
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
     ao: moderngl.Texture | None = None  # baked AO over its UVs (AO variant)
     ground_ao: bool = False  # the ground's AO map by world x, y (GROUND_AO variant)
+    window: bool = False  # panes with rooms behind them (WINDOW variant)
 
 
 #: block compression of the surface map (normal xy, roughness, metal): formats the
@@ -174,6 +179,7 @@ class _GpuScene:
                 g.inside,
                 get(g.ao) if ambient else None,
                 ambient and g.ground_ao and plan.ground_ao is not None,
+                g.window,
             )
             for g in plan.groups
         ]  # fmt: skip
@@ -188,6 +194,13 @@ class _GpuScene:
         self.building_bounds = (
             np.stack([np.min([b[0] for b in own], 0), np.max([b[1] for b in own], 0)])
             if own
+            else None
+        )
+        # the windows' environment map: where it is captured and the street space
+        self.windows = any(g.window for g in plan.groups)
+        self.street = (
+            street_box(scene.meshes, self.building_bounds)
+            if self.windows and self.building_bounds is not None
             else None
         )
         self.vaos: dict[int, moderngl.VertexArray] = {}
@@ -310,6 +323,7 @@ class RasterRenderer:
         linear_rgb: bool = False,
         ambient_occlusion: bool = False,
         ao_directions: int = AO_DIRECTIONS,
+        windows: str = "plain",
     ):
         """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
@@ -334,7 +348,16 @@ class RasterRenderer:
         or one made at upload for a plan without (seconds, once per scene) over
         ``ao_directions`` directions. Off (the library's default) the ambient term is
         the unoccluded sky, as before the bake; a run config turns it on
-        (``render.ambient_occlusion``)."""
+        (``render.ambient_occlusion``).
+
+        ``windows``: "plain" (the library's default: a pane is glass that mirrors the
+        sky) or "interior" (rooms behind the glass, which mirrors the block:
+        ``rastergen.render.windows``; a run config's default, ``render.windows``)."""
+        if windows not in WINDOWS:
+            raise RenderError(
+                f"windows: {windows!r}; allowed: " + ", ".join(repr(k) for k in WINDOWS)
+            )
+        self.windows = windows
         if surface_compression not in SURFACE_COMPRESSION:
             raise RenderError(
                 f"surface_compression: {surface_compression!r}; allowed: "
@@ -357,15 +380,16 @@ class RasterRenderer:
         self.ao_directions = int(ao_directions)
         self._linear: tuple[str, ...] = ("LINEAR",) if self.linear_rgb else ()
         self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "shadow")}
-        self.progs["sky"] = load_program(self.ctx, "sky.glsl", defines=self._linear)
         self.progs["label_crack"] = load_program(self.ctx, "label.glsl", defines=("CRACK",))
         self.progs["label_depth"] = load_program(self.ctx, "label.glsl", defines=("DEPTH_ONLY",))
         self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
-        self._sky_vao = self.ctx.vertex_array(self.progs["sky"], [(self._sky_vbo, "2f", "in_ndc")])
+        # sky programs by (linear, clouds), made on first use: (program, vertex array)
+        self._skies: dict[tuple[bool, bool], tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self._pbr: dict[tuple[str, ...], moderngl.Program] = {}  # variants by defines
         self._scene: _GpuScene | None = None
         self._targets: _Targets | None = None
         self._shadow: tuple | None = None  # (key, the cascades of _shadow_map)
+        self._env: tuple | None = None  # (key, the windows' environment map)
         self._warps: dict[tuple, DistortionWarp] = {}
 
     # -- lifecycle --------------------------------------------------------------------
@@ -389,9 +413,10 @@ class RasterRenderer:
             if obj is not None:
                 obj.release()
         self._release_shadow()
-        self._sky_vao.release()
-        if "sky_clouds" in self.progs:
-            self._sky_cloud_vao.release()
+        self._release_env()
+        for prog, vao in self._skies.values():
+            vao.release()
+            prog.release()
         self._sky_vbo.release()
         for p in (*self.progs.values(), *self._pbr.values()):
             p.release()
@@ -621,6 +646,7 @@ class RasterRenderer:
     def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
         ctx = self.ctx
         cascades = self._shadow_map(gpu, scene)
+        env = self._environment(gpu, scene, cascades) if self._interiors(gpu) else None
         clip_depth_zero_to_one(True)  # reversed z, as in the label pass
         fbo = tg.rgb_fbo
         fbo.use()
@@ -635,9 +661,29 @@ class RasterRenderer:
             fbo.depth_mask = True
             fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
             ctx.depth_func = ">"
+        self._draw_image(gpu, scene, cam, cascades, env=env)
+        self._sky(scene, cam, tg.size, fbo, self.linear_rgb)
+        fbo.depth_mask = True
+        if self.msaa > 1:
+            ctx.copy_framebuffer(tg.resolve_fbo, tg.rgb_fbo)
+        w, h = tg.size
+        fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
+        finish_without_gil()
+        if self.linear_rgb:  # linear radiance, float32
+            return np.frombuffer(fbo.read(components=3, dtype="f4"), np.float32).reshape(h, w, 3)
+        return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
+
+    def _interiors(self, gpu: _GpuScene) -> bool:
+        return self.windows == "interior" and gpu.street is not None
+
+    def _draw_image(
+        self, gpu: _GpuScene, scene: Scene, cam: Camera, cascades, env=None, capture=False
+    ) -> None:
+        """Every group through its PBR variant (``capture``: the environment map's,
+        linear and without the inspected building; ``env``: the windows' map)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            prog = self._pbr_program(g, cascades is not None, scene.sky.cloud_cover > 0)
+            prog = self._pbr_program(g, cascades is not None, scene.sky.cloud_cover > 0, capture)
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
@@ -651,9 +697,21 @@ class RasterRenderer:
                     _set(prog, "u_shadow_texel", bias)
                     _set(prog, "u_shadow_fine", 7)
                     _set(prog, "u_shadow_fine_texel", fine_bias)
+                if capture:
+                    _set(prog, "u_skip_scene", _BUILDING)
+                if env is not None and "u_env" in prog:
+                    assert gpu.street is not None  # an environment map has its box
+                    centre, lo, hi = gpu.street
+                    _set(prog, "u_env", 8)
+                    _set(prog, "u_env_centre", tuple(centre))
+                    _set(prog, "u_env_lo", tuple(lo))
+                    _set(prog, "u_env_hi", tuple(hi))
+                    _set(prog, "u_room_depth", ROOM_DEPTH)
             if cascades is not None:
                 cascades[0][0].use(location=3)
                 cascades[1][0].use(location=7)
+            if env is not None and g.window:
+                env.use(location=8)
             self._set_material(prog, g)
             if g.cut:
                 assert g.damage is not None  # only a damaged mesh is cut
@@ -670,16 +728,51 @@ class RasterRenderer:
                 if g.ao is None:
                     _set(prog, "u_ground_rect", gpu.ground_rect)
             gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
-        self._sky(gpu, scene, cam, tg)
-        fbo.depth_mask = True
-        if self.msaa > 1:
-            ctx.copy_framebuffer(tg.resolve_fbo, tg.rgb_fbo)
-        w, h = tg.size
-        fbo = tg.resolve_fbo if self.msaa > 1 else tg.rgb_fbo
-        finish_without_gil()
-        if self.linear_rgb:  # linear radiance, float32
-            return np.frombuffer(fbo.read(components=3, dtype="f4"), np.float32).reshape(h, w, 3)
-        return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
+
+    def _environment(self, gpu: _GpuScene, scene: Scene, cascades) -> moderngl.Texture:
+        """The windows' environment map of ``gpu`` under ``scene``'s light
+        (``rastergen.render.windows``): six faces of the block without the inspected
+        building, linear radiance, rendered once per scene and light."""
+        key = (gpu.uid, scene.sun, scene.sky, scene.exposure)
+        if self._env is not None and self._env[0] == key:
+            return self._env[1]
+        self._release_env()
+        assert gpu.street is not None  # only a scene with windows and a building
+        ctx, n = self.ctx, ENV_SIZE
+        colour = ctx.texture((n, n), 4, dtype="f4")
+        depth = float_depth_texture(ctx, (n, n))
+        fbo = ctx.framebuffer([colour], depth)
+        faces = []
+        try:
+            for cam in face_cameras(gpu.street[0], n):
+                fbo.use()
+                fbo.viewport = (0, 0, n, n)
+                ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+                ctx.front_face = "cw"
+                ctx.depth_func = ">"
+                fbo.depth_mask = True
+                fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
+                clip_depth_zero_to_one(True)
+                self._draw_image(gpu, scene, cam, cascades, capture=True)
+                self._sky(scene, cam, (n, n), fbo, True)
+                fbo.depth_mask = True
+                finish_without_gil()
+                raw = fbo.read(components=3, dtype="f4")
+                faces.append(np.frombuffer(raw, np.float32).reshape(n, n, 3))
+        finally:
+            for obj in (fbo, depth, colour):
+                obj.release()
+        image = atlas(faces)
+        tex = ctx.texture((3 * n, 2 * n), 3, image.tobytes(), dtype="f4")
+        tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        tex.repeat_x = tex.repeat_y = False
+        self._env = (key, tex)
+        return tex
+
+    def _release_env(self) -> None:
+        if self._env is not None:
+            self._env[1].release()
+        self._env = None
 
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
         key = (scene.sky, scene.sun)
@@ -687,9 +780,12 @@ class RasterRenderer:
             gpu._sh = (key, sh_irradiance(scene.sky, scene.sun).astype(np.float32))
         return gpu._sh[1]
 
-    def _pbr_program(self, g: _Group, shadow: bool, clouds: bool = False) -> moderngl.Program:
+    def _pbr_program(
+        self, g: _Group, shadow: bool, clouds: bool = False, capture: bool = False
+    ) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on (``clouds``:
-        a glossy surface reflects the sky's cloud layer)."""
+        a glossy surface reflects the sky's cloud layer; ``capture``: the windows'
+        environment map, linear and without the inspected building)."""
         tex, cut = g.textures, g.cut
         defines = tuple(
             d
@@ -704,7 +800,9 @@ class RasterRenderer:
                 ("CRACK", g.crack is not None),
                 ("AO", g.ao is not None),
                 ("GROUND_AO", g.ao is None and g.ground_ao),
-                ("LINEAR", self.linear_rgb),
+                ("WINDOW", g.window and self.windows == "interior" and not capture),
+                ("CAPTURE", capture),
+                ("LINEAR", self.linear_rgb or capture),
             )
             if on
         )
@@ -732,22 +830,25 @@ class RasterRenderer:
                 tex[name].use(location=loc)
                 _set(prog, sampler, loc)
 
-    def _sky(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> None:
-        prog, vao = self.progs["sky"], self._sky_vao
-        if scene.sky.cloud_cover > 0:  # the CLOUDS variant, made on first use
-            if "sky_clouds" not in self.progs:
-                defines = (*self._linear, "CLOUDS")
-                self.progs["sky_clouds"] = load_program(self.ctx, "sky.glsl", defines=defines)
-                self._sky_cloud_vao = self.ctx.vertex_array(
-                    self.progs["sky_clouds"], [(self._sky_vbo, "2f", "in_ndc")]
-                )
-            prog, vao = self.progs["sky_clouds"], self._sky_cloud_vao
-        self._set_lighting(prog, gpu, scene, cam)
+    def _sky(self, scene: Scene, cam: Camera, size: tuple[int, int], fbo, linear: bool) -> None:
+        """The sky behind everything drawn into ``fbo`` (``linear``: radiance, else
+        tone-mapped), its CLOUDS variant under clouds; each program made on first use."""
+        clouds = scene.sky.cloud_cover > 0
+        if (linear, clouds) not in self._skies:
+            defines = (*(("LINEAR",) if linear else ()), *(("CLOUDS",) if clouds else ()))
+            prog = load_program(self.ctx, "sky.glsl", defines=defines)
+            vao = self.ctx.vertex_array(prog, [(self._sky_vbo, "2f", "in_ndc")])
+            self._skies[linear, clouds] = (prog, vao)
+        prog, vao = self._skies[linear, clouds]
+        for name, value in sky_uniforms(scene.sky, scene.sun):  # sun, CIE sky, clouds
+            _set(prog, name, value)
+        _set(prog, "u_exposure", float(scene.exposure))
+        _set(prog, "u_eye", tuple(cam.center))
         ray = cam.R.T @ np.linalg.inv(cam.K)
         uniform(prog, "u_ray").write(np.ascontiguousarray(ray.T, np.float32).tobytes())
-        _set(prog, "u_size", (float(tg.size[0]), float(tg.size[1])))
+        _set(prog, "u_size", (float(size[0]), float(size[1])))
         self.ctx.depth_func = ">="  # the far plane, 0 in reversed z
-        tg.rgb_fbo.depth_mask = False
+        fbo.depth_mask = False
         self.ctx.disable(moderngl.CULL_FACE)
         vao.render(moderngl.TRIANGLES)
 

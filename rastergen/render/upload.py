@@ -27,16 +27,24 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from rastergen.constants import CRACK_FAR, CRACK_WIDTH_STEPS
+from rastergen.constants import (
+    CRACK_FAR,
+    CRACK_WIDTH_STEPS,
+    DAMAGE_ID,
+    SPALL_ID_BITS,
+    SPALL_STEPS,
+    SPALL_ZERO,
+)
 from rastergen.core.scene import SceneMesh
 from rastergen.render.pages import pack, paste
 
 #: bump when a plan's layout or content changes (vertex layout, page packing, mips)
-UPLOAD_REVISION = 2  # 2: page groups marked, AO maps (rastergen.render.bake)
+UPLOAD_REVISION = 3  # 2: page groups marked, AO maps (rastergen.render.bake); 3: spall field, rooms
 #: page side in texels (llvmpipe allows 16384: 1 GiB per RGBA page)
 PAGE_LIMIT = 8192
-#: floats per vertex: position 3, normal 3, uv 2, tangent 4, ids 4 (uint32 bits), crack 2
-VERTEX_FLOATS = 18
+#: floats per vertex: position 3, normal 3, uv 2, tangent 4, ids 4 (uint32 bits), crack 2,
+#: room 4 (a window pane's point in its room, metres, and the room's width and height)
+VERTEX_FLOATS = 22
 # page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
 MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 
@@ -81,6 +89,7 @@ class DrawGroup:
     page: bool = False  # drawn from a texture page (its UVs are the page's)
     ao: int | None = None  # its page's ambient-occlusion map (rastergen.render.bake)
     ground_ao: bool = False  # shaded with the ground's AO map (UploadPlan.ground_ao)
+    window: bool = False  # window panes with rooms behind (SceneMesh.room: WINDOW variant)
 
 
 @dataclass(frozen=True)
@@ -193,7 +202,7 @@ def mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
         a = np.zeros((*rgb.shape[:2], 4), np.uint8)
         a[..., :3] = rgb
         if damage is not None:
-            a[..., 3] = damage[::-1]
+            a[..., 3] = damage_alpha(damage, m.spall_field)[::-1]
         out["base"] = a
     normal, mr = mat.normal_map, mat.metallic_roughness_map
     if normal is not None or mr is not None:
@@ -211,6 +220,25 @@ def mesh_maps(m: SceneMesh) -> dict[str, np.ndarray]:
     return {k: np.ascontiguousarray(v, np.uint8) for k, v in out.items()}
 
 
+def damage_alpha(damage: np.ndarray, field: np.ndarray | None) -> np.ndarray:
+    """(H, W) uint8 base-map alpha of a damage map and its spall field (``SceneMesh``):
+    the DAMAGE id in the low ``SPALL_ID_BITS`` bits, the field above them
+    (``rastergen.constants``). Without a field a hole's edge runs between its texels'
+    centres: spall and rebar texels store ``SPALL_ZERO + SPALL_STEPS``, the others
+    ``SPALL_ZERO - SPALL_STEPS``."""
+    if int(damage.max(initial=0)) >> SPALL_ID_BITS:
+        raise ValueError(f"damage ids above {2**SPALL_ID_BITS - 1}: no room for the field")
+    if field is None:
+        hole = (damage == DAMAGE_ID["spall"]) | (damage == DAMAGE_ID["rebar"])
+        field = np.where(hole, SPALL_ZERO + SPALL_STEPS, SPALL_ZERO - SPALL_STEPS)
+    return (damage.astype(np.uint8) | (field.astype(np.uint8) << SPALL_ID_BITS)).astype(np.uint8)
+
+
+def damage_of_alpha(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(damage ids, spall field) of a base-map alpha (``damage_alpha``'s inverse)."""
+    return alpha & (2**SPALL_ID_BITS - 1), alpha >> SPALL_ID_BITS
+
+
 def _packable(m: SceneMesh) -> tuple[int, int] | None:
     """(width, height) of a mesh's maps if they can go on a page: the material has a
     map, every map has one size and the UVs do not wrap."""
@@ -219,7 +247,7 @@ def _packable(m: SceneMesh) -> tuple[int, int] | None:
     if all(a is None for a in maps):
         return None
     crack = m.crack_map.offsets if m.crack_map is not None else None
-    shapes = {a.shape[:2] for a in (*maps, m.damage_map, crack) if a is not None}
+    shapes = {a.shape[:2] for a in (*maps, m.damage_map, m.spall_field, crack) if a is not None}
     if len(shapes) != 1 or len(m.uvs) == 0:
         return None
     if m.uvs.min() < -1e-4 or m.uvs.max() > 1 + 1e-4:
@@ -312,11 +340,17 @@ def plan_upload(
     def rank(obj: object) -> int:
         return seen.setdefault(id(obj), len(seen)) if obj is not None else -1
 
-    # (draw order key, its (cut, inside, casts) flags, mesh index)
-    keyed: list[tuple[tuple[object, ...], tuple[bool, bool, bool], int]] = []
+    # (draw order key, its (cut, inside, casts, window) flags, mesh index)
+    keyed: list[tuple[tuple[object, ...], tuple[bool, ...], int]] = []
     for i, m in enumerate(meshes):
         has = m.damage_map is not None
-        flags = (m.crack_map is not None, m.cut and has, m.inside_spall and has, m.casts_shadow)
+        flags = (
+            m.crack_map is not None,
+            m.cut and has,
+            m.inside_spall and has,
+            m.casts_shadow,
+            m.room is not None,
+        )
         s = mesh_slot[i]
         if s is None:
             maps = (rank(m.material), rank(m.damage_map), rank(m.crack_map))
@@ -328,7 +362,7 @@ def plan_upload(
     sources: list[MapSources] = [MapSources()] * len(meshes)
     groups: list[DrawGroup] = []
     verts, idx, base, first, last = [], [], 0, 0, None
-    for order, (cut, inside, casts), i in keyed:
+    for order, (cut, inside, casts, window), i in keyed:
         m, s = meshes[i], mesh_slot[i]
         n = len(m.vertices)
         uvs = m.uvs
@@ -381,6 +415,9 @@ def plan_upload(
         block[:, 12:16] = ids.view(np.float32)
         if m.crack_map is not None:
             block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
+        if m.room is not None:
+            block[:, 18:20] = m.room.coordinates(m.vertices)
+            block[:, 20:22] = m.room.width, m.room.height
         verts.append(block)
         idx.append((m.faces.astype(np.uint32) + base).ravel())
         if order == last:
@@ -402,6 +439,7 @@ def plan_upload(
                     cut,
                     inside,
                     page=s is not None,
+                    window=window,
                 )
             )
         last = order

@@ -12,6 +12,7 @@ from rastergen.core.colour import hex_to_linear_rgba as lin
 from rastergen.core.scene import Material, Scene, SceneMesh
 from rastergen.core.sky import Sky, Sun
 from rastergen.geometry import Building, component_mesh
+from rastergen.geometry.scene_mesh import window_rooms
 from rastergen.labels import ComponentClass as C
 from rastergen.labels import SceneClass
 
@@ -64,8 +65,10 @@ def building_scene(
 
 def plain_meshes(building: Building) -> list[SceneMesh]:
     """Every component's mesh with its class's plain material."""
-    mats = class_materials(building)
-    return [component_mesh(c, mats[c.cls]) for c in building.components]
+    mats, rooms = class_materials(building), window_rooms(building)
+    return [
+        component_mesh(c, mats[c.cls], room=rooms.get(c.instance_id)) for c in building.components
+    ]
 
 
 def scene_from_building(

@@ -106,6 +106,12 @@ class RenderOptions(SpecModel):
         le=4096,
         description="directions over the sphere the AO bake tests (fewer: faster, coarser)",
     )
+    windows: Literal["interior", "plain"] = Field(
+        "interior",
+        description="raster backend: window panes show the room behind them (interior "
+        "mapping) and mirror the block around the building (rastergen.render.windows); "
+        "plain: dark glass mirroring the sky",
+    )
     camera_model: CameraModelSpec | None = Field(
         None, description="camera (sensor) model on the RGB image; null: the image as rendered"
     )

@@ -154,6 +154,7 @@ class ScoringSession:
         self.renderer = RasterRenderer(
             ambient_occlusion=config.render.ambient_occlusion,
             ao_directions=config.render.ambient_occlusion_directions,
+            windows=config.render.windows,
         )
         # scoring needs the surface samples and the occluders' geometry only: the
         # prepared scene (textures and all) is opened just to make them, once per

@@ -32,6 +32,7 @@ def test_building_by_path_and_family_by_name(tmp_path):
         ("building: {}\nfamily: corner\n", ["exactly one of"]),
         ("{}\n", ["exactly one of"]),
         ("building: nosuchpreset\n", ["nosuchpreset", "corner-1"]),
+        ("building: {}\nrender: {windows: glass}\n", ["render.windows", "'glass'", "interior"]),
         ("building: [1, 2\n", ["malformed YAML", ":1:"]),
         ("- 1\n", ["expected a mapping"]),
         ("", ["empty"]),

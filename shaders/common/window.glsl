@@ -1,0 +1,180 @@
+// Windows (the WINDOW variant of pbr.glsl; rastergen.render.windows is the Python side):
+// the room behind each pane by interior mapping (van Dongen 2008), and the block around
+// the building reflected in the glass from a box-projected environment map.
+//
+// Interior mapping: a pane fragment knows its point (x, y) in the wall panel it sits in
+// (metres along the facade and up: SceneMesh.room) and the panel's width and height. The
+// room is the box behind the panel, [0, W] x [0, H] x [0, D], with D drawn per window;
+// the view ray is followed from the glass (depth 0) to the first of a curtain or blind
+// layer just behind the glass, a furniture card in the room, or the room's walls, floor
+// or ceiling. Everything a window shows is drawn from its pane's instance id with an
+// integer hash, so a window looks the same in every frame and every run, and the label
+// pass never sees any of it (a pane keeps its labels).
+//
+// Environment: the block without the inspected building, rendered once per scene and sun
+// into six 90-degree faces (ENV_FORWARD, ENV_DOWN: each face's camera looks along
+// forward with image rows along down) laid out 3 x 2 in one texture. A reflected ray is
+// intersected with a proxy box of the street space around the building (Lagarde and
+// Zanuttini 2012, box projection) and the direction from the capture point to that hit
+// looks the map up, so the facades across the street sit where they stand.
+
+// the share of the daylight on the facade that lights a room's surfaces, and a curtain
+// or blind just behind the glass
+const float ROOM_LIGHT = 0.22;
+const float CURTAIN_LIGHT = 0.45;
+// what clean glass lets through at normal incidence besides its reflection
+const float GLASS_TRANSMISSION = 0.85;
+
+uniform vec2 u_room_depth;    // the rooms' depth range, metres (min, max)
+uniform sampler2D u_env;      // six faces of linear radiance, 3 x 2, each ENV_SIZE square
+uniform vec3 u_env_centre;    // the capture point
+uniform vec3 u_env_lo;        // the proxy box of the street space
+uniform vec3 u_env_hi;
+
+const vec3 ENV_FORWARD[6] = vec3[6](
+    vec3(1.0, 0.0, 0.0), vec3(-1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0),
+    vec3(0.0, -1.0, 0.0), vec3(0.0, 0.0, 1.0), vec3(0.0, 0.0, -1.0));
+const vec3 ENV_DOWN[6] = vec3[6](
+    vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, -1.0),
+    vec3(0.0, 0.0, -1.0), vec3(0.0, 1.0, 0.0), vec3(0.0, -1.0, 0.0));
+
+vec3 env_face(vec3 d) {
+    vec3 a = abs(d);
+    int k = a.x >= a.y && a.x >= a.z ? (d.x > 0.0 ? 0 : 1)
+        : (a.y >= a.z ? (d.y > 0.0 ? 2 : 3) : (d.z > 0.0 ? 4 : 5));
+    vec3 fwd = ENV_FORWARD[k], down = ENV_DOWN[k];
+    vec3 right = cross(down, fwd);
+    vec2 f = vec2(dot(d, right), dot(d, down)) / dot(d, fwd);
+    float n = float(textureSize(u_env, 0).y) * 0.5;
+    // window coordinates within the face, kept half a texel off its edges (no bleeding
+    // from the next face of the atlas)
+    vec2 pix = clamp((f * 0.5 + 0.5) * n, vec2(0.5), vec2(n - 0.5));
+    vec2 cell = vec2(float(k - (k / 3) * 3), float(k / 3));
+    return textureLod(u_env, (cell * n + pix) / vec2(3.0 * n, 2.0 * n), 0.0).rgb;
+}
+
+// radiance reflected along r from the point p (box projection)
+vec3 environment(vec3 p, vec3 r) {
+    vec3 safe = mix(vec3(1e-6), vec3(-1e-6), lessThan(r, vec3(0.0)));
+    vec3 dir = mix(safe, r, greaterThan(abs(r), vec3(1e-6)));
+    vec3 t3 = (mix(u_env_lo, u_env_hi, step(0.0, dir)) - p) / dir;
+    float t = max(min(min(t3.x, t3.y), t3.z), 0.0);
+    return env_face(normalize(p + t * dir - u_env_centre));
+}
+
+// integer hash (Wellons' lowbias32): the same bits on every GL
+uint window_hash(uint x) {
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
+// the k-th uniform number in [0, 1) of a window
+float window_random(uint seed, uint k) {
+    return float(window_hash(seed * 0x9E3779B9u + k * 0x85EBCA6Bu + 0x165667B1u) >> 8)
+        / 16777216.0;
+}
+
+vec3 pick3(float r, vec3 a, vec3 b, vec3 c) { return r < 0.333 ? a : (r < 0.667 ? b : c); }
+
+// darker towards the room's edges and corners (the light a corner does not get)
+float room_corner(vec2 e) {
+    return mix(0.55, 1.0, smoothstep(0.0, 0.45, min(e.x, e.y)));
+}
+
+// linear radiance seen through the glass: room.xy the point in the panel, room.zw the
+// panel's size; n the pane's outward normal, d the view ray (unit), light the radiance
+// scale of the daylight entering (sky and sun irradiance on the facade / pi)
+vec3 interior(vec4 room, vec3 n, vec3 d, uint seed, vec3 light) {
+    vec3 along = normalize(cross(vec3(0.0, 0.0, 1.0), n));
+    vec3 dl = vec3(dot(d, along), d.z, -dot(d, n));  // along, up, inward
+    if (dl.z < 1e-3) return vec3(0.0);
+    float W = room.z, H = room.w;
+    float D = mix(u_room_depth.x, u_room_depth.y, window_random(seed, 0u));
+    vec3 p = vec3(clamp(room.xy, vec2(0.0), vec2(W, H)), 0.0);
+    vec3 dir = vec3(
+        abs(dl.x) > 1e-5 ? dl.x : 1e-5, abs(dl.y) > 1e-5 ? dl.y : 1e-5, dl.z);
+    vec3 t3 = (vec3(dir.x > 0.0 ? W : 0.0, dir.y > 0.0 ? H : 0.0, D) - p) / dir;
+    float t = min(min(t3.x, t3.y), t3.z);
+    vec3 h = p + t * dir;
+
+    // the room's finishes
+    vec3 wall = pick3(window_random(seed, 1u), vec3(0.62, 0.58, 0.50),
+        vec3(0.50, 0.52, 0.52), vec3(0.56, 0.45, 0.34));
+    float fr = window_random(seed, 2u);
+    vec3 floor_c = pick3(fr, vec3(0.26, 0.14, 0.07), vec3(0.32, 0.31, 0.29),
+        vec3(0.20, 0.16, 0.15));
+    vec3 albedo;
+    float shade;
+    if (t == t3.z) {  // the back wall, with a door or a picture on it
+        albedo = wall;
+        shade = 0.55;
+        float dx = window_random(seed, 3u) * max(W - 1.0, 0.0);
+        float kind = window_random(seed, 4u);
+        if (kind < 0.35 && h.x > dx && h.x < dx + 0.9 && h.y < 2.05)
+            albedo = vec3(0.22, 0.13, 0.07);
+        else if (kind > 0.6 && h.x > dx && h.x < dx + 0.8 && h.y > 1.2 && h.y < 1.75)
+            albedo = vec3(0.15 + 0.5 * window_random(seed, 5u), 0.2, 0.3);
+        albedo *= room_corner(vec2(min(h.x, W - h.x), min(h.y, H - h.y)));
+    } else if (t == t3.y && dir.y < 0.0) {  // the floor: planks, tiles or carpet
+        float grain = fr < 0.333 ? 0.85 + 0.3 * window_random(
+            window_hash(seed + uint(floor(h.x / 0.14))), 6u)
+            : (fr < 0.667 ? (min(fract(h.x / 0.6), fract(h.z / 0.6)) < 0.02 ? 0.6 : 1.0)
+                : 1.0);
+        albedo = floor_c * grain * room_corner(vec2(min(h.x, W - h.x), D - h.z));
+        shade = 1.0 / (1.0 + 0.35 * h.z);
+    } else if (t == t3.y) {  // the ceiling
+        albedo = vec3(0.70) * room_corner(vec2(min(h.x, W - h.x), D - h.z));
+        shade = 0.45 / (1.0 + 0.25 * h.z);
+    } else {  // a side wall, with its skirting board
+        albedo = (h.y < 0.08 ? vec3(0.35) : wall)
+            * room_corner(vec2(min(h.y, H - h.y), D - h.z));
+        shade = 0.75 / (1.0 + 0.3 * h.z);
+    }
+
+    // a furniture card across part of the room: a low piece (sofa, desk) or a tall one
+    // (wardrobe, shelves)
+    float zf = D * mix(0.5, 0.8, window_random(seed, 7u));
+    float tf = zf / dir.z;
+    if (tf < t && window_random(seed, 8u) < 0.75) {
+        vec3 f = p + tf * dir;
+        float f0 = window_random(seed, 9u) * W * 0.6;
+        float f1 = f0 + W * mix(0.25, 0.5, window_random(seed, 10u));
+        bool tall = window_random(seed, 11u) < 0.4;
+        float fh = tall ? mix(1.7, 2.1, window_random(seed, 12u))
+            : mix(0.7, 0.95, window_random(seed, 12u));
+        if (f.x > f0 && f.x < f1 && f.y < fh) {
+            vec3 wood = pick3(window_random(seed, 13u), vec3(0.18, 0.10, 0.05),
+                vec3(0.45, 0.40, 0.33), vec3(0.12, 0.14, 0.18));
+            float line = tall && fract(f.y / 0.38) < 0.05 ? 0.5 : 1.0;
+            albedo = wood * line * (f.y > fh - 0.03 ? 1.3 : 1.0);
+            shade = 0.8 / (1.0 + 0.35 * zf);
+            t = tf;
+        }
+    }
+    vec3 radiance = albedo * shade * light * ROOM_LIGHT;
+
+    // a layer just behind the glass: side curtains, a blind let down, a net curtain
+    float tc = 0.1 / dir.z;
+    vec3 c = p + tc * dir;
+    float kind = window_random(seed, 14u);
+    vec3 cloth = pick3(window_random(seed, 15u), vec3(0.55, 0.50, 0.42),
+        vec3(0.40, 0.12, 0.10), vec3(0.25, 0.30, 0.42));
+    float folds = 0.8 + 0.2 * sin(c.x * 52.0);
+    if (kind < 0.35) {
+        float cl = W * mix(0.08, 0.3, window_random(seed, 16u));
+        float cr = W * mix(0.08, 0.3, window_random(seed, 17u));
+        if (c.x < cl || c.x > W - cr) radiance = cloth * folds * light * CURTAIN_LIGHT;
+    } else if (kind < 0.6) {
+        float bottom = H * mix(0.35, 1.0, window_random(seed, 18u));
+        if (c.y > bottom)
+            radiance = vec3(0.62, 0.60, 0.55) * (fract(c.y / 0.05) < 0.12 ? 0.55 : 1.0)
+                * light * CURTAIN_LIGHT;
+    } else if (kind < 0.75) {
+        radiance = mix(radiance, vec3(0.75) * folds * light * CURTAIN_LIGHT, 0.6);
+    }
+    return radiance;
+}
