@@ -67,6 +67,17 @@ CRACK_LIP_LIGHT = 0.15
 #: Slope of a crack's lips towards its centre line (normal tilt in the image shader).
 CRACK_TILT = 0.8
 
+# Spall outlines below a texel (rastergen.damage.masks.spall_field, shaders/common/cut.glsl).
+#: The base map's alpha holds a texel's DAMAGE id in its low SPALL_ID_BITS bits and above
+#: them the signed distance d (texels, positive inside) from its centre to the spalls'
+#: outline as round(SPALL_ZERO + d * SPALL_STEPS) in [0, 2 ** (8 - SPALL_ID_BITS) - 1]. A
+#: point is a hole (spall or rebar, in every pass) where the bilinear interpolation of its
+#: cell's four stored values exceeds SPALL_ZERO; a spall texel stores more, any other
+#: texel at most SPALL_ZERO, so at a texel centre the hole is its label.
+SPALL_ID_BITS = 2
+SPALL_ZERO = 32
+SPALL_STEPS = 16
+
 #: The ACES filmic tone curve (Narkowicz 2015 fit) of every backend's output transform:
 #: y = x (A x + B) / (x (C x + D) + E) (``core.colour.tonemap_srgb8``,
 #: ``shaders/common/tonemap.glsl``).
@@ -103,6 +114,9 @@ SHARED: tuple[Shared, ...] = (
     Shared("CRACK_LIP", CRACK_LIP, "float"),
     Shared("CRACK_LIP_LIGHT", CRACK_LIP_LIGHT, "float"),
     Shared("CRACK_TILT", CRACK_TILT, "float"),
+    Shared("SPALL_ID_BITS", SPALL_ID_BITS, "uint"),
+    Shared("SPALL_ZERO", SPALL_ZERO, "float"),
+    Shared("SPALL_STEPS", SPALL_STEPS, "float"),
     Shared("ACES_A", ACES_A, "float"),
     Shared("ACES_B", ACES_B, "float"),
     Shared("ACES_C", ACES_C, "float"),

@@ -70,6 +70,8 @@ void main() {
     if (u_has_damage) {
         damage = damage_at(u_damage, v_uv);  // nearest by construction
         if (u_cut && cut_here(u_damage, v_uv)) discard;
+        // a cut face that stays is outside the spall outline, also on a spall texel
+        if (u_cut && (damage == DAMAGE_SPALL || damage == DAMAGE_REBAR)) damage = DAMAGE_NONE;
         if (u_inside && damage != DAMAGE_REBAR) damage = DAMAGE_SPALL;
     }
 #if defined(CRACK)

@@ -79,6 +79,10 @@ class Masks:
     # (H, W) bool, the spalls' rims where only the finish broke off (a subset of spall,
     # ``spall_rim``); None where not made
     spall_rim: np.ndarray | None = None
+    # (H, W) float32, the signed distance (texels, positive inside, within
+    # +-FIELD_REACH) from each texel centre to the spalls' outline: ``spall`` is where it
+    # is positive (``spall_field``); None where not made
+    spall_field: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -384,15 +388,16 @@ def spall_mask(
     found: list[SpallBlob] | None = None if blobs is None else []
     spall = spall_sheets([compression], [plastic], params, rng, radius, max_tries, found)[0]
     if blobs is not None and found is not None:
-        for _, patch, (r0, c0), threshold in found:
+        for _, patch, (r0, c0), threshold, _ in found:
             full = np.zeros(compression.shape, bool)
             full[r0 : r0 + patch.shape[0], c0 : c0 + patch.shape[1]] = patch
             blobs.append((full, threshold))
     return spall
 
 
-#: one blob of ``spall_sheets``: (sheet, S_b crop (h, w) bool, its corner (row, col), threshold)
-SpallBlob = tuple[int, np.ndarray, tuple[int, int], float]
+#: one blob of ``spall_sheets``: (sheet, its spall crop (h, w) bool, the crop's corner
+#: (row, col), its S_b's threshold, its outline (N, 2) float64 texel (x = col, y = row))
+SpallBlob = tuple[int, np.ndarray, tuple[int, int], float, np.ndarray]
 
 
 def spall_sheets(
@@ -410,7 +415,7 @@ def spall_sheets(
     the blob whose compression damage exceeds the blob's mean; the spall is the union of
     ``S_b & S_E``, grown until the spalled share of all sheets reaches ``As`` (or
     ``max_tries`` blobs). A blob covers material only (``valid``: not an opening).
-    ``blobs`` collects (sheet, S_b crop, corner, threshold)."""
+    ``blobs`` collects ``SpallBlob`` records."""
     spall = [np.zeros(c.shape, bool) for c in compressions]
     if params.state == 0 or max(float(c.max()) for c in compressions) <= 0:
         return spall
@@ -453,8 +458,52 @@ def spall_sheets(
         spall[i][here] |= patch
         spalled += int(spall[i][here].sum()) - before
         if blobs is not None:
-            blobs.append((i, patch, (q0, p0), threshold))
+            t = _angles(len(outline))
+            points = np.stack([at[1] + outline * np.cos(t), at[0] + outline * np.sin(t)], -1)
+            blobs.append((i, patch, (q0, p0), threshold, points))
     return spall
+
+
+#: the spall distance field's reach (texels each side of the outline) and the
+#: supersampling of the outline it is measured on
+FIELD_REACH, FIELD_SCALE = 2.0, 8
+
+
+def spall_field(
+    shape: tuple[int, int],
+    outlines: list[np.ndarray],
+    valid: np.ndarray | None = None,
+    scale: int = FIELD_SCALE,
+) -> np.ndarray:
+    """(H, W) float32 signed distance (texels, positive inside) from each texel centre to
+    the outline of the union of the polygons ``outlines`` ((N, 2) texel x, y each),
+    clipped to ``valid`` (material, not an opening), within ``FIELD_REACH`` (clamped
+    beyond): the spall's boundary below a texel. The polygons are filled ``scale`` times
+    finer, the distance measured there (both sides) and averaged over each texel (the
+    value at its centre, where the field is linear)."""
+    out = np.full(shape, -FIELD_REACH, np.float32)
+    if not outlines:
+        return out
+    pts = np.concatenate(outlines)
+    pad = int(np.ceil(FIELD_REACH)) + 2
+    r0, c0 = max(0, int(pts[:, 1].min()) - pad), max(0, int(pts[:, 0].min()) - pad)
+    r1 = min(shape[0], int(np.ceil(pts[:, 1].max())) + pad + 1)
+    c1 = min(shape[1], int(np.ceil(pts[:, 0].max())) + pad + 1)
+    if r1 <= r0 or c1 <= c0:
+        return out
+    fine = np.zeros(((r1 - r0) * scale, (c1 - c0) * scale), np.uint8)
+    for p in outlines:  # texel x maps to fine pixel x * scale (their corners coincide)
+        local = (p - np.array([c0, r0])) * scale * 16
+        cv2.fillPoly(fine, [np.round(local).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
+    if valid is not None:
+        inside = np.repeat(np.repeat(valid[r0:r1, c0:c1], scale, 0), scale, 1)
+        fine &= inside.astype(np.uint8)
+    d_in = cv2.distanceTransform(np.pad(fine, 1, constant_values=1), cv2.DIST_L2, 5)[1:-1, 1:-1]
+    d_out = cv2.distanceTransform(1 - fine, cv2.DIST_L2, 5)
+    signed = (np.where(fine > 0, d_in - 0.5, 0.5 - d_out) / scale).astype(np.float32)
+    block = cv2.resize(signed, (c1 - c0, r1 - r0), interpolation=cv2.INTER_AREA)
+    out[r0:r1, c0:c1] = np.clip(block, -FIELD_REACH, FIELD_REACH)
+    return out
 
 
 def fbm_noise(
@@ -599,14 +648,25 @@ def sheet_masks(
     # S_E on the compression damage blurred over about one FE element: its level sets
     # then follow the field, not the element blocks
     compressions = [smooth(f[1], 2 * blur_sigma) for f in fields]
-    spalls = spall_sheets(
+    blobs: list[SpallBlob] = []
+    spall_sheets(
         compressions,
         plastics,
         params,
         rng,
         spall_radius(params, panel_shape),
+        blobs=blobs,
         valid=valid,
     )
+    # the spalls' outlines below a texel: their signed distance field, and the texels
+    # whose centres it puts inside (the label, the cut and the relief all follow it)
+    distance = [
+        spall_field(
+            p.shape, [b[4] for b in blobs if b[0] == k], None if valid is None else valid[k]
+        )
+        for k, p in enumerate(plastics)
+    ]
+    spalls = [f > 0 for f in distance]
     peak = max(
         (float(p[c].max()) for p, c in zip(plastics, cracks, strict=True) if c.any()),
         default=0.0,
@@ -636,6 +696,7 @@ def sheet_masks(
                 rebar,
                 lines[k] & crack,
                 rim,
+                distance[k],
             )
         )
     return out

@@ -1,8 +1,9 @@
 """Spalls as real depressions: a relief mesh behind each spalled face.
 
 A damaged component's face mesh is drawn with its spall (and rebar) texels cut out
-(``SceneMesh.cut``: every pass discards them by the same nearest-texel test), and the
-relief mesh fills the hole from behind: a grid over the spalled texels of each sheet,
+(``SceneMesh.cut``: every pass discards them by the same test of the spall field, whose
+outline runs below a texel), and the relief mesh fills the hole from behind: a grid over
+the spalled texels of each sheet and the texels beside them (where the outline can run),
 ``step`` texels a cell (``relief_step``: about 2 cm), every cell holding a spalled texel
 kept, each corner sunk along the face's inward normal by the mean spall depth of the
 texels around it (at least ``floor_mm``, so that beside the hole the face always wins
@@ -54,6 +55,26 @@ def _corner_depths(
     return np.where(deep, corner, np.float32(depth[rim].max()))
 
 
+def openable(field: np.ndarray, spall: np.ndarray, scale: int = 8) -> np.ndarray:
+    """(H, W) bool: the texels the cut can open (the spall's, and those beside it where
+    the spall field interpolated bilinearly between texel centres, as the shaders do,
+    exceeds zero somewhere: sampled ``scale`` x ``scale`` times per texel)."""
+    out = spall.copy()
+    near = cv2.dilate(spall.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    if not near.any():
+        return out
+    rows, cols = np.nonzero(near)
+    r0, r1 = max(0, rows.min() - 1), min(spall.shape[0], rows.max() + 2)
+    c0, c1 = max(0, cols.min() - 1), min(spall.shape[1], cols.max() + 2)
+    sub = field[r0:r1, c0:c1].astype(np.float32)
+    h, w = sub.shape
+    fine = cv2.resize(sub, (w * scale, h * scale), interpolation=cv2.INTER_LINEAR)
+    top = fine.reshape(h, scale, w, scale).max(axis=(1, 3))
+    # a margin for the 8-bit field the shaders read (1 / SPALL_STEPS texel steps)
+    out[r0:r1, c0:c1] |= near[r0:r1, c0:c1] & (top > -0.125)
+    return out
+
+
 def spall_relief(
     comp: Component, damage: ComponentDamage, step: int | None = None, floor_mm: float = 2.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
@@ -75,7 +96,8 @@ def spall_relief(
         h, w = spall.shape
         ny, nx = -(-h // step), -(-w // step)
         pad = np.zeros((ny * step, nx * step), bool)
-        pad[:h, :w] = spall
+        field = sheet.masks.spall_field
+        pad[:h, :w] = spall if field is None else openable(field[::-1], spall)
         cells = pad.reshape(ny, step, nx, step).any(axis=(1, 3))
         rim = sheet.masks.spall_rim
         corner = _corner_depths(depth, spall, None if rim is None else rim[::-1], step)

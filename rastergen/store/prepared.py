@@ -32,6 +32,7 @@ from rastergen.render.upload import (
     MapSources,
     TextureData,
     UploadPlan,
+    damage_of_alpha,
 )
 
 _GEOMETRY = ("vertices", "normals", "uvs", "faces")
@@ -108,7 +109,13 @@ def encode(p: PreparedScene) -> tuple[dict[str, Any], list[np.ndarray]]:
             meta_materials.append(_encode_material(mat, src, arrays))
         if m.damage_map is not None and id(m.damage_map) not in damage:
             damage[id(m.damage_map)] = len(meta_damage)
-            meta_damage.append({"from": _rect(src.base), "shape": list(m.damage_map.shape)})
+            meta_damage.append(
+                {
+                    "from": _rect(src.base),
+                    "shape": list(m.damage_map.shape),
+                    "spall_field": m.spall_field is not None,  # in the same alpha
+                }
+            )
         if m.crack_map is not None and id(m.crack_map) not in cracks:
             cracks[id(m.crack_map)] = len(meta_cracks)
             c = m.crack_map
@@ -209,7 +216,11 @@ def decode(meta: dict[str, Any], arrays: list[np.ndarray]) -> PreparedScene:
         return _image(r.view(plan))
 
     materials = [_decode_material(m, arrays, view) for m in meta["materials"]]
-    damage = [view(d["from"])[..., 3] for d in meta["damage_maps"]]
+    damage, fields = [], []
+    for d in meta["damage_maps"]:
+        ids, field = damage_of_alpha(view(d["from"])[..., 3])
+        damage.append(ids)
+        fields.append(field if d["spall_field"] else None)
     cracks = [
         CrackMap(view(c["from"]), float(c["half_width"]), float(c["range"]))
         for c in meta["crack_maps"]
@@ -228,6 +239,7 @@ def decode(meta: dict[str, Any], arrays: list[np.ndarray]) -> PreparedScene:
                 materials[m["material"]],
                 damage_map=None if m["damage_map"] is None else damage[m["damage_map"]],
                 crack_map=None if m["crack_map"] is None else cracks[m["crack_map"]],
+                spall_field=None if m["damage_map"] is None else fields[m["damage_map"]],
                 **{f: m[f] for f in _FLAGS},
             )
         )

@@ -1,16 +1,34 @@
 // Damage labels ride in the alpha of the base colour map (the raster backend's
-// upload layout): fetched at level 0 texel by texel, exact (8-bit unorm alpha is not
-// sRGB-decoded). damage_at: the DAMAGE id of the texel under uv.
-uint damage_at(sampler2D base_map, vec2 uv) {
-    ivec2 size = textureSize(base_map, 0);
-    ivec2 texel = clamp(ivec2(floor(uv * vec2(size))), ivec2(0), size - 1);
-    return uint(texelFetch(base_map, texel, 0).a * 255.0 + 0.5);
+// upload layout, rastergen.render.upload.damage_alpha): per texel the DAMAGE id in the
+// low SPALL_ID_BITS bits and, above them, the spalls' signed distance field (stored
+// SPALL_ZERO + d * SPALL_STEPS, d in texels, positive inside). Fetched at level 0 texel
+// by texel (8-bit unorm alpha is not sRGB-decoded): exact. SPALL_* are #defines that the
+// loader generates from rastergen.constants.
+uint alpha_at(sampler2D base_map, ivec2 texel, ivec2 size) {
+    return uint(texelFetch(base_map, clamp(texel, ivec2(0), size - 1), 0).a * 255.0 + 0.5);
 }
 
-// Spall holes (SceneMesh.cut): a mesh whose damage texel is spall or rebar is not
-// there, so the spall's relief mesh behind it shows. Every pass makes the same
-// decision from the same interpolated UV and the same texel (nearest, texelFetch).
+// damage_at: the DAMAGE id of the texel under uv (nearest).
+uint damage_at(sampler2D base_map, vec2 uv) {
+    ivec2 size = textureSize(base_map, 0);
+    uint a = alpha_at(base_map, ivec2(floor(uv * vec2(size))), size);
+    return a & ((1u << SPALL_ID_BITS) - 1u);
+}
+
+// Spall holes (SceneMesh.cut): a mesh is not there where the spall field, interpolated
+// bilinearly between the four texel centres around uv (fetched, not filtered: the same
+// arithmetic in every pass), exceeds SPALL_ZERO: the outline runs below a texel, and at a
+// texel centre the hole is the texel's label (spall or rebar). The spall's relief mesh
+// behind shows through. Every pass makes the same decision from the same interpolated UV.
 bool cut_here(sampler2D base_map, vec2 uv) {
-    uint d = damage_at(base_map, uv);
-    return d == DAMAGE_SPALL || d == DAMAGE_REBAR;
+    ivec2 size = textureSize(base_map, 0);
+    vec2 st = uv * vec2(size) - 0.5;
+    vec2 i0 = floor(st);
+    vec2 f = st - i0;
+    ivec2 p = ivec2(i0);
+    float q00 = float(alpha_at(base_map, p, size) >> SPALL_ID_BITS);
+    float q10 = float(alpha_at(base_map, p + ivec2(1, 0), size) >> SPALL_ID_BITS);
+    float q01 = float(alpha_at(base_map, p + ivec2(0, 1), size) >> SPALL_ID_BITS);
+    float q11 = float(alpha_at(base_map, p + ivec2(1, 1), size) >> SPALL_ID_BITS);
+    return mix(mix(q00, q10, f.x), mix(q01, q11, f.x), f.y) > SPALL_ZERO;
 }

@@ -136,6 +136,11 @@ def export_scene(scene: Scene, folder: Path) -> None:
                 maps[name] = image(arr, name)
         damage = image(m.damage_map, "damage") if m.damage_map is not None else None
         cut = bool(m.cut and damage)
+        # a cut mesh's holes follow its spall field below a texel, as in the raster passes
+        field = None
+        if cut and m.spall_field is not None:
+            f = m.spall_field
+            field = {"map": image(f, "spall"), "size": [int(f.shape[1]), int(f.shape[0])]}
         crack = None
         if m.crack_map is not None:  # RG offsets and B width factor in the PNG's RGB
             rgb = m.crack_map.offsets
@@ -150,7 +155,15 @@ def export_scene(scene: Scene, folder: Path) -> None:
                 "key": key,
                 "name": m.name,
                 "material_key": "-".join(
-                    str(x) for x in (id(mat), damage, cut, m.inside_spall, crack and crack["map"])
+                    str(x)
+                    for x in (
+                        id(mat),
+                        damage,
+                        cut,
+                        m.inside_spall,
+                        crack and crack["map"],
+                        field and field["map"],
+                    )
                 ),
                 "material": {
                     "name": mat.name,
@@ -160,6 +173,7 @@ def export_scene(scene: Scene, folder: Path) -> None:
                     "maps": maps,
                     "damage": damage,
                     "cut": cut,
+                    "spall_field": field,
                     "inside_spall": bool(m.inside_spall),
                     "crack": crack,
                 },

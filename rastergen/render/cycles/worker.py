@@ -318,6 +318,47 @@ def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
     return inside, albedo, roughen
 
 
+def _spall_field(nodes, links, uv, field: dict, folder: str):
+    """The spall field (its stored values, ``rastergen.constants`` SPALL_*) at the UV,
+    interpolated bilinearly between the four nearest texel centres as
+    ``shaders/common/cut.glsl`` does (each fetched, not filtered)."""
+    w, h = field["size"]
+    img = _image(os.path.join(folder, field["map"]), non_color=True)
+    size = (float(w), float(h), 1.0)
+    st = _math(
+        nodes,
+        links,
+        "SUBTRACT",
+        _math(nodes, links, "MULTIPLY", uv.outputs["UV"], size, True),
+        (0.5, 0.5, 0.0),
+        True,
+    )
+    i0 = _math(nodes, links, "FLOOR", st, None, True)
+    f = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(_math(nodes, links, "SUBTRACT", st, i0, True), f.inputs["Vector"])
+    values = {}
+    for dx in (0, 1):
+        for dy in (0, 1):
+            centre = _math(nodes, links, "ADD", i0, (dx + 0.5, dy + 0.5, 0.0), True)
+            tex = nodes.new("ShaderNodeTexImage")
+            tex.image, tex.interpolation, tex.extension = img, "Closest", "EXTEND"
+            links.new(_math(nodes, links, "DIVIDE", centre, size, True), tex.inputs["Vector"])
+            byte = _math(nodes, links, "MULTIPLY", tex.outputs["Color"], 255.0)
+            values[dx, dy] = _math(nodes, links, "ROUND", byte)
+
+    def mix(a, b, t):  # a + t (b - a), scalars
+        return _math(
+            nodes,
+            links,
+            "ADD",
+            a,
+            _math(nodes, links, "MULTIPLY", t, _math(nodes, links, "SUBTRACT", b, a)),
+        )
+
+    fx, fy = f.outputs["X"], f.outputs["Y"]
+    return mix(mix(values[0, 0], values[1, 0], fx), mix(values[0, 1], values[1, 1], fx), fy)
+
+
 def _label_aovs(nodes, links, uv, spec: dict, folder: str, k: dict[str, float], crack=None):
     """AOV outputs of the labels; for a cut mesh every value is weighted by ``keep`` (0
     in a hole), because the surface behind the hole writes its own (AOVs add up along
@@ -342,6 +383,18 @@ def _label_aovs(nodes, links, uv, spec: dict, folder: str, k: dict[str, float], 
         solid.inputs[1].default_value = min(spall, rebar) - 0.5
         links.new(ids, solid.inputs[0])
         keep = solid.outputs["Value"]
+        if spec.get("spall_field"):
+            # the spall field's outline below a texel (shaders/common/cut.glsl): a hole
+            # where its bilinear interpolation exceeds SPALL_ZERO; a face that stays is
+            # outside the outline, also on a spall texel: its ids there are none
+            keep = _math(
+                nodes,
+                links,
+                "LESS_THAN",
+                _spall_field(nodes, links, uv, spec["spall_field"], folder),
+                float(k["SPALL_ZERO"]) + 1e-4,
+            )
+            ids = _math(nodes, links, "MULTIPLY", ids, solid.outputs["Value"])
 
     def aov(name: str):
         node = nodes.new("ShaderNodeOutputAOV")
