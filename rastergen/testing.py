@@ -174,6 +174,7 @@ def _damage_targets(scene: Scene, n: int) -> list[tuple[np.ndarray, np.ndarray]]
     """Up to ``n`` (point, outward normal) on the most damaged walls: the damaged texel
     (spall, rebar or crack) nearest the middle of each wall's damage, in world space."""
     from rastergen.labels import COMPONENT, PAPER_COMPONENT_LUT
+    from rastergen.materials.cracks import decode, decode_width
 
     wall = COMPONENT.by_name("wall").id
     ranked = []
@@ -184,8 +185,8 @@ def _damage_targets(scene: Scene, n: int) -> list[tuple[np.ndarray, np.ndarray]]
             continue
         mask = m.damage_map > 0
         if m.crack_map is not None:
-            o = (m.crack_map.offsets.astype(np.float32) - 128) / 127 * m.crack_map.range
-            local = m.crack_map.half_width * m.crack_map.offsets[..., 2] / 100  # width factor
+            o = decode(m.crack_map.offsets, m.crack_map.range)
+            local = m.crack_map.half_width * decode_width(m.crack_map.offsets)
             mask |= np.hypot(o[..., 0], o[..., 1]) < local + 0.5
         count = int(mask.sum())
         if count:
