@@ -10,6 +10,7 @@ import yaml
 from rastergen import pipeline
 from rastergen.damage.building import damage_table
 from rastergen.errors import ConfigError
+from rastergen.labels import SceneClass
 from rastergen.spec import RunConfig
 
 TINY = """
@@ -64,9 +65,17 @@ def test_the_stage_calls_make_what_the_run_makes(config, run):
     assert [[v.waypoint for v in s] for s in views] == [[v.waypoint for v in s] for s in run.views]
     assert scene.sun == run.survey_scene(0).sun
     # damaged: textured meshes with reliefs where something spalled; plain otherwise
+    # either way with the building's fixtures (downpipes, facade cables), the same ones
     plain = pipeline.materials(config, building, None)
-    assert len(plain) == len(building.components) <= len(meshes)
-    assert all(m.material.base_color_map is not None for m in meshes if m.name[-6:] != "/rebar")
+    parts = [m for m in plain if m.scene_class == SceneClass.BUILDING]
+    assert len(parts) == len(building.components) <= len(meshes)
+    fitted = [m.name for m in meshes if m.scene_class != SceneClass.BUILDING]
+    assert fitted and fitted == [m.name for m in plain if m.scene_class != SceneClass.BUILDING]
+    assert all(
+        m.material.base_color_map is not None
+        for m in meshes
+        if m.name[-6:] != "/rebar" and m.scene_class == SceneClass.BUILDING
+    )
 
 
 def test_the_run_makes_each_artefact_once_and_times_each_stage_apart(run):
