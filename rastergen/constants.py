@@ -99,6 +99,14 @@ class Shared:
     glsl: GlslType
 
 
+# Windows (rastergen.render.windows, shaders/common/window.glsl).
+#: What clean glass lets through at normal incidence besides its reflection.
+GLASS_TRANSMISSION = 0.85
+#: The curtain layer's distance behind the glass, metres.
+CURTAIN_DEPTH = 0.1
+#: The share of the room behind it that a net curtain hides.
+NET_COVER = 0.6
+
 SHARED: tuple[Shared, ...] = (
     *(Shared(f"DAMAGE_{name.upper()}", i, "uint") for name, i in DAMAGE_ID.items()),
     *(Shared(f"LOC_{name.upper()}", k, "int") for k, name in enumerate(LABEL_TARGETS)),
@@ -114,6 +122,9 @@ SHARED: tuple[Shared, ...] = (
     Shared("CRACK_LIP", CRACK_LIP, "float"),
     Shared("CRACK_LIP_LIGHT", CRACK_LIP_LIGHT, "float"),
     Shared("CRACK_TILT", CRACK_TILT, "float"),
+    Shared("GLASS_TRANSMISSION", GLASS_TRANSMISSION, "float"),
+    Shared("CURTAIN_DEPTH", CURTAIN_DEPTH, "float"),
+    Shared("NET_COVER", NET_COVER, "float"),
     Shared("SPALL_ID_BITS", SPALL_ID_BITS, "uint"),
     Shared("SPALL_ZERO", SPALL_ZERO, "float"),
     Shared("SPALL_STEPS", SPALL_STEPS, "float"),

@@ -26,7 +26,9 @@ in vec2 in_crack;
 #if defined(WINDOW)
 in uvec4 in_ids;   // component class, instance id, damage state, scene class
 in vec4 in_room;   // the pane's point in its room (metres) and the room's size
+in vec2 in_room_cell;  // the room's depth (metres) and its cell id
 out vec4 v_room;
+flat out vec2 v_room_cell;
 flat out uint v_pane;
 #endif
 #if defined(CAPTURE)
@@ -53,6 +55,7 @@ void main() {
 #endif
 #if defined(WINDOW)
     v_room = in_room;
+    v_room_cell = in_room_cell;
     v_pane = in_ids.y;
 #endif
     v_light = u_light * vec4(in_position, 1.0);
@@ -76,6 +79,7 @@ uniform sampler2D u_damage;  // base map: damage class in its alpha
 #if defined(WINDOW)
 #include "common/window.glsl"
 in vec4 v_room;
+flat in vec2 v_room_cell;
 flat in uint v_pane;
 #endif
 #if defined(CAPTURE)
@@ -244,7 +248,7 @@ void main() {
     if (v_room.z > 0.0 && dot(pane_n, v) > 0.0 && abs(pane_n.z) < 0.5) {
         float fr = f_schlick(nov, vec3(0.04)).r;
         color += (1.0 - fr) * GLASS_TRANSMISSION
-            * interior(v_room, pane_n, -v, v_pane, (sh_irradiance(pane_n)
+            * interior(v_room, v_room_cell, pane_n, -v, v_pane, (sh_irradiance(pane_n)
                 + u_sun_radiance * max(dot(pane_n, u_sun_dir), 0.0) * sun_visibility(nol)) / PI);
     }
 #endif

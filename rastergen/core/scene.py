@@ -55,12 +55,16 @@ class Room:
     """The room behind a window pane (interior mapping, ``shaders/common/window.glsl``):
     a box whose front is the wall panel the pane sits in, ``origin + a along + b up``
     for ``0 <= a <= width``, ``0 <= b <= height``, reaching inward (``-(along x up)``)
-    to a depth drawn per window in the shader from the pane's instance id."""
+    ``depth`` metres from the glass (``rastergen.geometry.scene_mesh.window_rooms``: a
+    cell of the structural grid). ``cell`` names the cell: panes into one cell show
+    one room (its finishes are drawn from it, what stands at a window from the pane)."""
 
     origin: tuple[float, float, float]  # the panel's lower corner, world metres
     along: tuple[float, float, float]  # unit, horizontal, along the facade seen from outside
     width: float
     height: float
+    depth: float  # from the glass to its back wall, metres
+    cell: int = 0  # the grid cell (>= 1), shared by every pane into it
 
     def coordinates(self, points: np.ndarray) -> np.ndarray:
         """(N, 2) float32: ``points`` (N, 3) in the room's (along, up) metres."""

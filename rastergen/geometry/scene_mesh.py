@@ -35,15 +35,42 @@ def component_mesh(
 
 
 def window_rooms(building: Building) -> dict[int, Room]:
-    """The room behind each window pane, by the pane's instance id: the box behind the
-    wall panel the window opens in (the bay between its columns, the story between its
-    slabs), so that rooms meet where the structure's members stand."""
+    """The room behind each window pane, by the pane's instance id: the cell of the
+    structural grid it opens into, between the columns beside its wall panel, the slabs
+    below and above, and from the glass back to the next column line inward (to its
+    column faces). The panes of one cell (a corner room has windows on two facades, a
+    room one bay deep on both) share its ``cell`` id, so every backend shows the same
+    room through each of them."""
     walls = {c.instance_id: c for c in building.components if c.cls == ComponentClass.WALL}
+    lines = (np.asarray(building.spec.x_lines, float), np.asarray(building.spec.y_lines, float))
     rooms = {}
     for c in building.components:
-        if c.cls == ComponentClass.WINDOW_PANE and c.parent in walls:
-            p = walls[c.parent].panel
-            origin = tuple(float(x) for x in p.origin)
-            along = tuple(float(x) for x in p.u)
-            rooms[c.instance_id] = Room(origin, along, float(p.width), float(p.height))  # type: ignore[arg-type]
+        if c.cls != ComponentClass.WINDOW_PANE or c.parent not in walls:
+            continue
+        p = walls[c.parent].panel
+        origin, along = np.asarray(p.origin, float), np.asarray(p.u, float)
+        inward = np.cross((0.0, 0.0, 1.0), along)
+        k = int(np.argmax(np.abs(inward[:2])))  # the grid axis the room reaches along
+        sign = float(np.sign(inward[k]))
+        glass = float(c.mesh.vertices[:, k].mean())
+        # the panel's inset from the column line beside it: the column's half width
+        side = int(1 - k)
+        inset = float(min(np.abs(lines[side] - origin[side])))
+        ahead = [x for x in lines[k] if (x - glass) * sign > 0.5]
+        back = min(ahead, key=lambda x: (x - glass) * sign) if ahead else glass + 4 * sign
+        depth = max(abs(back - glass) - inset, 0.5)
+        inside = origin + along * (p.width / 2) + inward * (abs(glass - origin[k]) + depth / 2)
+        cell = (
+            int(np.searchsorted(lines[0], inside[0])),
+            int(np.searchsorted(lines[1], inside[1])),
+            c.story,
+        )
+        rooms[c.instance_id] = Room(
+            tuple(float(x) for x in origin),  # type: ignore[arg-type]
+            tuple(float(x) for x in along),  # type: ignore[arg-type]
+            float(p.width),
+            float(p.height),
+            float(depth),
+            1 + cell[0] + 100 * cell[1] + 10_000 * cell[2],
+        )
     return rooms

@@ -160,7 +160,7 @@ class _Baker:
                     ("in_normal", "3f", 12),
                     ("in_uv", "2f", 8),
                 )
-            ] + ["16x", "16x", "8x", "16x"]  # tangent, ids, crack, room
+            ] + ["16x", "16x", "8x", "16x", "8x"]  # tangent, ids, crack, room, its cell
             used = [n for n in names if n in prog]
             self.vaos[prog.glo] = self.ctx.vertex_array(
                 prog, [(self.vbo, " ".join(fmt), *used)], self.ibo

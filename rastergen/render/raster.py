@@ -46,10 +46,10 @@ from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
 from rastergen.render.upload import TextureData, UploadPlan, plan_upload
-from rastergen.render.windows import ENV_SIZE, ROOM_DEPTH, atlas, face_cameras, street_box
+from rastergen.render.windows import ENV_SIZE, atlas, face_cameras, street_box
 from rastergen.scene import Scene
 
-# one interleaved vertex layout for every program (88 bytes): attribute, format, bytes
+# one interleaved vertex layout for every program (96 bytes): attribute, format, bytes
 _LAYOUT = (
     ("in_position", "3f", 12),
     ("in_normal", "3f", 12),
@@ -58,6 +58,7 @@ _LAYOUT = (
     ("in_ids", "4u", 16),
     ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
     ("in_room", "4f", 16),  # a pane's point in its room and the room's size (SceneMesh.room)
+    ("in_room_cell", "2f", 8),  # the room's depth and its cell id
 )
 _SRGB8_ALPHA8 = 0x8C43
 _BUILDING = SCENE.by_name("building").id
@@ -706,7 +707,6 @@ class RasterRenderer:
                     _set(prog, "u_env_centre", tuple(centre))
                     _set(prog, "u_env_lo", tuple(lo))
                     _set(prog, "u_env_hi", tuple(hi))
-                    _set(prog, "u_room_depth", ROOM_DEPTH)
             if cascades is not None:
                 cascades[0][0].use(location=3)
                 cascades[1][0].use(location=7)

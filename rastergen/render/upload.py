@@ -43,8 +43,9 @@ UPLOAD_REVISION = 3  # 2: page groups marked, AO maps (rastergen.render.bake); 3
 #: page side in texels (llvmpipe allows 16384: 1 GiB per RGBA page)
 PAGE_LIMIT = 8192
 #: floats per vertex: position 3, normal 3, uv 2, tangent 4, ids 4 (uint32 bits), crack 2,
-#: room 4 (a window pane's point in its room, metres, and the room's width and height)
-VERTEX_FLOATS = 22
+#: room 6 (a window pane's point in its room, metres, the room's width, height and depth,
+#: and its cell id: SceneMesh.room)
+VERTEX_FLOATS = 24
 # page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
 MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 
@@ -417,7 +418,7 @@ def plan_upload(
             block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
         if m.room is not None:
             block[:, 18:20] = m.room.coordinates(m.vertices)
-            block[:, 20:22] = m.room.width, m.room.height
+            block[:, 20:24] = m.room.width, m.room.height, m.room.depth, m.room.cell
         verts.append(block)
         idx.append((m.faces.astype(np.uint32) + base).ravel())
         if order == last:

@@ -4,15 +4,18 @@ A window pane (``SceneMesh.room``) is drawn by the ``WINDOW`` variant of ``pbr.g
 (``shaders/common/window.glsl``):
 
 * **Rooms** by interior mapping (van Dongen 2008). Each pane vertex carries its point in
-  the wall panel it sits in and the panel's size (``rastergen.render.upload``), so the
-  room behind it is the box behind that panel: the bay between the columns and the
-  story between the slabs, with a depth drawn per window in ``ROOM_DEPTH``. The view
-  ray is followed into the box; it shows the back wall (a door or a picture on it), the
-  floor (planks, tiles or carpet), the ceiling or a side wall, each darker away from the
-  window and into its corners; a furniture card (a low piece or a tall one) and a layer
-  just behind the glass (side curtains, a blind let down part way, a net curtain).
-  Every choice is an integer hash of the pane's instance id: a window looks the same
-  from every camera and in every run. The rooms are lit by the sky on the facade.
+  the wall panel it sits in, the panel's size, the room's depth and its cell
+  (``rastergen.render.upload``): the room behind a pane is the cell of the structural
+  grid it opens into (between the columns beside it and the slabs below and above, back
+  to the next column line; ``rastergen.geometry.scene_mesh.window_rooms``), so a corner
+  room shows through both of its windows. The view ray is followed into the box; it
+  shows the back wall (a door or a picture on it), the floor (planks, tiles or carpet),
+  the ceiling or a side wall, each darker away from the window and into its corners; a
+  furniture card (a low piece or a tall one) and a layer just behind the glass (side
+  curtains, a blind let down part way, a net curtain). The finishes are an integer
+  hash of the cell's id, what stands at a window a hash of the pane's instance id: a
+  room looks the same from every camera, through each of its windows, in every run.
+  The rooms are lit by the sky and sun on the facade.
 * **Reflections** from an environment map of the block: the scene without the inspected
   building, rendered once per scene and sun from the building's centre into six
   90-degree faces (``ENV_FACES``, ``ENV_SIZE`` square each, linear radiance) with the
@@ -22,9 +25,10 @@ A window pane (``SceneMesh.room``) is drawn by the ``WINDOW`` variant of ``pbr.g
   and the direction from the capture point to that hit reads the map, so the facade
   across the street appears where it stands rather than at infinity.
 
-Labels never see any of this: the label pass draws a pane as a pane. The Cycles
-backend draws glass over the building's real interior (its slabs and the back of its
-walls); ``docs/rendering.md`` says where the two differ.
+Labels never see any of this: the label pass draws a pane as a pane. The Cycles backend
+gets the same rooms as real surfaces behind clear glass (``cell_meshes``,
+``room_meshes``: the same hashes in Python) and traces the daylight that comes in
+through the windows.
 """
 
 from __future__ import annotations
@@ -32,11 +36,10 @@ from __future__ import annotations
 import numpy as np
 
 from rastergen.cameras.pinhole import Camera
+from rastergen.constants import CURTAIN_DEPTH, NET_COVER
 from rastergen.core.scene import SceneMesh
 from rastergen.labels import SceneClass
 
-#: the rooms' depth behind the glass, metres (drawn per window between the two)
-ROOM_DEPTH = (3.0, 6.0)
 #: side of one face of the environment map, texels
 ENV_SIZE = 128
 #: per face: the camera's forward axis and its image's down axis (window.glsl's
@@ -105,3 +108,203 @@ def street_box(
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2])
     box_hi[2] = max(box_hi[2], centre[2] + 1.0)
     return centre, box_lo, box_hi
+
+
+# -- the rooms as geometry, for the Cycles backend ---------------------------------------
+# window.glsl draws each room from integer hashes of its cell's id and its pane's id;
+# these are the same choices in Python (window_hash, window_random: the same uint32
+# arithmetic), so that the path tracer finds the same room behind the same pane as real
+# surfaces: per cell a box (floor, ceiling, the sides inside the building) in the cell's
+# finishes, per pane the back wall's door or picture, the furniture card and the curtain
+# layer (the procedural detail of the raster finishes, planks, tiles and folds, is left
+# out). The light that reaches them comes in through the windows.
+_M32 = 0xFFFFFFFF
+_WALLS = ((0.62, 0.58, 0.50), (0.50, 0.52, 0.52), (0.56, 0.45, 0.34))
+_FLOORS = ((0.26, 0.14, 0.07), (0.32, 0.31, 0.29), (0.20, 0.16, 0.15))
+_WOODS = ((0.18, 0.10, 0.05), (0.45, 0.40, 0.33), (0.12, 0.14, 0.18))
+_CLOTHS = ((0.55, 0.50, 0.42), (0.40, 0.12, 0.10), (0.25, 0.30, 0.42))
+CEILING = (0.70, 0.70, 0.70)
+DOOR = (0.22, 0.13, 0.07)
+BLIND = (0.62, 0.60, 0.55)
+NET = (0.75, 0.75, 0.75)
+#: window.glsl's multiplier from a cell id to its finishes' seed
+_CELL_SEED = 0x632BE5AB
+
+
+def window_hash(x: int) -> int:
+    """window.glsl's ``window_hash`` (Wellons' lowbias32) on a uint32."""
+    x &= _M32
+    x ^= x >> 16
+    x = (x * 0x7FEB352D) & _M32
+    x ^= x >> 15
+    x = (x * 0x846CA68B) & _M32
+    x ^= x >> 16
+    return x
+
+
+def window_random(seed: int, k: int) -> float:
+    """window.glsl's ``window_random``: the k-th number in [0, 1) of a window."""
+    x = (seed * 0x9E3779B9 + k * 0x85EBCA6B + 0x165667B1) & _M32
+    return (window_hash(x) >> 8) / 16777216.0
+
+
+def _pick3(r: float, options):
+    return options[0] if r < 0.333 else (options[1] if r < 0.667 else options[2])
+
+
+def _mix(a: float, b: float, t: float) -> float:
+    return a + (b - a) * t
+
+
+def cell_finishes(cell: int) -> tuple[tuple, tuple]:
+    """(wall colour, floor colour) of grid cell ``cell``, linear albedo."""
+    seed = (cell * _CELL_SEED) & _M32
+    return _pick3(window_random(seed, 1), _WALLS), _pick3(window_random(seed, 2), _FLOORS)
+
+
+def pane_parts(seed: int, width: float, height: float, depth: float) -> list[tuple]:
+    """What stands at window ``seed`` (a pane's instance id) as window.glsl draws it:
+    ``(name, colour, (x0, y0, x1, y1, distance from the glass))`` in room coordinates."""
+    r = [window_random(seed, k) for k in range(19)]
+    w, h = width, height
+    parts: list[tuple] = []
+    dx = r[3] * max(w - 1.0, 0.0)
+    if r[4] < 0.35:
+        parts.append(("door", DOOR, (dx, 0.0, min(dx + 0.9, w), min(2.05, h), depth - 0.01)))
+    elif r[4] > 0.6:
+        colour = (0.15 + 0.5 * r[5], 0.2, 0.3)
+        parts.append(("picture", colour, (dx, 1.2, min(dx + 0.8, w), 1.75, depth - 0.01)))
+    if r[8] < 0.75:
+        zf = depth * _mix(0.5, 0.8, r[7])
+        f0 = r[9] * w * 0.6
+        f1 = f0 + w * _mix(0.25, 0.5, r[10])
+        fh = _mix(1.7, 2.1, r[12]) if r[11] < 0.4 else _mix(0.7, 0.95, r[12])
+        parts.append(("furniture", _pick3(r[13], _WOODS), (f0, 0.0, min(f1, w), fh, zf)))
+    c = CURTAIN_DEPTH
+    if r[14] < 0.35:
+        cloth = _pick3(r[15], _CLOTHS)
+        cl, cr = w * _mix(0.08, 0.3, r[16]), w * _mix(0.08, 0.3, r[17])
+        parts.append(("curtain_left", cloth, (0.0, 0.0, cl, h, c)))
+        parts.append(("curtain_right", cloth, (w - cr, 0.0, w, h, c)))
+    elif r[14] < 0.6:
+        parts.append(("blind", BLIND, (0.0, h * _mix(0.35, 1.0, r[18]), w, h, c)))
+    elif r[14] < 0.75:
+        parts.append(("net", NET, (0.0, 0.0, w, h, c)))
+    return parts
+
+
+def _frame(pane: SceneMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(origin, along, inward, the glass's distance from the origin) of a pane's room."""
+    room = pane.room
+    assert room is not None
+    along = np.asarray(room.along, float)
+    inward = np.cross((0.0, 0.0, 1.0), along)
+    origin = np.asarray(room.origin, float)
+    glass = float(((pane.vertices - origin) @ inward).mean())
+    return origin, along, inward, glass
+
+
+def _quad(pane: SceneMesh, name: str, corners, normal, colour, alpha=1.0) -> SceneMesh:
+    """A rectangle facing ``normal``, in ``colour``, labelled as ``pane`` (a camera sees
+    it only through the glass)."""
+    from dataclasses import replace
+
+    from rastergen.core.scene import Material
+
+    v = np.array(corners, np.float32)
+    f = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)  # counter-clockwise seen from the normal
+    if np.dot(np.cross(v[1] - v[0], v[2] - v[0]), normal) < 0:
+        f = np.ascontiguousarray(f[:, ::-1])
+    return replace(
+        pane,
+        name=f"{pane.name}/room/{name}",
+        vertices=v,
+        normals=np.tile(np.asarray(normal, np.float32), (4, 1)),
+        uvs=np.zeros((4, 2), np.float32),
+        faces=f,
+        material=Material(f"room_{name}", (*colour, alpha), 0.9),
+        damage_map=None,
+        crack_map=None,
+        room=None,
+    )
+
+
+def room_meshes(pane: SceneMesh) -> list[SceneMesh]:
+    """What stands at ``pane`` (which has a ``room``) as surfaces, for a backend that
+    traces light (Cycles): its back wall's door or picture, its furniture card and its
+    curtain layer, facing the window (``cell_meshes`` makes the room itself)."""
+    room = pane.room
+    assert room is not None
+    origin, along, inward, glass = _frame(pane)
+    up = np.array([0.0, 0.0, 1.0])
+
+    def at(x, y, d):
+        return origin + x * along + y * up + (glass + d) * inward
+
+    out = []
+    for name, colour, (x0, y0, x1, y1, d) in pane_parts(
+        pane.instance_id, room.width, room.height, room.depth
+    ):
+        corners = [at(x0, y0, d), at(x1, y0, d), at(x1, y1, d), at(x0, y1, d)]
+        alpha = NET_COVER if name == "net" else 1.0
+        out.append(_quad(pane, name, corners, -inward, colour, alpha))
+    return out
+
+
+def cell_meshes(panes: list[SceneMesh], building: np.ndarray) -> list[SceneMesh]:
+    """The room of the grid cell that ``panes`` (each with a ``room`` of one ``cell``)
+    open into, for Cycles: the box every pane's room spans (the intersection of their
+    boxes: each reaches from its glass to the column faces across), its floor, ceiling
+    and the sides that lie inside the ``building`` bounds (2, 3), facing in, in the
+    cell's finishes. The sides on a facade are left open: the facade's walls and its
+    windows close them."""
+    lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
+    for pane in panes:
+        room = pane.room
+        assert room is not None
+        origin, along, inward, glass = _frame(pane)
+        up = np.array([0.0, 0.0, 1.0])
+        pts = np.array(
+            [
+                origin + x * along + y * up + (glass + d) * inward
+                for x in (0.0, room.width)
+                for y in (0.0, room.height)
+                for d in (0.0, room.depth)
+            ]
+        )
+        lo, hi = np.maximum(lo, pts.min(0)), np.minimum(hi, pts.max(0))
+    first = panes[0]
+    assert first.room is not None
+    wall, floor = cell_finishes(first.room.cell)
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    faces = [
+        ("floor", [(x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0)], (0, 0, 1), floor),
+        ("ceiling", [(x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)], (0, 0, -1), CEILING),
+    ]
+    inner = 1.0  # a side this far inside the building's bounds is not on a facade
+    if x0 > building[0][0] + inner:
+        faces.append(
+            ("west", [(x0, y0, z0), (x0, y1, z0), (x0, y1, z1), (x0, y0, z1)], (1, 0, 0), wall)
+        )
+    if x1 < building[1][0] - inner:
+        faces.append(
+            ("east", [(x1, y0, z0), (x1, y1, z0), (x1, y1, z1), (x1, y0, z1)], (-1, 0, 0), wall)
+        )
+    if y0 > building[0][1] + inner:
+        faces.append(
+            ("south", [(x0, y0, z0), (x1, y0, z0), (x1, y0, z1), (x0, y0, z1)], (0, 1, 0), wall)
+        )
+    if y1 < building[1][1] - inner:
+        faces.append(
+            ("north", [(x0, y1, z0), (x1, y1, z0), (x1, y1, z1), (x0, y1, z1)], (0, -1, 0), wall)
+        )
+    # a hair inside the box: never coplanar with the slabs and walls that bound it
+    shrink = np.array([0.002, 0.002, 0.002])
+    centre = (lo + hi) / 2
+    out = []
+    for name, corners, normal, colour in faces:
+        c = np.asarray(corners, float)
+        c = c + np.sign(centre - c) * shrink
+        out.append(_quad(first, f"cell_{name}", c, np.asarray(normal, float), colour))
+    return out

@@ -4,12 +4,14 @@
 //
 // Interior mapping: a pane fragment knows its point (x, y) in the wall panel it sits in
 // (metres along the facade and up: SceneMesh.room) and the panel's width and height. The
-// room is the box behind the panel, [0, W] x [0, H] x [0, D], with D drawn per window;
+// room is the box behind the panel, [0, W] x [0, H] x [0, D], D reaching the next column
+// line inward (the cell of the structural grid, SceneMesh.room);
 // the view ray is followed from the glass (depth 0) to the first of a curtain or blind
 // layer just behind the glass, a furniture card in the room, or the room's walls, floor
-// or ceiling. Everything a window shows is drawn from its pane's instance id with an
-// integer hash, so a window looks the same in every frame and every run, and the label
-// pass never sees any of it (a pane keeps its labels).
+// or ceiling. The finishes (walls, floor) are drawn from the cell's id, what stands at
+// the window (curtains, furniture, a door or picture) from the pane's instance id, with
+// an integer hash, so a room looks the same through each of its windows, in every frame
+// and every run, and the label pass never sees any of it (a pane keeps its labels).
 //
 // Environment: the block without the inspected building, rendered once per scene and sun
 // into six 90-degree faces (ENV_FORWARD, ENV_DOWN: each face's camera looks along
@@ -19,13 +21,11 @@
 // looks the map up, so the facades across the street sit where they stand.
 
 // the share of the daylight on the facade that lights a room's surfaces, and a curtain
-// or blind just behind the glass
-const float ROOM_LIGHT = 0.22;
+// or blind just behind the glass (GLASS_TRANSMISSION, CURTAIN_DEPTH and NET_COVER are
+// #defines the loader generates from rastergen.constants)
+const float ROOM_LIGHT = 0.15;
 const float CURTAIN_LIGHT = 0.45;
-// what clean glass lets through at normal incidence besides its reflection
-const float GLASS_TRANSMISSION = 0.85;
 
-uniform vec2 u_room_depth;    // the rooms' depth range, metres (min, max)
 uniform sampler2D u_env;      // six faces of linear radiance, 3 x 2, each ENV_SIZE square
 uniform vec3 u_env_centre;    // the capture point
 uniform vec3 u_env_lo;        // the proxy box of the street space
@@ -86,14 +86,15 @@ float room_corner(vec2 e) {
 }
 
 // linear radiance seen through the glass: room.xy the point in the panel, room.zw the
-// panel's size; n the pane's outward normal, d the view ray (unit), light the radiance
+// panel's size, cell its depth and cell id; n the pane's outward normal, d the view ray (unit), light the radiance
 // scale of the daylight entering (sky and sun irradiance on the facade / pi)
-vec3 interior(vec4 room, vec3 n, vec3 d, uint seed, vec3 light) {
+vec3 interior(vec4 room, vec2 cell, vec3 n, vec3 d, uint seed, vec3 light) {
     vec3 along = normalize(cross(vec3(0.0, 0.0, 1.0), n));
     vec3 dl = vec3(dot(d, along), d.z, -dot(d, n));  // along, up, inward
     if (dl.z < 1e-3) return vec3(0.0);
     float W = room.z, H = room.w;
-    float D = mix(u_room_depth.x, u_room_depth.y, window_random(seed, 0u));
+    float D = cell.x;
+    uint room_seed = uint(cell.y + 0.5) * 0x632BE5ABu;  // the cell's finishes
     vec3 p = vec3(clamp(room.xy, vec2(0.0), vec2(W, H)), 0.0);
     vec3 dir = vec3(
         abs(dl.x) > 1e-5 ? dl.x : 1e-5, abs(dl.y) > 1e-5 ? dl.y : 1e-5, dl.z);
@@ -102,9 +103,9 @@ vec3 interior(vec4 room, vec3 n, vec3 d, uint seed, vec3 light) {
     vec3 h = p + t * dir;
 
     // the room's finishes
-    vec3 wall = pick3(window_random(seed, 1u), vec3(0.62, 0.58, 0.50),
+    vec3 wall = pick3(window_random(room_seed, 1u), vec3(0.62, 0.58, 0.50),
         vec3(0.50, 0.52, 0.52), vec3(0.56, 0.45, 0.34));
-    float fr = window_random(seed, 2u);
+    float fr = window_random(room_seed, 2u);
     vec3 floor_c = pick3(fr, vec3(0.26, 0.14, 0.07), vec3(0.32, 0.31, 0.29),
         vec3(0.20, 0.16, 0.15));
     vec3 albedo;
@@ -121,7 +122,7 @@ vec3 interior(vec4 room, vec3 n, vec3 d, uint seed, vec3 light) {
         albedo *= room_corner(vec2(min(h.x, W - h.x), min(h.y, H - h.y)));
     } else if (t == t3.y && dir.y < 0.0) {  // the floor: planks, tiles or carpet
         float grain = fr < 0.333 ? 0.85 + 0.3 * window_random(
-            window_hash(seed + uint(floor(h.x / 0.14))), 6u)
+            window_hash(room_seed + uint(floor(h.x / 0.14))), 6u)
             : (fr < 0.667 ? (min(fract(h.x / 0.6), fract(h.z / 0.6)) < 0.02 ? 0.6 : 1.0)
                 : 1.0);
         albedo = floor_c * grain * room_corner(vec2(min(h.x, W - h.x), D - h.z));
@@ -158,7 +159,7 @@ vec3 interior(vec4 room, vec3 n, vec3 d, uint seed, vec3 light) {
     vec3 radiance = albedo * shade * light * ROOM_LIGHT;
 
     // a layer just behind the glass: side curtains, a blind let down, a net curtain
-    float tc = 0.1 / dir.z;
+    float tc = CURTAIN_DEPTH / dir.z;
     vec3 c = p + tc * dir;
     float kind = window_random(seed, 14u);
     vec3 cloth = pick3(window_random(seed, 15u), vec3(0.55, 0.50, 0.42),
@@ -174,7 +175,7 @@ vec3 interior(vec4 room, vec3 n, vec3 d, uint seed, vec3 light) {
             radiance = vec3(0.62, 0.60, 0.55) * (fract(c.y / 0.05) < 0.12 ? 0.55 : 1.0)
                 * light * CURTAIN_LIGHT;
     } else if (kind < 0.75) {
-        radiance = mix(radiance, vec3(0.75) * folds * light * CURTAIN_LIGHT, 0.6);
+        radiance = mix(radiance, vec3(0.75) * folds * light * CURTAIN_LIGHT, NET_COVER);
     }
     return radiance;
 }

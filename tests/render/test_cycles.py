@@ -231,3 +231,41 @@ def test_the_backends_agree_on_sunlit_and_shaded_walls_under_low_and_high_suns(
             c = srgb_to_linear(cyc["rgb"][inner] / 255.0).mean(0)
             tol = 0.15 if "sunlit" in wall else 0.25
             assert np.all(np.abs(c / r - 1) <= tol), (name, wall, r.round(3), c.round(3))
+
+
+def test_the_backends_show_the_same_room_behind_a_sunlit_window(cycles):
+    """Cycles gets the raster backend's rooms as real surfaces behind clear glass
+    (rastergen.render.windows): through a sunlit south window both show the same room,
+    the labels agree on the pane, and its mean display-linear value agrees within 30 %
+    (measured: within about 20 %; Cycles adds the sun's patch on the floor)."""
+    from rastergen.core.colour import srgb_to_linear
+    from rastergen.core.sky import Sun
+    from rastergen.geometry import build_building
+    from rastergen.render.raster import RasterRenderer
+    from rastergen.render.windows import cell_meshes, room_meshes
+    from rastergen.scene import scene_from_building
+    from rastergen.spec import BuildingSpec
+
+    spec = {
+        "stories": 2,
+        "bays_x": 2,
+        "bays_y": 1,
+        "openings": {"south": {"typical": {"kind": "window", "width": 2.0, "height": 1.6}}},
+    }
+    building = build_building(BuildingSpec.model_validate(spec), texel_mm=40.0)
+    pane = next(c for c in building.components if c.name == "window_pane/south/s1/b0")
+    c = pane.mesh.vertices.mean(0)
+    scene = scene_from_building(building, sun=Sun((-0.262, -0.7198, 0.6428)))
+    mesh = next(m for m in scene.meshes if m.instance_id == pane.instance_id)
+    assert room_meshes(mesh) and cell_meshes([mesh], building.bounds())
+    R, t = look_at(c + np.array([1.0, -4.0, 0.3]), c, (0, 0, 1))
+    cam = Camera.from_fov(120, 90, 50, R, t, near=0.2, far=200)
+    with RasterRenderer(windows="interior") as raster:
+        ras = raster.render(scene, cam, passes=("rgb", "instance"))
+    ref = cycles.render(scene, cam, passes=("rgb", "instance"))
+    on_pane = ras["instance"] == pane.instance_id
+    assert on_pane.sum() > 1000
+    assert (ref["instance"][on_pane] == pane.instance_id).mean() > 0.995
+    a = srgb_to_linear(ras["rgb"][on_pane] / 255.0).mean()
+    b = srgb_to_linear(ref["rgb"][on_pane] / 255.0).mean()
+    assert abs(a - b) <= 0.3 * b, (a, b)

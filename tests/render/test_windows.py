@@ -95,8 +95,8 @@ def _in_pane_frame(frame, iid: int) -> np.ndarray:
 
 def test_rooms_shift_with_the_view_while_every_label_stays(building, interiors, renderer):
     """Parallax: moving the eye 0.5 m along the facade, the room's image moves across the
-    pane in the same direction, by what its depth allows (between the curtain layer's
-    0.1 m and the deepest room's 6 m); plain glass shows no such motion. Labels are the plain
+    pane in the same direction, by what its back wall's depth gives (the closed form of
+    a point that far behind the glass); plain glass shows no such motion. Labels are the plain
     renderer's, bit for bit."""
     scene = scene_from_building(building, sun=Sun((-0.2620, -0.7198, 0.6428)))
     a_cam, iid = _pane_view(building, 0.0)
@@ -116,13 +116,15 @@ def test_rooms_shift_with_the_view_while_every_label_stays(building, interiors, 
     for p, arr in labels.items():
         assert np.array_equal(arr, plain[p]), p
     k, costs = best["interior"]
-    # a point z behind the glass moves by step * z / (4 m + z) across the pane
-    lo_px, hi_px = step * 0.1 / 4.1 * f / 4.0, step * 6.0 / 10.0 * f / 4.0
-    assert lo_px <= k <= hi_px + 1, (k, lo_px, hi_px, costs)  # +1: a whole-pixel search
+    # a point z behind the glass moves by step * z / (4 m + z) across the pane: most of
+    # this pane shows the room's back wall, D behind the glass
+    depth = window_rooms(building)[iid].depth
+    back_px = step * depth / (4.0 + depth) * f / 4.0
+    assert abs(k - back_px) <= 1.5, (k, back_px, costs)
     assert costs[k] < 0.6 * costs[0]  # clearly better than no motion at all
     # flat glass: the same (a smooth sky) from either eye, within a grey level
     assert max(best["plain"][1]) < 2.0, best["plain"]
-    assert costs[0] > 4.0  # the rooms move clearly
+    assert costs[0] > 3.0  # the rooms move clearly
 
 
 def test_the_glass_mirrors_the_block_across_the_street(building, interiors, renderer):
@@ -180,3 +182,17 @@ def test_an_unknown_window_mode_is_refused():
 
     with pytest.raises(RenderError, match="windows: 'glass'; allowed: 'plain', 'interior'"):
         RasterRenderer(windows="glass")
+
+
+def test_panes_into_one_grid_cell_share_its_room(building):
+    """A corner room opens on two facades and, one bay deep, on both long sides: its
+    panes share a cell id and reach from their glass to the column faces across."""
+    rooms = window_rooms(building)
+    by_name = {c.name: rooms[c.instance_id] for c in building.components if c.instance_id in rooms}
+    corner = {by_name[f"window_pane/{f}/s1/b0"].cell for f in ("south", "north")}
+    assert len(corner) == 1
+    assert by_name["window_pane/south/s1/b0"].cell != by_name["window_pane/south/s1/b1"].cell
+    assert by_name["window_pane/south/s2/b0"].cell != by_name["window_pane/south/s1/b0"].cell
+    half = building.spec.column.width_y / 2
+    depth = building.spec.y_lines[1] - half  # the glass stands on the facade's grid line
+    assert by_name["window_pane/south/s1/b0"].depth == pytest.approx(depth, abs=0.01)

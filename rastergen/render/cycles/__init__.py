@@ -49,12 +49,13 @@ import cv2
 import numpy as np
 
 from rastergen.cameras import Camera
-from rastergen.constants import worker_constants
+from rastergen.constants import GLASS_TRANSMISSION, worker_constants
 from rastergen.core.colour import tonemap_srgb8
 from rastergen.core.sky import Sky, Sun, sky_radiance
 from rastergen.errors import EnvironmentProblem
-from rastergen.labels import PAPER_COMPONENT_LUT
+from rastergen.labels import PAPER_COMPONENT_LUT, SceneClass
 from rastergen.render.frame import PASSES, Frame, RenderError, check_passes
+from rastergen.render.windows import cell_meshes, room_meshes
 from rastergen.scene import Scene, SceneMesh
 
 _WORKER = Path(__file__).with_name("worker.py")
@@ -103,6 +104,35 @@ def _sky_image(scene: Scene, width: int | None = None) -> np.ndarray:
     return sky_radiance(scene.sky, scene.sun, dirs).astype(np.float32)
 
 
+BUILDING = int(SceneClass.BUILDING)
+
+
+def traced_meshes(meshes: tuple[SceneMesh, ...]) -> list[SceneMesh]:
+    """The meshes the path tracer gets: the scene's, then the rooms behind the window
+    panes as real surfaces (``rastergen.render.windows``: one box per grid cell, and per
+    pane what stands at its window; the rooms the raster backend draws by interior
+    mapping), after the scene's own meshes."""
+    panes = [m for m in meshes if m.room is not None]
+    if not panes:
+        return list(meshes)
+    building = np.stack(
+        [
+            np.min([m.vertices.min(0) for m in meshes if m.scene_class == BUILDING], 0),
+            np.max([m.vertices.max(0) for m in meshes if m.scene_class == BUILDING], 0),
+        ]
+    )
+    cells: dict[int, list[SceneMesh]] = {}
+    for m in panes:
+        assert m.room is not None
+        cells.setdefault(m.room.cell, []).append(m)
+    out = list(meshes)
+    for cell in sorted(cells):
+        out.extend(cell_meshes(cells[cell], building))
+    for m in panes:
+        out.extend(room_meshes(m))
+    return out
+
+
 def export_scene(scene: Scene, folder: Path) -> None:
     """Write ``scene`` for the worker: meshes.npz, textures as PNG, scene.json (with the
     constants it shares with rastergen: ``rastergen.constants.worker_constants``)."""
@@ -121,7 +151,8 @@ def export_scene(scene: Scene, folder: Path) -> None:
             written[key] = name
         return written[key]
 
-    for k, m in enumerate(scene.meshes):
+    traced = traced_meshes(scene.meshes)
+    for k, m in enumerate(traced):
         key = f"m{k}"
         arrays[f"{key}_v"], arrays[f"{key}_f"] = m.vertices, m.faces
         arrays[f"{key}_n"], arrays[f"{key}_uv"] = m.normals, m.uvs
@@ -163,6 +194,7 @@ def export_scene(scene: Scene, folder: Path) -> None:
                         m.inside_spall,
                         crack and crack["map"],
                         field and field["map"],
+                        m.room is not None,
                     )
                 ),
                 "material": {
@@ -176,6 +208,11 @@ def export_scene(scene: Scene, folder: Path) -> None:
                     "spall_field": field,
                     "inside_spall": bool(m.inside_spall),
                     "crack": crack,
+                    # a pane with a room behind it lets light through (rastergen.render.windows)
+                    "glass": GLASS_TRANSMISSION if m.room is not None else 0.0,
+                    "alpha": float(mat.base_color[3]),
+                    # the rooms behind the panes (after the scene's own meshes)
+                    "one_sided": k >= len(scene.meshes),
                 },
                 "rg_class": m.component_class,
                 "rg_instance": m.instance_id,

@@ -154,6 +154,43 @@ def _material(spec: dict, folder: str, k: dict[str, float]):
         links.new(bsdf.outputs["BSDF"], mix.inputs[1])
         links.new(hole.outputs["BSDF"], mix.inputs[2])
         links.new(mix.outputs["Shader"], nodes["Material Output"].inputs["Surface"])
+    if spec.get("alpha", 1.0) < 1.0:  # a net curtain: part of the room shows through
+        bsdf.inputs["Alpha"].default_value = spec["alpha"]
+    if spec.get("glass", 0.0) > 0.0:
+        # a pane with its room behind (rastergen.render.windows): clear glass lets that
+        # share of the light through, the rest is the pane's own dark, dirty surface
+        clear = nodes.new("ShaderNodeBsdfPrincipled")
+        clear.inputs["Base Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        clear.inputs["Roughness"].default_value = 0.0
+        clear.inputs["IOR"].default_value = 1.5
+        clear.inputs["Transmission Weight"].default_value = 1.0
+        surface = nodes["Material Output"].inputs["Surface"]
+        own = surface.links[0].from_socket
+        mix = nodes.new("ShaderNodeMixShader")
+        mix.inputs["Fac"].default_value = spec["glass"]
+        links.new(own, mix.inputs[1])
+        links.new(clear.outputs["BSDF"], mix.inputs[2])
+        # the sun's shadow rays pass the glass (attenuated by what it lets through), as
+        # thin panes do: the rooms get the sunlight that falls through the window
+        through = nodes.new("ShaderNodeBsdfTransparent")
+        through.inputs["Color"].default_value = (spec["glass"],) * 3 + (1.0,)
+        path = nodes.new("ShaderNodeLightPath")
+        shadow = nodes.new("ShaderNodeMixShader")
+        links.new(path.outputs["Is Shadow Ray"], shadow.inputs["Fac"])
+        links.new(mix.outputs["Shader"], shadow.inputs[1])
+        links.new(through.outputs["BSDF"], shadow.inputs[2])
+        links.new(shadow.outputs["Shader"], surface)
+    if spec.get("one_sided"):
+        # a room's surface is seen from inside the room only: from behind, it is not there
+        surface = nodes["Material Output"].inputs["Surface"]
+        own = surface.links[0].from_socket
+        hole = nodes.new("ShaderNodeBsdfTransparent")
+        geo = nodes.new("ShaderNodeNewGeometry")
+        side = nodes.new("ShaderNodeMixShader")
+        links.new(geo.outputs["Backfacing"], side.inputs["Fac"])
+        links.new(own, side.inputs[1])
+        links.new(hole.outputs["BSDF"], side.inputs[2])
+        links.new(side.outputs["Shader"], surface)
     return mat
 
 
