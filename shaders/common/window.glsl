@@ -23,8 +23,8 @@
 // the share of the daylight on the facade that lights a room's surfaces, and a curtain
 // or blind just behind the glass (GLASS_TRANSMISSION, CURTAIN_DEPTH and NET_COVER are
 // #defines the loader generates from rastergen.constants)
-const float ROOM_LIGHT = 0.15;
-const float CURTAIN_LIGHT = 0.45;
+const float ROOM_LIGHT = 0.10;
+const float CURTAIN_LIGHT = 0.35;
 
 uniform sampler2D u_env;      // six faces of linear radiance, 3 x 2, each ENV_SIZE square
 uniform vec3 u_env_centre;    // the capture point
