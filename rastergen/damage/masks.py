@@ -474,13 +474,16 @@ def spall_field(
     outlines: list[np.ndarray],
     valid: np.ndarray | None = None,
     scale: int = FIELD_SCALE,
+    fill_below: float = 0.0,
 ) -> np.ndarray:
     """(H, W) float32 signed distance (texels, positive inside) from each texel centre to
     the outline of the union of the polygons ``outlines`` ((N, 2) texel x, y each),
     clipped to ``valid`` (material, not an opening), within ``FIELD_REACH`` (clamped
     beyond): the spall's boundary below a texel. The polygons are filled ``scale`` times
     finer, the distance measured there (both sides) and averaged over each texel (the
-    value at its centre, where the field is linear)."""
+    value at its centre, where the field is linear). Islands of intact finish enclosed
+    by the union and smaller than ``fill_below`` texels in area spall too (a finish
+    does not survive as a small patch inside a broken area)."""
     out = np.full(shape, -FIELD_REACH, np.float32)
     if not outlines:
         return out
@@ -495,6 +498,12 @@ def spall_field(
     for p in outlines:  # texel x maps to fine pixel x * scale (their corners coincide)
         local = (p - np.array([c0, r0])) * scale * 16
         cv2.fillPoly(fine, [np.round(local).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
+    if fill_below > 0:
+        _, islands, stats, _ = cv2.connectedComponentsWithStats(1 - fine, connectivity=4)
+        edge = np.unique(np.r_[islands[0], islands[-1], islands[:, 0], islands[:, -1]])
+        small = stats[:, cv2.CC_STAT_AREA] < fill_below * scale**2
+        small[edge] = False
+        fine[small[islands]] = 1
     if valid is not None:
         inside = np.repeat(np.repeat(valid[r0:r1, c0:c1], scale, 0), scale, 1)
         fine &= inside.astype(np.uint8)
@@ -660,9 +669,13 @@ def sheet_masks(
     )
     # the spalls' outlines below a texel: their signed distance field, and the texels
     # whose centres it puts inside (the label, the cut and the relief all follow it)
+    islands = 0.15 * np.pi * spall_radius(params, panel_shape) ** 2  # below: filled
     distance = [
         spall_field(
-            p.shape, [b[4] for b in blobs if b[0] == k], None if valid is None else valid[k]
+            p.shape,
+            [b[4] for b in blobs if b[0] == k],
+            None if valid is None else valid[k],
+            fill_below=islands,
         )
         for k, p in enumerate(plastics)
     ]

@@ -192,6 +192,46 @@ def test_a_spall_has_a_ledge_rim_before_its_cavity():
     assert (depth[spall & ~rim] > LEDGE_MM).all()  # the cavity starts below it
 
 
+def test_the_spall_field_is_the_outline_below_a_texel():
+    """The field's bilinear zero crossing is the polygon's outline within a fifth of a
+    texel, the field is positive exactly on the texels whose centre lies inside, and a
+    small island of intact finish enclosed by spalls is filled."""
+    from rastergen.damage.masks import _angles, spall_field, spall_outline
+
+    rng = Seeds(10).rng()
+    r = spall_outline(12.0, rng)
+    t = _angles(len(r))
+    poly = np.stack([30 + r * np.cos(t), 25 + r * np.sin(t)], -1)
+    field = spall_field((60, 70), [poly])
+    pts = Seeds(11).rng().uniform((5, 5), (55, 45), (5000, 2))
+    inside = np.array(
+        [cv2.pointPolygonTest(poly.astype(np.float32), (float(x), float(y)), True) for x, y in pts]
+    )
+    st = pts - 0.5
+    i0 = np.floor(st).astype(int)
+    f = st - i0
+    x0, y0 = i0[:, 0], i0[:, 1]
+    value = (field[y0, x0] * (1 - f[:, 0]) + field[y0, x0 + 1] * f[:, 0]) * (1 - f[:, 1]) + (
+        field[y0 + 1, x0] * (1 - f[:, 0]) + field[y0 + 1, x0 + 1] * f[:, 0]
+    ) * f[:, 1]
+    wrong = (value > 0) != (inside > 0)
+    assert wrong.mean() < 0.01 and (np.abs(inside[wrong]) < 0.2).all()
+    # four rectangles framing a 2 x 2 texel island
+    squares = [
+        np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], float)
+        for x0, y0, x1, y1 in (
+            (10, 10, 24, 16),
+            (10, 18, 24, 24),
+            (10, 10, 16, 24),
+            (18, 10, 24, 24),
+        )
+    ]
+    open_ = spall_field((40, 40), squares)
+    filled = spall_field((40, 40), squares, fill_below=10.0)
+    assert open_[17, 17] < 0 and filled[17, 17] > 0
+    assert np.array_equal(open_[:8] > 0, filled[:8] > 0)  # the rest as before
+
+
 def test_fractal_noise_is_seeded_and_normalised():
     from rastergen.damage.masks import fbm_noise
 
