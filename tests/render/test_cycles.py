@@ -269,3 +269,49 @@ def test_the_backends_show_the_same_room_behind_a_sunlit_window(cycles):
     a = srgb_to_linear(ras["rgb"][on_pane] / 255.0).mean()
     b = srgb_to_linear(ref["rgb"][on_pane] / 255.0).mean()
     assert abs(a - b) <= 0.3 * b, (a, b)
+
+
+def test_cycles_cuts_spalls_by_the_same_field_below_a_texel(
+    cycles, renderer, damaged_scene, ray_uvs
+):
+    """Zoomed in to ten pixels a texel on a spall's outline, Cycles cuts the hole and
+    labels it where the raster passes do (the spall field's bilinear zero crossing),
+    not on the nearest texels' staircase."""
+    _, scene = damaged_scene
+    face = next(m for m in scene.meshes if m.cut and m.component_class == 4)
+    assert face.spall_field is not None
+    ids = face.damage_map[::-1]  # GL orientation: row 0 at v = 0
+    h, w = ids.shape
+    spall = ids == 2
+    edge = spall & ~(cv2.erode(spall.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
+    rows, cols = np.nonzero(edge)
+    k = len(rows) // 2
+    target = np.array([(cols[k] + 0.5) / w, (rows[k] + 0.5) / h])
+    tri = face.uvs[face.faces].astype(np.float64)  # (F, 3, 2)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    det = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+    l1 = (
+        (target[0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (target[1] - a[:, 1])
+    ) / det
+    l2 = (
+        (b[:, 0] - a[:, 0]) * (target[1] - a[:, 1]) - (target[0] - a[:, 0]) * (b[:, 1] - a[:, 1])
+    ) / det
+    hit = np.nonzero((l1 >= 0) & (l2 >= 0) & (l1 + l2 <= 1))[0][0]
+    corner = face.vertices[face.faces[hit]].astype(np.float64)
+    spot = corner[0] + l1[hit] * (corner[1] - corner[0]) + l2[hit] * (corner[2] - corner[0])
+    normal = face.normals[face.faces[hit][0]].astype(np.float64)
+    R, t = look_at(spot + normal * 1.0, spot)
+    K = np.array([[500.0, 0, 32], [0, 500.0, 32], [0, 0, 1]])
+    cam = Camera(K, 64, 64, R, t, near=0.05, far=50.0)  # 2 mm pixels, 20 mm texels
+    passes = ["damage", "instance"]
+    ras, cyc = renderer.render(scene, cam, passes), cycles.render(scene, cam, passes)
+    on = ras["instance"] == cyc["instance"]
+    assert on.mean() > 0.95
+    both = (ras["damage"] == 2) & on
+    assert both.sum() > 100 and (~both & on).sum() > 100
+    assert (ras["damage"][on] == cyc["damage"][on]).mean() >= 0.99
+    pix, uv = ray_uvs(face, cam)
+    texel = np.clip(np.floor(uv * (w, h)).astype(int), 0, (w - 1, h - 1))
+    staircase = ids[texel[:, 1], texel[:, 0]] == 2
+    assert ((cyc["damage"].reshape(-1)[pix] == 2) != staircase).sum() > 10
