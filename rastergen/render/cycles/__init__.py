@@ -16,8 +16,9 @@ import ``bpy``.
 
 What matches the raster backend: the same meshes, UVs, labels and damage textures;
 PBR texture sets as Principled BSDF inputs (base colour x factor, glTF roughness /
-metal channels, tangent-space normal maps); spall holes cut by the same nearest-texel
-test (a transparent mix) with the relief and the rebar cylinders behind; the crack
+metal channels, tangent-space normal maps); spall holes cut by the same test of the spall
+field (its four nearest texels interpolated bilinearly, as ``shaders/common/cut.glsl``;
+a transparent mix) with the relief and the rebar cylinders behind; the crack
 distance fields evaluated by the same test as ``shaders/common/crack.glsl`` in shader
 nodes (the four corner texels, bilinear offsets and width factors, the corner and feet
 guards), darkening the image by the opening's depth profile, lightening the chipped
