@@ -20,6 +20,10 @@ flat out vec2 v_crack;
 out vec3 v_normal;
 out vec2 v_uv;
 flat out uvec4 v_ids;
+// the image pass (pbr.glsl) tests its depth for equality with this pass's: both compute
+// gl_Position by the same expression, and invariant keeps the compiler from making the
+// two differ
+invariant gl_Position;
 
 void main() {
     vec4 cam = u_view * vec4(in_position, 1.0);

@@ -4,7 +4,7 @@ A damaged component's face mesh is drawn with its spall (and rebar) texels cut o
 (``SceneMesh.cut``: every pass discards them by the same test of the spall field, whose
 outline runs below a texel), and the relief mesh fills the hole from behind: a grid over
 the spalled texels of each sheet and the texels beside them (where the outline can run),
-``step`` texels a cell (``relief_step``: about 2 cm), every cell holding a spalled texel
+``step`` texels a cell (``relief_step``: about 3 cm), every cell holding a spalled texel
 kept, each corner sunk along the face's inward normal by the mean spall depth of the
 texels around it (at least ``floor_mm``, so that beside the hole the face always wins
 the depth test); corners within a cell of the spall's rim (``Masks.spall_rim``, where
@@ -26,12 +26,13 @@ from rastergen.damage.members import face_frame, member_section
 from rastergen.geometry import Component
 
 #: the relief's cell: about this many millimetres, at least ``MIN_STEP`` texels
-CELL_MM, MIN_STEP = 20.0, 3
+CELL_MM, MIN_STEP = 30.0, 3
 
 
 def relief_step(texel_mm: float) -> int:
     """Texels per relief cell at ``texel_mm``: cells of about ``CELL_MM``, so that the
-    finish's ledge (``rastergen.damage.masks.RIM_MM``) spans a cell or two."""
+    finish's ledge (``rastergen.damage.masks.RIM_MM``) spans about a cell. (2 cm cells
+    doubled the quickstart's triangles, to 440,000, and cost a tenth of a 1080p frame.)"""
     return max(MIN_STEP, round(CELL_MM / texel_mm))
 
 

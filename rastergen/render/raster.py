@@ -657,12 +657,15 @@ class RasterRenderer:
         if self.msaa == 1:  # depth from the label pass (always run first): shade each pixel once
             fbo.depth_mask = False  # clear() then leaves the depth buffer as it is
             fbo.clear(0.0, 0.0, 0.0, 1.0)
-            ctx.depth_func = ">="
+            # only the fragment the label pass kept passes: a spall hole (cut there, so
+            # the relief behind set the depth) needs no cut test of its own, and without
+            # a discard the shaders keep llvmpipe's early depth test
+            ctx.depth_func = "=="
         else:
             fbo.depth_mask = True
             fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
             ctx.depth_func = ">"
-        self._draw_image(gpu, scene, cam, cascades, env=env)
+        self._draw_image(gpu, scene, cam, cascades, env=env, own_depth=self.msaa > 1)
         self._sky(scene, cam, tg.size, fbo, self.linear_rgb)
         fbo.depth_mask = True
         if self.msaa > 1:
@@ -678,13 +681,24 @@ class RasterRenderer:
         return self.windows == "interior" and gpu.street is not None
 
     def _draw_image(
-        self, gpu: _GpuScene, scene: Scene, cam: Camera, cascades, env=None, capture=False
+        self,
+        gpu: _GpuScene,
+        scene: Scene,
+        cam: Camera,
+        cascades,
+        env=None,
+        capture=False,
+        own_depth=True,
     ) -> None:
         """Every group through its PBR variant (``capture``: the environment map's,
-        linear and without the inspected building; ``env``: the windows' map)."""
+        linear and without the inspected building; ``env``: the windows' map;
+        ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
+        so spall holes need no cut test here)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            prog = self._pbr_program(g, cascades is not None, scene.sky.cloud_cover > 0, capture)
+            prog = self._pbr_program(
+                g, cascades is not None, scene.sky.cloud_cover > 0, capture, own_depth
+            )
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
@@ -713,7 +727,7 @@ class RasterRenderer:
             if env is not None and g.window:
                 env.use(location=8)
             self._set_material(prog, g)
-            if g.cut:
+            if g.cut and own_depth:
                 assert g.damage is not None  # only a damaged mesh is cut
                 g.damage.use(location=4)
                 _set(prog, "u_damage", 4)
@@ -781,12 +795,17 @@ class RasterRenderer:
         return gpu._sh[1]
 
     def _pbr_program(
-        self, g: _Group, shadow: bool, clouds: bool = False, capture: bool = False
+        self,
+        g: _Group,
+        shadow: bool,
+        clouds: bool = False,
+        capture: bool = False,
+        own_depth: bool = True,
     ) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on (``clouds``:
         a glossy surface reflects the sky's cloud layer; ``capture``: the windows'
         environment map, linear and without the inspected building)."""
-        tex, cut = g.textures, g.cut
+        tex, cut = g.textures, g.cut and own_depth
         defines = tuple(
             d
             for d, on in (

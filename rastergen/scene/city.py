@@ -427,6 +427,7 @@ class _Builder:
 
 REVEAL = 0.14  # m: windows of the neighbours sit this far behind their facade
 SILL = (0.06, 0.05, 0.05)  # m: a sill's projection, thickness and overhang at each end
+SILL_STEP = 0.01  # m: a sill's top below the window's reveal
 EAVE = (0.18, 0.3)  # m: the roof slab's overhang and thickness (it reads as a cornice)
 
 
@@ -489,16 +490,21 @@ def _facade(
             # the sill: top, front, underside and both ends, in the floor band's colour
             band = np.array([[1 + xl / bw, 0.02]] * 4)
             x0, x1 = xl - so, xr + so
+            # a drip step below the reveal's floor: coplanar with it, the sill's top would
+            # meet it along the facade in a T-junction, where both cover a pixel (a tie)
+            zs_ = zb - SILL_STEP
             for ys, zs, normal in (
-                ((0, 0, sp, sp), (zb, zb, zb, zb), _UP),
-                ((sp, sp, sp, sp), (zb - st, zb - st, zb, zb), out),
-                ((0, 0, sp, sp), (zb - st,) * 4, -_UP),
+                ((0, 0, sp, sp), (zs_, zs_, zs_, zs_), _UP),
+                ((sp, sp, sp, sp), (zs_ - st, zs_ - st, zs_, zs_), out),
+                ((0, 0, sp, sp), (zs_ - st,) * 4, -_UP),
             ):
                 corners = at(np.array([x0, x1, x1, x0]), np.array(ys), np.array(zs))
                 walls.add(*_facing(corners, normal), band)
             for x, normal in ((x0, -t), (x1, t)):
                 corners = at(
-                    np.full(4, x), np.array([0, sp, sp, 0]), np.array([zb - st, zb - st, zb, zb])
+                    np.full(4, x),
+                    np.array([0, sp, sp, 0]),
+                    np.array([zs_ - st, zs_ - st, zs_, zs_]),
                 )
                 walls.add(*_facing(corners, normal), band)
 

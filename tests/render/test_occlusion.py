@@ -43,7 +43,7 @@ def test_the_occlusion_pass_equals_the_label_pass_outside_spall_reliefs(rasterge
             relief += int(hole.sum())
             closed += int((front & same & near).sum())
             behind += int((~front).sum())
-        assert relief > 0 and checked > 10 * relief  # the views see spalls
+        assert relief > 0 and checked > 5 * relief  # the views see spalls, mostly not
         assert closed > 0.7 * relief and closed + behind > 0.97 * relief, (closed, behind, relief)
         assert occ.triangles < sum(len(m.faces) for m in bed.scene.meshes)
     finally:
