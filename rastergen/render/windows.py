@@ -33,11 +33,13 @@ through the windows.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from rastergen.cameras.pinhole import Camera
 from rastergen.constants import CURTAIN_DEPTH, NET_COVER
-from rastergen.core.scene import SceneMesh
+from rastergen.core.scene import Material, SceneMesh
 from rastergen.labels import SceneClass
 
 #: side of one face of the environment map, texels
@@ -207,10 +209,6 @@ def _frame(pane: SceneMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
 def _quad(pane: SceneMesh, name: str, corners, normal, colour, alpha=1.0) -> SceneMesh:
     """A rectangle facing ``normal``, in ``colour``, labelled as ``pane`` (a camera sees
     it only through the glass)."""
-    from dataclasses import replace
-
-    from rastergen.core.scene import Material
-
     v = np.array(corners, np.float32)
     f = np.array([[0, 1, 2], [0, 2, 3]], np.uint32)  # counter-clockwise seen from the normal
     if np.dot(np.cross(v[1] - v[0], v[2] - v[0]), normal) < 0:

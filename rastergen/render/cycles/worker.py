@@ -209,6 +209,24 @@ def _math(nodes, links, op: str, a, b=None, vector: bool = False):
     return node.outputs["Value"] if scalar else node.outputs["Vector"]
 
 
+def _texel_cell(nodes, links, uv, size):
+    """(the lower-left texel centre's index (vector socket), the fraction across the cell
+    (SeparateXYZ node)) of the UV in a map of ``size`` texels: the cell of four texel
+    centres that a bilinear interpolation reads, as the shaders find it."""
+    st = _math(
+        nodes,
+        links,
+        "SUBTRACT",
+        _math(nodes, links, "MULTIPLY", uv.outputs["UV"], size, True),
+        (0.5, 0.5, 0.0),
+        True,
+    )
+    i0 = _math(nodes, links, "FLOOR", st, None, True)
+    f = nodes.new("ShaderNodeSeparateXYZ")
+    links.new(_math(nodes, links, "SUBTRACT", st, i0, True), f.inputs["Vector"])
+    return i0, f
+
+
 def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
     """The crack test of ``shaders/common/crack.glsl`` (numpy twin:
     ``rastergen.materials.cracks.crack_at``) as nodes: (1 in a crack else 0, the albedo
@@ -241,17 +259,7 @@ def _crack(nodes, links, uv, crack: dict, folder: str, k: dict[str, float]):
         return texel(at)[0]
 
     size = (float(w), float(h), 1.0)
-    st = _math(
-        nodes,
-        links,
-        "SUBTRACT",
-        _math(nodes, links, "MULTIPLY", uv.outputs["UV"], size, True),
-        (0.5, 0.5, 0.0),
-        True,
-    )
-    i0 = _math(nodes, links, "FLOOR", st, None, True)
-    f = nodes.new("ShaderNodeSeparateXYZ")
-    links.new(_math(nodes, links, "SUBTRACT", st, i0, True), f.inputs["Vector"])
+    i0, f = _texel_cell(nodes, links, uv, size)
     corners, widths, feet = {}, {}, []
     for dx in (0, 1):
         for dy in (0, 1):
@@ -362,17 +370,7 @@ def _spall_field(nodes, links, uv, field: dict, folder: str):
     w, h = field["size"]
     img = _image(os.path.join(folder, field["map"]), non_color=True)
     size = (float(w), float(h), 1.0)
-    st = _math(
-        nodes,
-        links,
-        "SUBTRACT",
-        _math(nodes, links, "MULTIPLY", uv.outputs["UV"], size, True),
-        (0.5, 0.5, 0.0),
-        True,
-    )
-    i0 = _math(nodes, links, "FLOOR", st, None, True)
-    f = nodes.new("ShaderNodeSeparateXYZ")
-    links.new(_math(nodes, links, "SUBTRACT", st, i0, True), f.inputs["Vector"])
+    i0, f = _texel_cell(nodes, links, uv, size)
     values = {}
     for dx in (0, 1):
         for dy in (0, 1):
