@@ -5,6 +5,10 @@
 // a crack is labelled crack where the damage texture says nothing.
 // Variant DEPTH_ONLY: the depth target alone, at location 0 (a render that asks for no
 // label but depth, such as the image pass's depth pre-pass): the same depths and holes.
+// Variant CUT: the mesh is cut by its spall field (SceneMesh.cut); ONLY_SCENE: meshes of
+// other scene classes than u_only_scene are left out. Both discard fragments, and a
+// shader that can discard loses llvmpipe's early depth test (every covered fragment is
+// shaded, hidden or not), so only the meshes that need them get them.
 // DAMAGE_* (label ids) and LOC_* (output locations, the order of the raster backend's
 // label targets) are #defines that the loader generates from rastergen.constants.
 
@@ -43,9 +47,10 @@ void main() {
 #endif
 uniform sampler2D u_damage;  // base map: damage class per texel in its alpha
 uniform bool u_has_damage;
-uniform bool u_cut;           // spall and rebar texels are holes (SceneMesh.cut)
 uniform bool u_inside;        // inside a spall: spall unless rebar (SceneMesh.inside_spall)
-uniform uint u_only_scene;    // 0: every mesh; else only meshes of this scene class
+#if defined(ONLY_SCENE)
+uniform uint u_only_scene;    // only meshes of this scene class
+#endif
 in float v_zcam;
 in vec3 v_normal;
 in vec2 v_uv;
@@ -54,8 +59,12 @@ flat in vec2 v_crack;
 #if defined(DEPTH_ONLY)
 layout(location = 0) out float out_depth;  // z along the optical axis, m (R32F)
 void main() {
-    if (u_only_scene != 0u && v_ids.w != u_only_scene) discard;
-    if (u_has_damage && u_cut && cut_here(u_damage, v_uv)) discard;
+#if defined(ONLY_SCENE)
+    if (v_ids.w != u_only_scene) discard;
+#endif
+#if defined(CUT)
+    if (cut_here(u_damage, v_uv)) discard;  // spall and rebar texels are holes
+#endif
     out_depth = v_zcam;
 }
 #else
@@ -69,13 +78,18 @@ layout(location = LOC_NORMALS) out vec4 out_normal;  // world-space unit normal 
 layout(location = LOC_SCENE) out uint out_scene;            // scene class id (R8UI)
 
 void main() {
-    if (u_only_scene != 0u && v_ids.w != u_only_scene) discard;
+#if defined(ONLY_SCENE)
+    if (v_ids.w != u_only_scene) discard;
+#endif
     uint damage = DAMAGE_NONE;
     if (u_has_damage) {
         damage = damage_at(u_damage, v_uv);  // nearest by construction
-        if (u_cut && cut_here(u_damage, v_uv)) discard;
-        // a cut face that stays is outside the spall outline, also on a spall texel
-        if (u_cut && (damage == DAMAGE_SPALL || damage == DAMAGE_REBAR)) damage = DAMAGE_NONE;
+#if defined(CUT)
+        // spall and rebar texels are holes; a cut face that stays is outside the spall
+        // outline, also on a spall texel
+        if (cut_here(u_damage, v_uv)) discard;
+        if (damage == DAMAGE_SPALL || damage == DAMAGE_REBAR) damage = DAMAGE_NONE;
+#endif
         if (u_inside && damage != DAMAGE_REBAR) damage = DAMAGE_SPALL;
     }
 #if defined(CRACK)

@@ -13,11 +13,14 @@ void main() {
 #endif
 
 #if defined(FRAGMENT_SHADER)
+in vec2 v_uv;
+#if defined(CUT)  // a cut mesh (a discard costs other meshes the early depth test)
 #include "common/cut.glsl"
 uniform sampler2D u_damage;  // base map: damage class in its alpha
-uniform bool u_cut;
-in vec2 v_uv;
 void main() {
-    if (u_cut && cut_here(u_damage, v_uv)) discard;
+    if (cut_here(u_damage, v_uv)) discard;
 }
+#else
+void main() {}
+#endif
 #endif

@@ -132,7 +132,10 @@ class _Baker:
         self.ctx, self.plan = ctx, plan
         self.surface = load_program(ctx, "bake.glsl", defines=("SURFACE",))
         self.gather = load_program(ctx, "bake.glsl", defines=("GATHER", f"BAKE_BATCH {BATCH}"))
+        # the occluders' depth maps: cut meshes through the CUT variant (its discard
+        # costs the others llvmpipe's early depth test)
         self.shadow = load_program(ctx, "shadow.glsl")
+        self.shadow_cut = load_program(ctx, "shadow.glsl", defines=("CUT",))
         self.vbo = ctx.buffer(plan.vertices)
         self.ibo = ctx.buffer(plan.indices)
         self.vaos: dict[int, moderngl.VertexArray] = {}
@@ -176,18 +179,20 @@ class _Baker:
             self.damage[index] = tex
         return self.damage[index]
 
-    def _draw(self, prog: moderngl.Program, group_ids, holes: bool = True) -> None:
-        vao = self.vao(prog)
+    def _draw(self, prog: moderngl.Program, group_ids, holes: bool = True, cut_prog=None) -> None:
+        """Draw ``group_ids`` with ``prog`` (``cut_prog``: the program for cut meshes;
+        without it ``prog`` has a ``u_cut`` switch)."""
         for i in group_ids:
             g = self.plan.groups[i]
             cut = bool(holes and g.cut and g.damage is not None)
-            if "u_cut" in prog:
-                uniform(prog, "u_cut").value = cut
+            use = cut_prog if cut and cut_prog is not None else prog
+            if "u_cut" in use:
+                uniform(use, "u_cut").value = cut
             if cut:
                 assert g.damage is not None
                 self.damage_texture(g.damage).use(location=0)
-                uniform(prog, "u_damage").value = 0
-            vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+                uniform(use, "u_damage").value = 0
+            self.vao(use).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
 
     def surface_maps(self, size, group_ids, uv_space: bool, world_to_map=None):
         """Float32 textures of world position and normal of ``group_ids`` over a target."""
@@ -250,8 +255,9 @@ class _Baker:
                 depth_fbo.use()
                 depth_fbo.viewport = (0, 0, DEPTH_SIZE, DEPTH_SIZE)
                 depth_fbo.clear(depth=1.0)
-                uniform(self.shadow, "u_light").write(_mat(light))
-                self._draw(self.shadow, occluders, cut)
+                for prog in (self.shadow, self.shadow_cut):
+                    uniform(prog, "u_light").write(_mat(light))
+                self._draw(self.shadow, occluders, cut, cut_prog=self.shadow_cut)
             ctx.disable(moderngl.DEPTH_TEST)
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.ONE, moderngl.ONE

@@ -380,9 +380,8 @@ class RasterRenderer:
         self.ambient_occlusion = bool(ambient_occlusion)
         self.ao_directions = int(ao_directions)
         self._linear: tuple[str, ...] = ("LINEAR",) if self.linear_rgb else ()
-        self.progs = {n: load_program(self.ctx, f"{n}.glsl") for n in ("label", "shadow")}
-        self.progs["label_crack"] = load_program(self.ctx, "label.glsl", defines=("CRACK",))
-        self.progs["label_depth"] = load_program(self.ctx, "label.glsl", defines=("DEPTH_ONLY",))
+        # label, depth and shadow programs by file and defines, made on first use
+        self._programs: dict[tuple[str, tuple[str, ...]], moderngl.Program] = {}
         self._sky_vbo = self.ctx.buffer(_sky_grid().tobytes())
         # sky programs by (linear, clouds), made on first use: (program, vertex array)
         self._skies: dict[tuple[bool, bool], tuple[moderngl.Program, moderngl.VertexArray]] = {}
@@ -419,7 +418,7 @@ class RasterRenderer:
             vao.release()
             prog.release()
         self._sky_vbo.release()
-        for p in (*self.progs.values(), *self._pbr.values()):
+        for p in (*self._programs.values(), *self._pbr.values()):
             p.release()
 
     def __enter__(self) -> RasterRenderer:
@@ -544,21 +543,30 @@ class RasterRenderer:
         clip_depth_zero_to_one(True)
         fbo.depth_mask = True
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
-        for name in ("label", "label_crack", "label_depth"):
-            _set(self.progs[name], "u_only_scene", only)
-            _write_mat(self.progs[name], "u_view", cam.view_matrix())
-            _write_mat(self.progs[name], "u_proj", cam.gl_projection(reversed_z=True))
         # the crack field decides the damage label only (never depth or a hole): a render
         # without the damage pass skips it (the same labels, fewer texture fetches)
         cracks = "damage" in passes
+        ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
-            if depth_only:
-                prog = self.progs["label_depth"]
-            else:
-                prog = self.progs["label_crack" if g.crack is not None and cracks else "label"]
+            defines = tuple(
+                d
+                for d, on in (
+                    ("DEPTH_ONLY", depth_only),
+                    ("CRACK", not depth_only and g.crack is not None and cracks),
+                    ("CUT", g.cut),
+                    ("ONLY_SCENE", only != 0),
+                )
+                if on
+            )
+            prog = self._program("label.glsl", defines)
+            if prog.glo not in ready:
+                ready.add(prog.glo)
+                if only:
+                    _set(prog, "u_only_scene", only)
+                _write_mat(prog, "u_view", cam.view_matrix())
+                _write_mat(prog, "u_proj", cam.gl_projection(reversed_z=True))
             has = g.damage is not None
             _set(prog, "u_has_damage", has)
-            _set(prog, "u_cut", g.cut)
             _set(prog, "u_inside", g.inside)
             if g.damage is not None:
                 g.damage.use(location=0)
@@ -625,23 +633,21 @@ class RasterRenderer:
         tex.repeat_x = tex.repeat_y = False
         fbo = ctx.framebuffer(depth_attachment=tex)
         clip_depth_zero_to_one(False)  # the light's projection is GL's standard one
-        prog = self.progs["shadow"]
-        _write_mat(prog, "u_light", light)
         fbo.use()
         fbo.viewport = (0, 0, size, size)
         fbo.clear(depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE)
         ctx.depth_func = "<"
-        vao = gpu.vao(prog)
         for g in gpu.groups:
             if g.casts_shadow:
-                _set(prog, "u_cut", g.cut)
+                prog = self._program("shadow.glsl", ("CUT",) if g.cut else ())
+                _write_mat(prog, "u_light", light)
                 if g.cut:  # the sun shines into a spall
                     assert g.damage is not None  # only a damaged mesh is cut
                     g.damage.use(location=0)
                     _set(prog, "u_damage", 0)
-                vao.render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+                gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
         return tex, fbo, light
 
     def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
@@ -793,6 +799,12 @@ class RasterRenderer:
         if gpu._sh is None or gpu._sh[0] != key:
             gpu._sh = (key, sh_irradiance(scene.sky, scene.sun).astype(np.float32))
         return gpu._sh[1]
+
+    def _program(self, name: str, defines: tuple[str, ...]) -> moderngl.Program:
+        """The variant ``defines`` of shader file ``name`` (label, shadow), made once."""
+        if (name, defines) not in self._programs:
+            self._programs[name, defines] = load_program(self.ctx, name, defines=defines)
+        return self._programs[name, defines]
 
     def _pbr_program(
         self,
