@@ -8,7 +8,8 @@
 // ambient occlusion over the page UVs, or over the ground by world x, y), CUT (spall and rebar
 // texels are holes, as in the label pass) and CRACK (cracks from a distance field,
 // drawn with their coverage of the pixel) and WINDOW (panes: the room behind them and
-// the block reflected in them, common/window.glsl). On llvmpipe both sides of a branch cost
+// the block reflected in them, common/window.glsl). SOFT_SHADOW: the shadow map filtered
+// over 3x3 texels (close views). On llvmpipe both sides of a branch cost
 // time, so features are compiled in or out rather than switched by uniforms.
 // GLOSSY_BELOW, CRACK_TILT (and crack.glsl's constants) are #defines that the loader
 // generates from rastergen.constants. CAPTURE: the environment map of the windows
@@ -93,10 +94,10 @@ uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
 // RG: tangent-space normal x, y (glTF convention; z rebuilt), B: roughness, A: metallic
 uniform sampler2D u_surface_map;
 uniform vec3 u_eye;
-uniform sampler2DShadow u_shadow;       // every caster, framing them all
-uniform float u_shadow_texel;           // its depth bias per unit of slope
-uniform sampler2DShadow u_shadow_fine;  // every caster, framing the building (finer)
-uniform float u_shadow_fine_texel;
+// every caster, framing them all (left half) and framing the building (right half)
+uniform sampler2DShadow u_shadow;
+uniform float u_shadow_texel;       // the depth bias per unit of slope of the left half
+uniform float u_shadow_fine_texel;  // of the right half
 #if defined(AO) || defined(GROUND_AO)
 uniform sampler2D u_ao;  // RG: ambient occlusion, sky visibility (baked)
 #endif
@@ -121,33 +122,38 @@ vec3 multi_bounce(float ao, vec3 albedo) {
     return max(vec3(ao), ((ao * a + b) * ao + c) * ao);
 }
 
-float shadow_tap(sampler2DShadow map, vec3 p, float texel, float nol) {
-    float bias = texel * (1.0 + 2.0 * sqrt(1.0 - nol * nol) / max(nol, 0.1));
-    float ref = min(p.z, 1.0) - bias;
-    // one bilinear comparison tap: the hardware's 2x2 percentage-closer filter
-    return texture(map, vec3(p.xy, ref));
-}
-
 float sun_visibility(float nol) {
 #if !defined(SHADOW)
     return 1.0;
 #else
-    // two cascades: the building's own map (about 1 cm texels on a small building:
-    // spall rims shade their cavities) where it reaches, the whole block's elsewhere
+    // two cascades side by side in one map (rastergen.render.raster._Shadow): the
+    // building's own (about 1 cm texels on a small building: spall rims shade their
+    // cavities) where it reaches, the whole block's elsewhere; one set of taps at the
+    // one that applies
     vec3 f = v_light_fine.xyz / v_light_fine.w * 0.5 + 0.5;
     vec3 p = v_light.xyz / v_light.w * 0.5 + 0.5;
+    bool in_fine = all(greaterThan(f.xy, vec2(0.002))) && all(lessThan(f.xy, vec2(0.998)));
+    if (!in_fine && (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0)) return 1.0;
+    vec2 texel = 1.0 / vec2(textureSize(u_shadow, 0));  // of the atlas (2 maps wide)
+    // the block's taps stay a texel inside its half (none reads the building's map)
+    vec2 at = in_fine ? vec2(0.5 + 0.5 * f.x, f.y)
+                      : vec2(min(0.5 * p.x, 0.5 - 2.0 * texel.x), clamp(p.y, texel.y, 1.0 - texel.y));
+    float z = in_fine ? f.z : p.z;
+    float per_slope = in_fine ? u_shadow_fine_texel : u_shadow_texel;
+    float bias = per_slope * (1.0 + 2.0 * sqrt(1.0 - nol * nol) / max(nol, 0.1));
+    float ref = min(z, 1.0) - bias;
+#if defined(SOFT_SHADOW)
     // four bilinear taps half a texel apart: a 3x3-texel filter, no stair steps at
     // close range
-    vec2 half_texel = 0.5 / vec2(textureSize(u_shadow_fine, 0));
-    float fine = 0.25 * (
-        shadow_tap(u_shadow_fine, f + vec3(-half_texel.x, -half_texel.y, 0.0), u_shadow_fine_texel, nol)
-        + shadow_tap(u_shadow_fine, f + vec3(half_texel.x, -half_texel.y, 0.0), u_shadow_fine_texel, nol)
-        + shadow_tap(u_shadow_fine, f + vec3(-half_texel.x, half_texel.y, 0.0), u_shadow_fine_texel, nol)
-        + shadow_tap(u_shadow_fine, f + vec3(half_texel.x, half_texel.y, 0.0), u_shadow_fine_texel, nol));
-    float coarse = shadow_tap(u_shadow, p, u_shadow_texel, nol);
-    if (all(greaterThan(f.xy, vec2(0.002))) && all(lessThan(f.xy, vec2(0.998)))) return fine;
-    if (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0) return 1.0;
-    return coarse;
+    vec2 h = 0.5 * texel;
+    return 0.25 * (texture(u_shadow, vec3(at + vec2(-h.x, -h.y), ref))
+        + texture(u_shadow, vec3(at + vec2(h.x, -h.y), ref))
+        + texture(u_shadow, vec3(at + vec2(-h.x, h.y), ref))
+        + texture(u_shadow, vec3(at + vec2(h.x, h.y), ref)));
+#else
+    // one bilinear comparison tap: the hardware's 2x2 percentage-closer filter
+    return texture(u_shadow, vec3(at, ref));
+#endif
 #endif
 }
 

@@ -5,11 +5,12 @@ image pass (``rgb`` only, after a warm-up, medians of ``--frames``) of
 ``tools/bench_fidelity.py``'s ten views of the quickstart with the config's renderer
 settings (ambient occlusion as configured), once with this tree and once with the
 ``--reference`` tree (e.g. a ``git worktree`` of an older commit), each in its own
-process, ``--rounds`` times in turn, and prints per view the medians and their ratio.
-Not a test.
+process, ``--rounds`` times in turn (the order of the two swapped every round: on a
+shared 2-core machine a process's frame times drift by 30 % from one process to the
+next), and prints per view the medians over all rounds and their ratio. Not a test.
 
     git worktree add /tmp/before 2c6ed78
-    python tools/bench_image_cost.py --reference /tmp/before [--rounds 3]
+    python tools/bench_image_cost.py --reference /tmp/before [--rounds 5]
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--reference", type=Path, help="the other rastergen tree (a checkout)")
     ap.add_argument("--config", default=str(ROOT / "configs" / "quickstart.yaml"))
-    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--frames", type=int, default=5)
     ap.add_argument("--measure", metavar="CONFIG", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -85,9 +86,10 @@ def main() -> None:
     if args.reference is None:
         ap.error("--reference: the rastergen tree to compare with (e.g. a git worktree)")
     ref_runs, new_runs = [], []
-    for _ in range(args.rounds):
-        ref_runs.append(_run(args.reference.resolve(), args.config, args.frames))
-        new_runs.append(_run(ROOT, args.config, args.frames))
+    for i in range(args.rounds):
+        turn = [(ref_runs, args.reference.resolve()), (new_runs, ROOT)]
+        for runs, tree in turn[:: 1 if i % 2 == 0 else -1]:
+            runs.append(_run(tree, args.config, args.frames))
     print(
         f"\nimage pass at 1920x1080, ms (median of {args.frames} frames, then of "
         f"{args.rounds} rounds in turn); reference: {args.reference}\n"

@@ -20,6 +20,7 @@ GL objects are released explicitly (``close``), never left to the garbage collec
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import moderngl
 import numpy as np
@@ -97,6 +98,26 @@ class _Group:
 #: ``tools/bench_compression.py``; off by default (docs/store.md, "Block compression").
 #: The base map is never compressed: its alpha holds the damage labels, which stay exact.
 SURFACE_COMPRESSION = {"none": None, "s3tc": 0x83F3, "bptc": 0x8E8C, "etc2": None, "astc": None}
+
+
+#: the image pass filters the sun's shadow map over 3 x 3 texels (four taps) in a frame
+#: that shows a texel of the building's cascade wider than this many pixels; else over
+#: 2 x 2 (one tap: the hardware's bilinear percentage-closer filter)
+SOFT_SHADOW_PX = 2.0
+
+
+class _Shadow(NamedTuple):
+    """The sun's shadow map: both cascades side by side in ``texture`` (the block's
+    on the left, the building's on the right), their light matrices and depth biases
+    per unit of slope, and the world size of a texel of the building's cascade."""
+
+    texture: moderngl.Texture
+    fbo: moderngl.Framebuffer
+    light: np.ndarray
+    bias: float
+    fine: np.ndarray
+    fine_bias: float
+    texel: float
 
 
 def _texture(
@@ -388,7 +409,7 @@ class RasterRenderer:
         self._pbr: dict[tuple[str, ...], moderngl.Program] = {}  # variants by defines
         self._scene: _GpuScene | None = None
         self._targets: _Targets | None = None
-        self._shadow: tuple | None = None  # (key, the cascades of _shadow_map)
+        self._shadow: tuple[tuple, _Shadow] | None = None  # (key, _shadow_map's map)
         self._env: tuple | None = None  # (key, the windows' environment map)
         self._warps: dict[tuple, DistortionWarp] = {}
 
@@ -594,48 +615,54 @@ class RasterRenderer:
             out["component"] = np.take(PAPER_COMPONENT_LUT, out["component_class"])
         return out
 
-    def _shadow_map(self, gpu: _GpuScene, scene: Scene) -> list | None:
-        """The sun's two shadow cascades of ``gpu`` under ``scene``'s sun, or None
-        without casters: [(texture, light matrix, bias per slope)] over every caster,
-        then over the inspected building alone (the same map twice without one)."""
+    def _shadow_map(self, gpu: _GpuScene, scene: Scene) -> _Shadow | None:
+        """The sun's shadow map of ``gpu`` under ``scene``'s sun, or None without
+        casters: two cascades side by side in one depth texture (one sampler, one set of
+        taps a pixel), over every caster on the left and over the inspected building
+        alone on the right (every caster again without one)."""
         key = (gpu.uid, tuple(scene.sun.direction), self.shadow_map_size)
         if self._shadow is not None and self._shadow[0] == key:
             return self._shadow[1]
         if gpu.caster_bounds is None:
             return None
         self._release_shadow()
-        sun = scene.sun.unit()
-        maps = [self._shadow_pass(gpu, _light_matrix(gpu.caster_bounds, sun))]
-        maps[0] = (*maps[0], 1.0 / self.shadow_map_size)
+        sun, size = scene.sun.unit(), self.shadow_map_size
+        light = _light_matrix(gpu.caster_bounds, sun)
         if gpu.building_bounds is None:
-            maps.append(maps[0])
+            fine, fine_bias = light, 1.0 / size
         else:
-            light, per_texel = _light_matrix_within(
-                gpu.building_bounds, gpu.caster_bounds, sun, self.shadow_map_size
+            fine, fine_bias = _light_matrix_within(
+                gpu.building_bounds, gpu.caster_bounds, sun, size
             )
-            maps.append((*self._shadow_pass(gpu, light), per_texel))
-        self._shadow = (key, maps)
-        return maps
-
-    def _release_shadow(self) -> None:
-        if self._shadow is not None:
-            for tex, fbo, *_ in {id(m[0]): m for m in self._shadow[1]}.values():
-                fbo.release()
-                tex.release()
-        self._shadow = None
-
-    def _shadow_pass(self, gpu: _GpuScene, light: np.ndarray):
-        """A depth map of every caster through ``light``: (texture, framebuffer, light)."""
-        ctx, size = self.ctx, self.shadow_map_size
-        tex = ctx.depth_texture((size, size))
+        ctx = self.ctx
+        tex = ctx.depth_texture((2 * size, size))
         tex.compare_func = "<="
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         tex.repeat_x = tex.repeat_y = False
         fbo = ctx.framebuffer(depth_attachment=tex)
-        clip_depth_zero_to_one(False)  # the light's projection is GL's standard one
         fbo.use()
-        fbo.viewport = (0, 0, size, size)
+        fbo.viewport = (0, 0, 2 * size, size)
         fbo.clear(depth=1.0)
+        for x0, matrix in ((0, light), (size, fine)):
+            fbo.viewport = (x0, 0, size, size)
+            self._shadow_pass(gpu, matrix)
+        # the world size of a texel of the building's cascade (its x row scales by
+        # 2 / width): a frame that shows it larger than SOFT_SHADOW_PX filters it wider
+        texel = 2.0 / (size * float(np.linalg.norm(fine[0, :3])))
+        shadow = _Shadow(tex, fbo, light, 1.0 / size, fine, fine_bias, texel)
+        self._shadow = (key, shadow)
+        return shadow
+
+    def _release_shadow(self) -> None:
+        if self._shadow is not None:
+            self._shadow[1].fbo.release()
+            self._shadow[1].texture.release()
+        self._shadow = None
+
+    def _shadow_pass(self, gpu: _GpuScene, light: np.ndarray) -> None:
+        """Every caster's depth through ``light`` into the bound framebuffer's viewport."""
+        ctx = self.ctx
+        clip_depth_zero_to_one(False)  # the light's projection is GL's standard one
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE)
         ctx.depth_func = "<"
@@ -648,12 +675,22 @@ class RasterRenderer:
                     g.damage.use(location=0)
                     _set(prog, "u_damage", 0)
                 gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
-        return tex, fbo, light
+
+    def _soft_shadows(self, gpu: _GpuScene, shadow: _Shadow, cam: Camera) -> bool:
+        """Whether ``cam`` sees a texel of the building's cascade wider than
+        ``SOFT_SHADOW_PX`` pixels where it comes closest to the building: then the
+        image pass filters the map over 3 x 3 texels (four taps) instead of 2 x 2 (one
+        tap), so that no stair steps show at close range; farther off one tap suffices,
+        at about a tenth of a 1080p frame less."""
+        bounds = gpu.building_bounds if gpu.building_bounds is not None else gpu.bounds
+        nearest = np.clip(cam.center, bounds[0], bounds[1])
+        distance = max(float(np.linalg.norm(cam.center - nearest)), cam.near)
+        return shadow.texel * float(cam.K[0, 0]) / distance > SOFT_SHADOW_PX
 
     def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
         ctx = self.ctx
-        cascades = self._shadow_map(gpu, scene)
-        env = self._environment(gpu, scene, cascades) if self._interiors(gpu) else None
+        shadow = self._shadow_map(gpu, scene)
+        env = self._environment(gpu, scene, shadow) if self._interiors(gpu) else None
         clip_depth_zero_to_one(True)  # reversed z, as in the label pass
         fbo = tg.rgb_fbo
         fbo.use()
@@ -671,7 +708,8 @@ class RasterRenderer:
             fbo.depth_mask = True
             fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
             ctx.depth_func = ">"
-        self._draw_image(gpu, scene, cam, cascades, env=env, own_depth=self.msaa > 1)
+        soft = shadow is not None and self._soft_shadows(gpu, shadow, cam)
+        self._draw_image(gpu, scene, cam, shadow, env=env, own_depth=self.msaa > 1, soft=soft)
         self._sky(scene, cam, tg.size, fbo, self.linear_rgb)
         fbo.depth_mask = True
         if self.msaa > 1:
@@ -691,33 +729,32 @@ class RasterRenderer:
         gpu: _GpuScene,
         scene: Scene,
         cam: Camera,
-        cascades,
+        shadow: _Shadow | None,
         env=None,
         capture=False,
         own_depth=True,
+        soft=False,
     ) -> None:
         """Every group through its PBR variant (``capture``: the environment map's,
         linear and without the inspected building; ``env``: the windows' map;
         ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
-        so spall holes need no cut test here)."""
+        so spall holes need no cut test here; ``soft``: the wider shadow filter)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
             prog = self._pbr_program(
-                g, cascades is not None, scene.sky.cloud_cover > 0, capture, own_depth
+                g, shadow is not None, scene.sky.cloud_cover > 0, capture, own_depth, soft
             )
             if prog.glo not in ready:
                 ready.add(prog.glo)
                 self._set_lighting(prog, gpu, scene, cam)
                 _write_mat(prog, "u_view", cam.view_matrix())
                 _write_mat(prog, "u_proj", cam.gl_projection(reversed_z=True))
-                if cascades is not None:
-                    (_, _, light, bias), (_, _, fine, fine_bias) = cascades
-                    _write_mat(prog, "u_light", light)
-                    _write_mat(prog, "u_light_fine", fine)
+                if shadow is not None:
+                    _write_mat(prog, "u_light", shadow.light)
+                    _write_mat(prog, "u_light_fine", shadow.fine)
                     _set(prog, "u_shadow", 3)
-                    _set(prog, "u_shadow_texel", bias)
-                    _set(prog, "u_shadow_fine", 7)
-                    _set(prog, "u_shadow_fine_texel", fine_bias)
+                    _set(prog, "u_shadow_texel", shadow.bias)
+                    _set(prog, "u_shadow_fine_texel", shadow.fine_bias)
                 if capture:
                     _set(prog, "u_skip_scene", _BUILDING)
                 if env is not None and "u_env" in prog:
@@ -727,9 +764,8 @@ class RasterRenderer:
                     _set(prog, "u_env_centre", tuple(centre))
                     _set(prog, "u_env_lo", tuple(lo))
                     _set(prog, "u_env_hi", tuple(hi))
-            if cascades is not None:
-                cascades[0][0].use(location=3)
-                cascades[1][0].use(location=7)
+            if shadow is not None:
+                shadow.texture.use(location=3)
             if env is not None and g.window:
                 env.use(location=8)
             self._set_material(prog, g)
@@ -749,7 +785,9 @@ class RasterRenderer:
                     _set(prog, "u_ground_rect", gpu.ground_rect)
             gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
 
-    def _environment(self, gpu: _GpuScene, scene: Scene, cascades) -> moderngl.Texture:
+    def _environment(
+        self, gpu: _GpuScene, scene: Scene, shadow: _Shadow | None
+    ) -> moderngl.Texture:
         """The windows' environment map of ``gpu`` under ``scene``'s light
         (``rastergen.render.windows``): six faces of the block without the inspected
         building, linear radiance, rendered once per scene and light."""
@@ -773,7 +811,7 @@ class RasterRenderer:
                 fbo.depth_mask = True
                 fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
                 clip_depth_zero_to_one(True)
-                self._draw_image(gpu, scene, cam, cascades, capture=True)
+                self._draw_image(gpu, scene, cam, shadow, capture=True)
                 self._sky(scene, cam, (n, n), fbo, True)
                 fbo.depth_mask = True
                 finish_without_gil()
@@ -813,6 +851,7 @@ class RasterRenderer:
         clouds: bool = False,
         capture: bool = False,
         own_depth: bool = True,
+        soft: bool = False,
     ) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on (``clouds``:
         a glossy surface reflects the sky's cloud layer; ``capture``: the windows'
@@ -827,6 +866,7 @@ class RasterRenderer:
                 ("GLOSSY", g.roughness < GLOSSY_BELOW),
                 ("CLOUDS", clouds and g.roughness < GLOSSY_BELOW),
                 ("SHADOW", shadow),
+                ("SOFT_SHADOW", shadow and soft),
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
                 ("AO", g.ao is not None),
