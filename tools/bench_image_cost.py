@@ -103,6 +103,11 @@ def main() -> None:
         ratios.append(new / ref)
         print(f"| {view} | {ref:.1f} | {new:.1f} | {new / ref:.2f}x |")
     print(f"| **median ratio** | | | **{statistics.median(ratios):.2f}x** |")
+    # the spread: each round's own median ratio over the views (its pair of processes)
+    per_round = [
+        statistics.median(n[v] / r[v] for v in r) for r, n in zip(ref_runs, new_runs, strict=True)
+    ]
+    print("\nmedian ratio per round: " + ", ".join(f"{x:.2f}x" for x in per_round))
 
 
 if __name__ == "__main__":
