@@ -213,15 +213,18 @@ void main() {
     vec3 diffuse_color = base.rgb * (1.0 - metal);
 
     vec3 color = vec3(0.0);
+    float sun_seen = nol > 0.0 ? sun_visibility(nol) : 1.0;
     if (nol > 0.0) {
         vec3 f = f_schlick(max(dot(v, h), 0.0), f0);
         vec3 spec = d_ggx(max(dot(n, h), 0.0), alpha) * v_smith_ggx(nov, nol, alpha) * f;
         vec3 diff = (1.0 - f) * diffuse_color / PI;
-        color += (diff + spec) * u_sun_radiance * nol * sun_visibility(nol);
+        color += (diff + spec) * u_sun_radiance * nol * sun_seen;
     }
     // ambient: SH irradiance once; rough surfaces reflect that blurred sky, glossy ones
-    // (glass, wet paint: the GLOSSY variant) the sky along the reflected ray
-    vec3 irradiance = sh_irradiance(n) / PI;
+    // (glass, wet paint: the GLOSSY variant) the sky along the reflected ray. What casts
+    // a shadow here hides the sky around the sun with it (a building across the street
+    // under a low sun: that sky is the brightest): its share goes with the sun's
+    vec3 irradiance = (sh_irradiance(n) - (1.0 - sun_seen) * sh_eval(u_sh_sun, n)) / PI;
     vec3 env_spec = irradiance;
 #if defined(GLOSSY)
     vec3 r = reflect(-v, n);

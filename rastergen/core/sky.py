@@ -128,15 +128,19 @@ def cie_relative(
     (...) the cosine of their zenith angle and their angle to the sun, radians):
     phi(Z) f(gamma) / (phi(0) f(Z_s)), phi(Z) = 1 + a exp(b / cos Z),
     f(g) = 1 + c (exp(d g) - exp(d pi / 2)) + e cos^2 g."""
-    a, b, c, d, e = CIE_TYPES[cie_type]
+    a, b, *_ = CIE_TYPES[cie_type]
     ct = np.maximum(cos_theta, 0.01)
-    f_view = (1 + a * np.exp(b / ct)) * (
-        1 + c * (np.exp(d * gamma) - np.exp(d * np.pi / 2)) + e * np.cos(gamma) ** 2
-    )
-    f_zen = (1 + a * np.exp(b)) * (
-        1 + c * (np.exp(d * sun_zenith) - np.exp(d * np.pi / 2)) + e * np.cos(sun_zenith) ** 2
-    )
+    f_view = (1 + a * np.exp(b / ct)) * indicatrix(cie_type, gamma)
+    f_zen = (1 + a * np.exp(b)) * indicatrix(cie_type, np.asarray(sun_zenith))
     return f_view / f_zen
+
+
+def indicatrix(cie_type: int, gamma: np.ndarray) -> np.ndarray:
+    """The scattering indicatrix f(gamma) = 1 + c (exp(d gamma) - exp(d pi / 2)) +
+    e cos^2 gamma of a CIE general sky (1 at 90 degrees from the sun: the part above 1
+    is the light the sun scatters towards it)."""
+    _, _, c, d, e = CIE_TYPES[cie_type]
+    return 1 + c * (np.exp(d * gamma) - np.exp(d * np.pi / 2)) + e * np.cos(gamma) ** 2
 
 
 def clear_radiance(sky: Sky, sun: Sun, dirs: np.ndarray) -> np.ndarray:
@@ -334,13 +338,36 @@ def _sh_basis(d: np.ndarray) -> np.ndarray:
     )
 
 
-def sh_irradiance(sky: Sky, sun: Sun, n: int = 128) -> np.ndarray:
-    """(9, 3) SH coefficients of irradiance (cosine-convolved), by quadrature over the sphere."""
+#: the sky around the sun, in degrees from it: all of it within the first angle, none
+#: beyond the second (smoothstep between); ``around_sun``
+AROUND_SUN_DEG = (10.0, 35.0)
+
+
+def around_sun(sky: Sky, sun: Sun, dirs: np.ndarray) -> np.ndarray:
+    """(...) the share of the sky's radiance in each unit direction that the sun puts
+    there and that a shadow caster takes away with it: the indicatrix's excess over its
+    value far from the sun, (f - 1) / f, within ``AROUND_SUN_DEG`` of the sun. None in
+    an overcast sky (f = 1). The raster backend's image pass removes it where the sun is
+    shadowed: the caster (a building across the street under a low sun) hides the sky
+    around the sun too, and that sky is the brightest. Casters narrower than the window
+    hide less of it than this removes."""
+    gamma = np.arccos(np.clip(dirs @ sun.unit(), -1, 1))
+    f = indicatrix(sky.cie_type, gamma)
+    window = 1.0 - _smoothstep(*AROUND_SUN_DEG, np.degrees(gamma))
+    return np.clip((f - 1) / f, 0.0, 1.0) * window
+
+
+def sh_irradiance(sky: Sky, sun: Sun, n: int = 128, around: bool = False) -> np.ndarray:
+    """(9, 3) SH coefficients of irradiance (cosine-convolved), by quadrature over the
+    sphere; ``around``: of the sky around the sun alone (``around_sun``), the part that a
+    shadow caster takes away with the sun (the raster backend's image pass)."""
     theta = (np.arange(n) + 0.5) / n * np.pi
     phi = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
     t, p = np.meshgrid(theta, phi, indexing="ij")
     d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
     weight = np.sin(t) * (np.pi / n) * (np.pi / n)  # solid angle per sample
+    if around:
+        weight = weight * around_sun(sky, sun, d) * (d[..., 2] > 0)
     basis = _sh_basis(d)
     coeffs = np.einsum("ijk,ijc,ij->kc", basis, sky_radiance(sky, sun, d), weight)
     band = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)

@@ -835,7 +835,9 @@ class RasterRenderer:
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
         key = (scene.sky, scene.sun)
         if gpu._sh is None or gpu._sh[0] != key:
-            gpu._sh = (key, sh_irradiance(scene.sky, scene.sun).astype(np.float32))
+            sky, sun = scene.sky, scene.sun
+            both = np.concatenate([sh_irradiance(sky, sun), sh_irradiance(sky, sun, around=True)])
+            gpu._sh = (key, both.astype(np.float32))
         return gpu._sh[1]
 
     def _program(self, name: str, defines: tuple[str, ...]) -> moderngl.Program:
@@ -886,8 +888,11 @@ class RasterRenderer:
             _set(prog, name, value)
         _set(prog, "u_exposure", float(scene.exposure))
         _set(prog, "u_eye", tuple(cam.center))
+        sh = self._sh(gpu, scene)
         if "u_sh" in prog:
-            prog["u_sh"].write(self._sh(gpu, scene).tobytes())
+            prog["u_sh"].write(sh[:9].tobytes())
+        if "u_sh_sun" in prog:
+            prog["u_sh_sun"].write(sh[9:].tobytes())
 
     def _set_material(self, prog, g: _Group) -> None:
         tex = g.textures

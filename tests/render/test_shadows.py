@@ -67,3 +67,53 @@ def test_a_ledge_casts_its_closed_form_shadow_line_on_the_wall_below(renderer, e
     assert abs(edge - line) <= 0.015, (edge, line)
     assert (lum[below & (z < line - 0.05)] > (lit + shade) / 2).all()  # lit below the band
     assert (lum[below & (z > line + 0.05)] < (lit + shade) / 2).all()  # shaded inside it
+
+
+@pytest.mark.parametrize("elevation", [12.0, 40.0])
+def test_a_shadow_hides_the_sky_around_the_sun_with_the_sun(elevation):
+    """A wall facing the sun (due east, at ``elevation``) in the shadow of a slab in
+    front of it: a caster that hides the sun hides the sky around it too (under a low
+    sun the brightest part of a clear sky), so the shaded wall's sky light is the whole
+    sky's irradiance less that of the sky around the sun (``around_sun``). Its linear
+    radiance against the same wall's under an overcast sky (no sky around the sun to
+    lose) matches that ratio of irradiances, integrated here over the sphere in numpy (an
+    independent reference for the image pass's spherical harmonics), within 4 %; the
+    whole sky would give a ratio about 30 % (40 deg) to 70 % (12 deg) higher."""
+    from rastergen.core.sky import around_sun, sky_radiance
+    from rastergen.render.raster import RasterRenderer
+
+    building = SCENE.by_name("building").id
+    e = math.radians(elevation)
+    sun_dir = (math.cos(e), 0.0, math.sin(e))
+    slab_height = 5.0 + 4.0 * math.tan(e)  # its shadow covers the wall
+    meshes = (
+        _box("wall", (-0.2, -3.0, 0.0), (0.0, 3.0, 3.0), building, (0.5, 0.5, 0.5, 1.0)),
+        _box("slab", (4.0, -40.0, 0.0), (4.2, 40.0, slab_height), building),
+    )
+    R, t = look_at(np.array([2.0, -0.5, 1.5]), np.array([0.0, 0.0, 1.5]))
+    cam = Camera.from_fov(96, 72, 50.0, R, t, near=0.1, far=100.0)
+    n = np.array([1.0, 0.0, 0.0])
+    # the irradiance of the wall's face by quadrature over the sphere
+    k = 256
+    theta = (np.arange(k) + 0.5) / k * np.pi
+    phi = (np.arange(2 * k) + 0.5) / (2 * k) * 2 * np.pi
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    d = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], -1)
+    w = np.sin(th) * (np.pi / k) ** 2 * np.maximum(d @ n, 0.0)
+    radiance, irradiance, whole = {}, {}, {}
+    with RasterRenderer(linear_rgb=True) as r:
+        for kind, sky in (("clear", Sky(cie_type=12)), ("overcast", Sky(cie_type=1))):
+            sun = Sun(sun_dir, (3.2, 3.0, 2.7))
+            frame = r.render(Scene(meshes, sun, sky), cam, ("rgb", "normals", "depth"))
+            face = (frame["normals"] @ n.astype(np.float32)) > 0.99
+            assert face.sum() > 2000
+            radiance[kind] = frame.radiance[face].mean(0)
+            sky_light = sky_radiance(sky, sun, d)
+            lost = around_sun(sky, sun, d) * (d[..., 2] > 0)
+            irradiance[kind] = (sky_light * (w * (1 - lost))[..., None]).sum((0, 1))
+            whole[kind] = (sky_light * w[..., None]).sum((0, 1))
+    ratio = radiance["clear"] / radiance["overcast"]
+    expected = irradiance["clear"] / irradiance["overcast"]
+    np.testing.assert_allclose(ratio, expected, rtol=0.04)
+    np.testing.assert_allclose(whole["overcast"], irradiance["overcast"])  # none to lose
+    assert (whole["clear"] / irradiance["clear"] > 1.25).all()  # the test tells them apart
