@@ -392,6 +392,15 @@ class RasterRenderer:
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
         self._ctx: moderngl.Context | None = create_context()  # None once closed
+        # both cascades side by side in one texture (_Shadow): twice as wide as a map
+        widest = int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]) // 2
+        if not 16 <= int(shadow_map_size) <= widest:
+            self._ctx.release()  # nothing made on it yet
+            self._ctx = None
+            raise RenderError(
+                f"shadow_map_size: {shadow_map_size}; allowed: 16 to {widest} (the two sun "
+                "cascades lie side by side in one texture of twice that width)"
+            )
         self._trimmer = HeapTrimmer()  # flat resident memory over long render loops
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
@@ -680,8 +689,8 @@ class RasterRenderer:
         """Whether ``cam`` sees a texel of the building's cascade wider than
         ``SOFT_SHADOW_PX`` pixels where it comes closest to the building: then the
         image pass filters the map over 3 x 3 texels (four taps) instead of 2 x 2 (one
-        tap), so that no stair steps show at close range; farther off one tap suffices,
-        at about a tenth of a 1080p frame less."""
+        tap), so that no stair steps show at close range; farther off one tap suffices
+        (with the single texture for both cascades, 9 % of a 1080p frame less)."""
         bounds = gpu.building_bounds if gpu.building_bounds is not None else gpu.bounds
         nearest = np.clip(cam.center, bounds[0], bounds[1])
         distance = max(float(np.linalg.norm(cam.center - nearest)), cam.near)

@@ -117,3 +117,17 @@ def test_a_shadow_hides_the_sky_around_the_sun_with_the_sun(elevation):
     np.testing.assert_allclose(ratio, expected, rtol=0.04)
     np.testing.assert_allclose(whole["overcast"], irradiance["overcast"])  # none to lose
     assert (whole["clear"] / irradiance["clear"] > 1.25).all()  # the test tells them apart
+
+
+def test_a_shadow_map_too_large_for_the_gl_is_refused_by_name(renderer):
+    """The two cascades share one texture twice as wide as a map: a size whose double
+    the GL cannot hold is refused naming the option and the range, not at the first
+    frame."""
+    from rastergen.render import RenderError
+    from rastergen.render.raster import RasterRenderer
+
+    widest = renderer.ctx.info["GL_MAX_TEXTURE_SIZE"] // 2
+    with pytest.raises(
+        RenderError, match=rf"shadow_map_size: {2 * widest}; allowed: 16 to {widest}"
+    ):
+        RasterRenderer(shadow_map_size=2 * widest)
