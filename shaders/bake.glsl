@@ -30,16 +30,19 @@ void main() {
 }
 #endif
 #if defined(FRAGMENT_SHADER)
+#if defined(CUT)  // a cut mesh: its spall and rebar texels are holes
 #include "common/cut.glsl"
 uniform sampler2D u_damage;
-uniform bool u_cut;
+#endif
 in vec3 v_world;
 in vec3 v_normal;
 in vec2 v_uv;
 layout(location = 0) out vec4 out_position;
 layout(location = 1) out vec4 out_normal;
 void main() {
-    if (u_cut && cut_here(u_damage, v_uv)) discard;
+#if defined(CUT)
+    if (cut_here(u_damage, v_uv)) discard;
+#endif
     out_position = vec4(v_world, 1.0);
     out_normal = vec4(normalize(v_normal), 1.0);
 }

@@ -258,7 +258,7 @@ void main() {
         float fr = f_schlick(nov, vec3(0.04)).r;
         color += (1.0 - fr) * GLASS_TRANSMISSION
             * interior(v_room, v_room_cell, pane_n, -v, v_pane, (sh_irradiance(pane_n)
-                + u_sun_radiance * max(dot(pane_n, u_sun_dir), 0.0) * sun_visibility(nol)) / PI);
+                + u_sun_radiance * max(dot(pane_n, u_sun_dir), 0.0) * sun_seen) / PI);
     }
 #endif
 #if defined(LINEAR)

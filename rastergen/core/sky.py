@@ -361,17 +361,25 @@ def sh_irradiance(sky: Sky, sun: Sun, n: int = 128, around: bool = False) -> np.
     """(9, 3) SH coefficients of irradiance (cosine-convolved), by quadrature over the
     sphere; ``around``: of the sky around the sun alone (``around_sun``), the part that a
     shadow caster takes away with the sun (the raster backend's image pass)."""
+    return sh_irradiance_parts(sky, sun, n, around)[-1]
+
+
+def sh_irradiance_parts(
+    sky: Sky, sun: Sun, n: int = 128, around: bool = True
+) -> tuple[np.ndarray, ...]:
+    """``sh_irradiance`` of the whole sky and, with ``around``, of the sky around the
+    sun: ((9, 3), (9, 3)), from one evaluation of the sky over the quadrature grid."""
     theta = (np.arange(n) + 0.5) / n * np.pi
     phi = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
     t, p = np.meshgrid(theta, phi, indexing="ij")
     d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
     weight = np.sin(t) * (np.pi / n) * (np.pi / n)  # solid angle per sample
+    band = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)[:, None]
+    light = np.einsum("ijk,ijc->ijkc", _sh_basis(d), sky_radiance(sky, sun, d))
+    parts = [weight]
     if around:
-        weight = weight * around_sun(sky, sun, d) * (d[..., 2] > 0)
-    basis = _sh_basis(d)
-    coeffs = np.einsum("ijk,ijc,ij->kc", basis, sky_radiance(sky, sun, d), weight)
-    band = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)
-    return coeffs * band[:, None]
+        parts.append(weight * around_sun(sky, sun, d) * (d[..., 2] > 0))
+    return tuple(np.einsum("ijkc,ij->kc", light, w) * band for w in parts)
 
 
 def eval_sh(coeffs: np.ndarray, normals: np.ndarray) -> np.ndarray:

@@ -130,12 +130,18 @@ def _fill_gaps(sums: np.ndarray, covered: np.ndarray, rounds: int = 6) -> np.nda
 class _Baker:
     def __init__(self, ctx: moderngl.Context, plan: UploadPlan) -> None:
         self.ctx, self.plan = ctx, plan
-        self.surface = load_program(ctx, "bake.glsl", defines=("SURFACE",))
+        # surface maps and the occluders' depth maps, each as a pair of programs: cut
+        # meshes through the CUT variant (its discard costs the others llvmpipe's early
+        # depth test, as in the raster backend)
+        self.surface = (
+            load_program(ctx, "bake.glsl", defines=("SURFACE",)),
+            load_program(ctx, "bake.glsl", defines=("SURFACE", "CUT")),
+        )
         self.gather = load_program(ctx, "bake.glsl", defines=("GATHER", f"BAKE_BATCH {BATCH}"))
-        # the occluders' depth maps: cut meshes through the CUT variant (its discard
-        # costs the others llvmpipe's early depth test)
-        self.shadow = load_program(ctx, "shadow.glsl")
-        self.shadow_cut = load_program(ctx, "shadow.glsl", defines=("CUT",))
+        self.shadow = (
+            load_program(ctx, "shadow.glsl"),
+            load_program(ctx, "shadow.glsl", defines=("CUT",)),
+        )
         self.vbo = ctx.buffer(plan.vertices)
         self.ibo = ctx.buffer(plan.indices)
         self.vaos: dict[int, moderngl.VertexArray] = {}
@@ -179,15 +185,13 @@ class _Baker:
             self.damage[index] = tex
         return self.damage[index]
 
-    def _draw(self, prog: moderngl.Program, group_ids, holes: bool = True, cut_prog=None) -> None:
-        """Draw ``group_ids`` with ``prog`` (``cut_prog``: the program for cut meshes;
-        without it ``prog`` has a ``u_cut`` switch)."""
+    def _draw(self, progs: tuple[moderngl.Program, moderngl.Program], group_ids, holes=True):
+        """Draw ``group_ids`` with ``progs`` (the plain program, then its CUT variant for
+        the cut meshes; ``holes`` off: every mesh whole)."""
         for i in group_ids:
             g = self.plan.groups[i]
             cut = bool(holes and g.cut and g.damage is not None)
-            use = cut_prog if cut and cut_prog is not None else prog
-            if "u_cut" in use:
-                uniform(use, "u_cut").value = cut
+            use = progs[cut]
             if cut:
                 assert g.damage is not None
                 self.damage_texture(g.damage).use(location=0)
@@ -207,15 +211,16 @@ class _Baker:
         fbo.viewport = (0, 0, *size)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
-        prog = self.surface
-        uniform(prog, "u_uv_space").value = uv_space
+        for prog in self.surface:
+            uniform(prog, "u_uv_space").value = uv_space
+            if not uv_space:
+                uniform(prog, "u_map").write(_mat(world_to_map))
         if uv_space:  # later draws win: faces after the reliefs they cover
             ctx.disable(moderngl.DEPTH_TEST)
         else:  # seen from above: the highest surface
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-            uniform(prog, "u_map").write(_mat(world_to_map))
-        self._draw(prog, group_ids)
+        self._draw(self.surface, group_ids)
         self.depth_fbo[0].use()  # never release the bound framebuffer (moderngl rebinds it)
         fbo.release()
         depth.release()
@@ -255,9 +260,9 @@ class _Baker:
                 depth_fbo.use()
                 depth_fbo.viewport = (0, 0, DEPTH_SIZE, DEPTH_SIZE)
                 depth_fbo.clear(depth=1.0)
-                for prog in (self.shadow, self.shadow_cut):
+                for prog in self.shadow:
                     uniform(prog, "u_light").write(_mat(light))
-                self._draw(self.shadow, occluders, cut, cut_prog=self.shadow_cut)
+                self._draw(self.shadow, occluders, cut)
             ctx.disable(moderngl.DEPTH_TEST)
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = moderngl.ONE, moderngl.ONE

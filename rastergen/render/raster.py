@@ -28,7 +28,7 @@ import numpy as np
 from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.colour import tonemap_srgb8
-from rastergen.core.sky import sh_irradiance, sky_uniforms
+from rastergen.core.sky import sh_irradiance_parts, sky_uniforms
 from rastergen.labels import PAPER_COMPONENT_LUT, SCENE
 from rastergen.render.bake import DIRECTIONS as AO_DIRECTIONS
 from rastergen.render.bake import bake_ambient, is_baked
@@ -844,8 +844,7 @@ class RasterRenderer:
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
         key = (scene.sky, scene.sun)
         if gpu._sh is None or gpu._sh[0] != key:
-            sky, sun = scene.sky, scene.sun
-            both = np.concatenate([sh_irradiance(sky, sun), sh_irradiance(sky, sun, around=True)])
+            both = np.concatenate(sh_irradiance_parts(scene.sky, scene.sun))  # whole, around
             gpu._sh = (key, both.astype(np.float32))
         return gpu._sh[1]
 
