@@ -225,9 +225,13 @@ void main() {
     // a shadow here hides the sky around the sun with it (a building across the street
     // under a low sun: that sky is the brightest): its share goes with the sun's
     vec3 irradiance = (sh_irradiance(n) - (1.0 - sun_seen) * sh_eval(u_sh_sun, n)) / PI;
-    vec3 env_spec = irradiance;
-#if defined(GLOSSY)
     vec3 r = reflect(-v, n);
+    // a rough lobe's light comes from between the mirror ray and the normal (Lagarde and
+    // de Rousiers 2014, the specular dominant direction): a rough metal pole mirrors the
+    // sky above and the street below, not the irradiance of its normal
+    vec3 dom = normalize(mix(n, r, (1.0 - alpha) * (sqrt(1.0 - alpha) + alpha)));
+    vec3 env_spec = (sh_irradiance(dom) - (1.0 - sun_seen) * sh_eval(u_sh_sun, dom)) / PI;
+#if defined(GLOSSY)
 #if defined(WINDOW)
     // the glass mirrors the block around the building (box-projected environment)
     env_spec = mix(environment(v_world, r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);

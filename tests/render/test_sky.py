@@ -9,6 +9,7 @@ import pytest
 
 from rastergen.cameras import Camera, look_at
 from rastergen.core.colour import linear_to_srgb
+from rastergen.core.primitives import box
 from rastergen.core.scene import Scene
 from rastergen.core.sky import Sky, Sun, sky_radiance
 from rastergen.render.cycles import _sky_image
@@ -157,3 +158,67 @@ def test_cycles_shows_the_same_clouds_as_the_raster_backend(renderer, building_s
     bare = Sky(sky.zenith, sky.horizon, cie_type=sky.cie_type)
     ref_bare = _tonemap8(sky_radiance(bare, SUN, dirs[open_sky]), scene.exposure)
     assert np.abs(cyc["rgb"][open_sky].astype(int) - ref_bare).max() > 20  # clouds in Cycles
+
+
+def _ggx_reflection(sky: Sky, sun: Sun, n, v, f0, alpha: float, k: int = 256) -> np.ndarray:
+    """The light a GGX metal (height-correlated Smith, Schlick Fresnel) reflects towards
+    ``v`` from ``sky_radiance`` over the whole sphere (the ground's radiance below the
+    horizon), by quadrature in numpy."""
+    theta = (np.arange(k) + 0.5) / k * np.pi
+    phi = (np.arange(2 * k) + 0.5) / (2 * k) * 2 * np.pi
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    d = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], -1)
+    nol = d @ n
+    nov = float(v @ n)
+    h = d + v
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    noh, voh = h @ n, h @ v
+    a2 = alpha * alpha
+    dist = a2 / (np.pi * (noh * noh * (a2 - 1) + 1) ** 2)
+    gv = nol * np.sqrt(nov * nov * (1 - a2) + a2)
+    gl = nov * np.sqrt(nol * nol * (1 - a2) + a2)
+    vis = 0.5 / np.maximum(gv + gl, 1e-9)
+    fresnel = f0 + (1 - f0) * ((1 - voh) ** 5)[..., None]
+    w = np.where(nol > 0, dist * vis * nol, 0.0) * np.sin(th) * (np.pi / k) ** 2
+    return (fresnel * (w[..., None] * sky_radiance(sky, sun, d))).sum((0, 1))
+
+
+def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
+    """A rough metal plate (roughness 0.5) facing the camera under an overcast sky, the
+    sun behind it: seen from below, its lobe reflects the bright sky; from above, at the
+    same angle, the dark ground. The image pass looks the sky's irradiance up along the
+    lobe's dominant direction, so the two views differ as the GGX integral over the sky
+    (numpy) says: their ratio within 10 %. The irradiance of the plate's normal, the
+    same in both views, would give a ratio of 1. (Each view's level is 20-25 % below
+    the integral's: the analytic environment BRDF, the same factor in both views.)"""
+    from rastergen.render.raster import RasterRenderer
+    from rastergen.scene import Material, SceneMesh
+
+    base = np.array([0.9, 0.8, 0.7])
+    v, nrm, f = box((-4.0, 0.0, -2.0), (4.0, 0.2, 8.0))
+    plate = SceneMesh(
+        "plate",
+        v.astype(np.float32),
+        nrm.astype(np.float32),
+        np.zeros((len(v), 2), np.float32),
+        f.astype(np.uint32),
+        Material("metal", base_color=(*base, 1.0), roughness=0.5, metallic=1.0),
+    )
+    sky = Sky(zenith=(0.34, 0.35, 0.37), horizon=(0.97,) * 3, overcast=True)
+    sun = Sun((0.0, 0.8, 0.6), (3.2, 3.0, 2.7))  # behind the plate
+    target = np.array([0.0, 0.0, 3.0])
+    n = np.array([0.0, -1.0, 0.0])
+    seen, expected = {}, {}
+    with RasterRenderer(linear_rgb=True) as r:
+        for name, height in (("below", 0.2), ("above", 5.8)):
+            eye = np.array([0.0, -3.0, height])
+            R, t = look_at(eye, target)
+            cam = Camera.from_fov(32, 32, 10.0, R, t, near=0.1, far=100.0)
+            frame = r.render(Scene((plate,), sun, sky), cam, ("rgb", "depth"))
+            assert (frame["depth"] > 0).all()
+            seen[name] = frame.radiance[12:20, 12:20].reshape(-1, 3).mean(0)
+            view = (eye - target) / np.linalg.norm(eye - target)
+            expected[name] = _ggx_reflection(sky, sun, n, view, base, 0.25)
+    ratio, want = seen["below"] / seen["above"], expected["below"] / expected["above"]
+    np.testing.assert_allclose(ratio, want, rtol=0.10)
+    assert (want > 1.5).all()  # the test tells the lobe from the normal
