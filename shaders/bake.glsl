@@ -1,7 +1,8 @@
 #version 330 core
 // Ambient-occlusion bake (rastergen.render.bake), two programs in one file:
-//   SURFACE: rasterise meshes into a bake target (a texture page in its UV space, or
-//            the ground seen from above) writing each texel's world position and normal;
+//   SURFACE: rasterise meshes into a bake target (a texture page in its UV space, the
+//            ground seen from above, or with ATLAS the AO atlas of the meshes off the
+//            pages in its UV space) writing each texel's world position and normal;
 //   GATHER:  for one direction of the sphere, add each texel's cosine-weighted
 //            visibility along it (a depth map of the occluders, looked up as a shadow
 //            map) to a float accumulator by additive blending.
@@ -18,6 +19,9 @@ uniform bool u_uv_space;
 in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
+#if defined(ATLAS)  // the AO atlas of the meshes off the pages: placed by its own UVs
+in vec2 in_ao_uv;
+#endif
 out vec3 v_world;
 out vec3 v_normal;
 out vec2 v_uv;
@@ -25,8 +29,12 @@ void main() {
     v_world = in_position;
     v_normal = in_normal;
     v_uv = in_uv;
+#if defined(ATLAS)
+    gl_Position = vec4(in_ao_uv * 2.0 - 1.0, 0.0, 1.0);
+#else
     gl_Position = u_uv_space ? vec4(in_uv * 2.0 - 1.0, 0.0, 1.0)
                              : u_map * vec4(in_position, 1.0);
+#endif
 }
 #endif
 #if defined(FRAGMENT_SHADER)

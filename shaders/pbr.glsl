@@ -5,7 +5,8 @@
 // Compiled in variants (defines set by the renderer per material): BASE_MAP and
 // SURFACE_MAP (textures; NORMAL_MAP: the surface map carries normals), GLOSSY
 // (roughness < GLOSSY_BELOW: reflect the sky itself), SHADOW, AO and GROUND_AO (baked
-// ambient occlusion over the page UVs, or over the ground by world x, y), CUT (spall and rebar
+// ambient occlusion over the page UVs, or over the ground by world x, y; AO_ATLAS: the AO
+// map of a mesh off the pages, over its atlas UVs), CUT (spall and rebar
 // texels are holes, as in the label pass) and CRACK (cracks from a distance field,
 // drawn with their coverage of the pixel) and WINDOW (panes: the room behind them and
 // the block reflected in them, common/window.glsl). SOFT_SHADOW: the shadow map filtered
@@ -36,6 +37,10 @@ flat out uint v_pane;
 in uvec4 in_ids;
 flat out uint v_scene;
 #endif
+#if defined(AO_ATLAS)
+in vec2 in_ao_uv;
+out vec2 v_ao_uv;
+#endif
 out vec3 v_world;
 flat out vec2 v_crack;
 out vec3 v_normal;
@@ -53,6 +58,9 @@ void main() {
     v_crack = in_crack;
 #if defined(CAPTURE)
     v_scene = in_ids.w;
+#endif
+#if defined(AO_ATLAS)
+    v_ao_uv = in_ao_uv;
 #endif
 #if defined(WINDOW)
     v_room = in_room;
@@ -83,9 +91,13 @@ in vec4 v_room;
 flat in vec2 v_room_cell;
 flat in uint v_pane;
 #endif
+#if defined(AO_ATLAS)
+in vec2 v_ao_uv;
+#endif
 #if defined(CAPTURE)
 flat in uint v_scene;
 uniform uint u_skip_scene;  // the environment map leaves out the inspected building
+uniform uint u_ground_classes;  // bit k: scene class k is ground
 #endif
 uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
@@ -100,6 +112,19 @@ uniform float u_shadow_texel;       // the depth bias per unit of slope of the l
 uniform float u_shadow_fine_texel;  // of the right half
 #if defined(AO) || defined(GROUND_AO)
 uniform sampler2D u_ao;  // RG: ambient occlusion, sky visibility (baked)
+#endif
+#if defined(BOUNCE)
+#define BLOCK_COVER_LOW 0.01
+#define BLOCK_COVER_HIGH 0.03
+// what stands around the building as an ambient cube (+x, -x, +y, -y, +z, -z): its
+// irradiance and its cover (rastergen.render.windows.block_light)
+uniform vec3 u_block[6];
+uniform vec3 u_block_cover[6];
+vec3 cube(vec3 c[6], vec3 n) {
+    vec3 n2 = n * n;
+    return n2.x * (n.x >= 0.0 ? c[0] : c[1]) + n2.y * (n.y >= 0.0 ? c[2] : c[3])
+        + n2.z * (n.z >= 0.0 ? c[4] : c[5]);
+}
 #endif
 #if defined(GROUND_AO)
 uniform vec4 u_ground_rect;  // the ground map's world rectangle: x0, y0, x1, y1
@@ -240,18 +265,44 @@ void main() {
 #endif
 #endif
     // baked ambient occlusion (rastergen.render.bake): R the open share of the
-    // hemisphere, G of its sky; diffuse light bounces between occluders (multi-bounce)
+    // hemisphere, G of its sky. What occludes the rest sends light of its own: with
+    // BOUNCE, the block's around the building (the environment map's mean radiance,
+    // cosine-weighted, over the hemisphere of the normal, and of the reflection's
+    // dominant direction: rastergen.render.windows.block_sh; a wall across the street
+    // in the sun lights a shaded one); else light bouncing between occluders of the
+    // surface's own albedo (multi-bounce)
 #if defined(AO) || defined(GROUND_AO)
     vec2 open_sky = vec2(1.0);
-#if defined(AO)
+#if defined(AO_ATLAS)
+    open_sky = texture(u_ao, v_ao_uv).rg;
+#elif defined(AO)
     open_sky = texture(u_ao, v_uv).rg;
 #else
     vec2 at = (v_world.xy - u_ground_rect.xy) / (u_ground_rect.zw - u_ground_rect.xy);
     if (all(greaterThanEqual(at, vec2(0.0))) && all(lessThanEqual(at, vec2(1.0))))
         open_sky = texture(u_ao, at).rg;
 #endif
+#if defined(BOUNCE)
+    // where little stands around the building in a direction (a cover below a quarter
+    // of the hemisphere), its mean radiance says little: multi-bounce takes over
+    float cover = max(cube(u_block_cover, n).r, 1e-4);
+    vec3 block = cube(u_block, n) / cover;
+    float trust = smoothstep(BLOCK_COVER_LOW * PI, BLOCK_COVER_HIGH * PI, cover);
+    vec3 ambient = mix(irradiance * multi_bounce(open_sky.r, diffuse_color),
+                       irradiance * open_sky.r + (1.0 - open_sky.r) * block, trust);
+#if defined(WINDOW)
+    vec3 spec_fill = vec3(0.0);  // the glass mirrors the environment map itself
+#else
+    float cover_dom = max(cube(u_block_cover, dom).r, 1e-4);
+    vec3 spec_fill = cube(u_block, dom) / cover_dom
+        * smoothstep(BLOCK_COVER_LOW * PI, BLOCK_COVER_HIGH * PI, cover_dom);
+#endif
+    color += diffuse_color * ambient
+        + (env_spec * open_sky.g + (1.0 - open_sky.g) * spec_fill) * env_brdf(f0, rough, nov);
+#else
     color += diffuse_color * irradiance * multi_bounce(open_sky.r, diffuse_color)
         + env_spec * env_brdf(f0, rough, nov) * open_sky.g;
+#endif
 #else
     color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
 #endif
@@ -266,7 +317,12 @@ void main() {
     }
 #endif
 #if defined(LINEAR)
+#if defined(CAPTURE)
+    // alpha 0 on the ground: the occluders' light (BOUNCE) is what stands on it
+    out_color = vec4(color, ((u_ground_classes >> v_scene) & 1u) == 1u ? 0.0 : 1.0);
+#else
     out_color = vec4(color, 1.0);  // linear radiance for the camera model (float target)
+#endif
 #else
     out_color = vec4(tonemap(color), 1.0);
 #endif

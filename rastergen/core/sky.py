@@ -338,6 +338,19 @@ def _sh_basis(d: np.ndarray) -> np.ndarray:
     )
 
 
+#: the cosine lobe's convolution of SH bands 0, 1 and 2 (Ramamoorthi and Hanrahan 2001)
+_COSINE_BANDS = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)
+
+
+def sh_cosine(dirs: np.ndarray, weight: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(9, C) cosine-convolved SH coefficients (as ``sh_irradiance``: ``eval_sh`` of them
+    at a normal is the irradiance) of ``values`` (..., C) over unit ``dirs`` (..., 3)
+    with solid angles ``weight`` (...)."""
+    basis = _sh_basis(dirs) * weight[..., None]
+    flat = basis.reshape(-1, 9)
+    return (flat.T @ values.reshape(len(flat), -1)) * _COSINE_BANDS[:, None]
+
+
 #: the sky around the sun, in degrees from it: all of it within the first angle, none
 #: beyond the second (smoothstep between); ``around_sun``
 AROUND_SUN_DEG = (10.0, 35.0)
@@ -374,12 +387,11 @@ def sh_irradiance_parts(
     t, p = np.meshgrid(theta, phi, indexing="ij")
     d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
     weight = np.sin(t) * (np.pi / n) * (np.pi / n)  # solid angle per sample
-    band = np.array([np.pi] + [2 * np.pi / 3] * 3 + [np.pi / 4] * 5)[:, None]
-    light = np.einsum("ijk,ijc->ijkc", _sh_basis(d), sky_radiance(sky, sun, d))
+    light = sky_radiance(sky, sun, d)
     parts = [weight]
     if around:
         parts.append(weight * around_sun(sky, sun, d) * (d[..., 2] > 0))
-    return tuple(np.einsum("ijkc,ij->kc", light, w) * band for w in parts)
+    return tuple(sh_cosine(d, w, light) for w in parts)
 
 
 def eval_sh(coeffs: np.ndarray, normals: np.ndarray) -> np.ndarray:

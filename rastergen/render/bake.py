@@ -23,12 +23,20 @@ occluders: the analytic sky's radiance below the horizon stands in for them (a w
 standing on the ground is not darkened by the ground itself). Texels that no
 triangle covers (chart gutters) take the mean of their covered neighbours.
 
+* every other mesh (what is not on a page and not ground: neighbours, cars, trees,
+  poles, fixtures and rebar, whose own UVs tile their textures) gets a texel of one
+  AO atlas laid out by xatlas (``ATLAS_TEXELS_PER_M``, at most ``ATLAS_LIMIT``
+  texels across), sampled with the atlas UVs the bake writes into the vertices
+  (``VERTEX_FLOATS``' last two). xatlas cuts the meshes into charts and so splits
+  their vertices along the seams; every triangle keeps its corners' values and its
+  place in the index buffer, so every pass draws the same triangles in the same
+  order and the labels stay bit for bit what they were. The atlas has one level: its
+  charts would bleed into each other in mip levels.
+
 The image pass multiplies the ambient diffuse light by a multi-bounce form of the
 occlusion (Jimenez et al. 2016, "Practical real-time strategies for accurate indirect
 occlusion": occluders reflect light of their own albedo) and the sky reflection by
-the sky visibility. Nothing in the label passes changes. Meshes with their own
-textures (city objects with tiling UVs, rebar) and non-ground city surfaces keep an
-open sky (factor 1).
+the sky visibility. Nothing in the label passes changes.
 """
 
 from __future__ import annotations
@@ -39,6 +47,7 @@ from dataclasses import replace
 import cv2
 import moderngl
 import numpy as np
+import xatlas
 
 from rastergen.labels import SCENE
 from rastergen.render.context import clip_depth_zero_to_one, create_context
@@ -58,8 +67,14 @@ DEPTH_SIZE = 1024
 BATCH = 8
 #: metres of ground mapped beyond what stands on it
 GROUND_MARGIN_M = 10.0
+#: the AO atlas of the meshes off the pages: texels per metre at most, and the most
+#: texels along its side (fewer per metre where the surfaces would need more)
+ATLAS_TEXELS_PER_M = 5.0
+ATLAS_LIMIT = 2048
+#: texels between charts (bilinear lookups stay inside their chart)
+ATLAS_PADDING = 2
 #: bump when the bake's method or layout changes (prepared scenes are re-made)
-BAKE_REVISION = 1
+BAKE_REVISION = 2  # 2: the AO atlas of the meshes off the pages
 #: the ``scene`` classes baked as ground, and left out of the occluders
 GROUND_CLASSES = tuple(
     SCENE.by_name(n).id for n in ("ground", "road", "road_marking", "sidewalk", "curb")
@@ -137,6 +152,10 @@ class _Baker:
             load_program(ctx, "bake.glsl", defines=("SURFACE",)),
             load_program(ctx, "bake.glsl", defines=("SURFACE", "CUT")),
         )
+        self.atlas_surface = (
+            load_program(ctx, "bake.glsl", defines=("SURFACE", "ATLAS")),
+            load_program(ctx, "bake.glsl", defines=("SURFACE", "ATLAS", "CUT")),
+        )
         self.gather = load_program(ctx, "bake.glsl", defines=("GATHER", f"BAKE_BATCH {BATCH}"))
         self.shadow = (
             load_program(ctx, "shadow.glsl"),
@@ -161,16 +180,19 @@ class _Baker:
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
         if prog.glo not in self.vaos:
-            names = ("in_position", "in_normal", "in_uv")
-            fmt = [
-                f if n in prog else f"{s}x"
-                for n, f, s in (
-                    ("in_position", "3f", 12),
-                    ("in_normal", "3f", 12),
-                    ("in_uv", "2f", 8),
-                )
-            ] + ["16x", "16x", "8x", "16x", "8x"]  # tangent, ids, crack, room, its cell
-            used = [n for n in names if n in prog]
+            layout = (
+                ("in_position", "3f", 12),
+                ("in_normal", "3f", 12),
+                ("in_uv", "2f", 8),
+                ("in_tangent", "4f", 16),
+                ("in_ids", "4u", 16),
+                ("in_crack", "2f", 8),
+                ("in_room", "4f", 16),
+                ("in_room_cell", "2f", 8),
+                ("in_ao_uv", "2f", 8),
+            )  # the upload layout (VERTEX_FLOATS): what a program does not read is padding
+            fmt = [f if n in prog else f"{s}x" for n, f, s in layout]
+            used = [n for n, _, _ in layout if n in prog]
             self.vaos[prog.glo] = self.ctx.vertex_array(
                 prog, [(self.vbo, " ".join(fmt), *used)], self.ibo
             )
@@ -198,8 +220,9 @@ class _Baker:
                 uniform(use, "u_damage").value = 0
             self.vao(use).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
 
-    def surface_maps(self, size, group_ids, uv_space: bool, world_to_map=None):
-        """Float32 textures of world position and normal of ``group_ids`` over a target."""
+    def surface_maps(self, size, group_ids, uv_space: bool, world_to_map=None, atlas=False):
+        """Float32 textures of world position and normal of ``group_ids`` over a target
+        (``atlas``: placed by their AO atlas UVs)."""
         ctx = self.ctx
         pos = ctx.texture(size, 4, dtype="f4")
         nrm = ctx.texture(size, 4, dtype="f4")
@@ -211,16 +234,17 @@ class _Baker:
         fbo.viewport = (0, 0, *size)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
-        for prog in self.surface:
+        progs = self.atlas_surface if atlas else self.surface
+        for prog in () if atlas else progs:
             uniform(prog, "u_uv_space").value = uv_space
             if not uv_space:
                 uniform(prog, "u_map").write(_mat(world_to_map))
-        if uv_space:  # later draws win: faces after the reliefs they cover
+        if uv_space or atlas:  # later draws win: faces after the reliefs they cover
             ctx.disable(moderngl.DEPTH_TEST)
         else:  # seen from above: the highest surface
             ctx.enable(moderngl.DEPTH_TEST)
             ctx.depth_func = "<"
-        self._draw(self.surface, group_ids)
+        self._draw(progs, group_ids)
         self.depth_fbo[0].use()  # never release the bound framebuffer (moderngl rebinds it)
         fbo.release()
         depth.release()
@@ -308,9 +332,59 @@ def _mat(m: np.ndarray) -> bytes:
     return np.ascontiguousarray(m.T, np.float32).tobytes()
 
 
-def _encode(values: np.ndarray) -> TextureData:
+def _encode(values: np.ndarray, mips: bool = True) -> TextureData:
     level0 = np.round(np.clip(values, 0, 1) * 255).astype(np.uint8)
-    return TextureData("ao", mip_chain(level0, srgb=False))
+    return TextureData("ao", mip_chain(level0, srgb=False) if mips else (level0,))
+
+
+def _runs(plan: UploadPlan, group_ids) -> list[slice]:
+    return [slice(plan.groups[i].first, plan.groups[i].first + plan.groups[i].count)
+            for i in group_ids]  # fmt: skip
+
+
+def atlas_layout(plan: UploadPlan, group_ids) -> tuple[UploadPlan, tuple[int, int]]:
+    """``plan`` with the triangles of ``group_ids`` laid out in one AO atlas (xatlas):
+    their vertices split along the charts' seams and carrying their atlas UVs, and the
+    atlas's size in texels. Every index keeps its place and every triangle its
+    corners' values (only the vertices it points at change); vertices nothing points
+    at any more are dropped."""
+    runs = _runs(plan, group_ids)
+    if not runs:
+        raise ValueError("no groups to lay out")
+    idx = np.concatenate([plan.indices[r] for r in runs])
+    ids, local = np.unique(idx, return_inverse=True)
+    faces = local.reshape(-1, 3).astype(np.uint32)
+    xyz = np.ascontiguousarray(plan.vertices[ids, :3])
+    corners = xyz[faces].astype(np.float64)
+    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    area = 0.5 * float(np.linalg.norm(cross, axis=1).sum())
+    # fewer texels per metre where the charts would not fit (xatlas fills about 80 %)
+    per_m = min(ATLAS_TEXELS_PER_M, ATLAS_LIMIT * math.sqrt(0.7 / max(area, 1e-9)))
+    while True:
+        atlas = xatlas.Atlas()
+        atlas.add_mesh(xyz, faces, np.ascontiguousarray(plan.vertices[ids, 3:6]))
+        pack = xatlas.PackOptions()
+        pack.texels_per_unit, pack.padding, pack.bilinear = per_m, ATLAS_PADDING, True
+        atlas.generate(xatlas.ChartOptions(), pack)
+        if max(atlas.width, atlas.height) <= ATLAS_LIMIT:
+            break
+        per_m *= 0.9 * ATLAS_LIMIT / max(atlas.width, atlas.height)
+    split, new_faces, uvs = atlas[0]
+    if not np.array_equal(split[new_faces.reshape(-1)], faces.reshape(-1)):
+        raise RuntimeError("xatlas changed the triangles it was given")
+    # the vertices the other groups use, then the atlas's
+    mine = np.zeros(len(plan.indices), bool)
+    for r in runs:
+        mine[r] = True
+    kept = np.unique(plan.indices[~mine])
+    remap = np.zeros(len(plan.vertices), np.uint32)
+    remap[kept] = np.arange(len(kept), dtype=np.uint32)
+    added = plan.vertices[ids[split]].copy()
+    added[:, 24:26] = uvs
+    indices = remap[plan.indices]
+    indices[mine] = new_faces.reshape(-1).astype(np.uint32) + np.uint32(len(kept))
+    vertices = np.concatenate([plan.vertices[kept], added])
+    return replace(plan, vertices=vertices, indices=indices), (atlas.width, atlas.height)
 
 
 def _read(tex: moderngl.Texture, size) -> np.ndarray:
@@ -352,6 +426,16 @@ def _bake_bound(ctx: moderngl.Context, plan: UploadPlan, count: int) -> UploadPl
 
 
 def _bake(ctx: moderngl.Context, plan: UploadPlan, count: int) -> UploadPlan:
+    classes = [_group_scene_class(plan, g.first) for g in plan.groups]
+    # the meshes off the pages and off the ground: one AO atlas
+    off = [
+        i
+        for i, g in enumerate(plan.groups)
+        if not g.page and g.count and classes[i] not in GROUND_CLASSES
+    ]
+    atlas_size = None
+    if off:
+        plan, atlas_size = atlas_layout(plan, off)
     baker = _Baker(ctx, plan)
     textures = list(plan.textures)
     groups = list(plan.groups)
@@ -385,6 +469,19 @@ def _bake(ctx: moderngl.Context, plan: UploadPlan, count: int) -> UploadPlan:
                 textures.append(_encode(values))
                 for i in on_page:
                     groups[i] = replace(groups[i], ao=len(textures) - 1)
+        # the atlas, against every occluder (half the directions: these surfaces are
+        # seen from further away than the building's)
+        if atlas_size is not None:
+            pos, nrm = baker.surface_maps(atlas_size, off, uv_space=True, atlas=True)
+            made += [pos, nrm]
+            points = _read(pos, atlas_size)
+            valid = points[..., 3] > 0
+            if valid.any():
+                target = (pos, nrm, atlas_size, points[valid][:, :3])
+                (values,) = baker.occlusion([target], standing, directions(count // 2), False)
+                textures.append(_encode(values, mips=False))
+                for i in off:
+                    groups[i] = replace(groups[i], ao=len(textures) - 1, ao_atlas=True)
         # the ground, seen from above, around what stands on it (beyond: an open sky);
         # the reliefs and spall holes are too small to matter at its resolution
         ground_ao, rect = None, None

@@ -31,7 +31,8 @@ from rastergen.core.colour import tonemap_srgb8
 from rastergen.core.sky import sh_irradiance_parts, sky_uniforms
 from rastergen.labels import PAPER_COMPONENT_LUT, SCENE
 from rastergen.render.bake import DIRECTIONS as AO_DIRECTIONS
-from rastergen.render.bake import bake_ambient, is_baked
+from rastergen.render.bake import GROUND_CLASSES, bake_ambient, is_baked
+from rastergen.render.brdf import env_brdf_table
 from rastergen.render.compress import FORMATS as COMPRESS_FORMATS
 from rastergen.render.compress import encoder
 from rastergen.render.context import (
@@ -47,10 +48,10 @@ from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
 from rastergen.render.upload import TextureData, UploadPlan, plan_upload
-from rastergen.render.windows import ENV_SIZE, atlas, face_cameras, street_box
+from rastergen.render.windows import ENV_SIZE, atlas, block_light, face_cameras, street_box
 from rastergen.scene import Scene
 
-# one interleaved vertex layout for every program (96 bytes): attribute, format, bytes
+# one interleaved vertex layout for every program (104 bytes): attribute, format, bytes
 _LAYOUT = (
     ("in_position", "3f", 12),
     ("in_normal", "3f", 12),
@@ -60,6 +61,7 @@ _LAYOUT = (
     ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
     ("in_room", "4f", 16),  # a pane's point in its room and the room's size (SceneMesh.room)
     ("in_room_cell", "2f", 8),  # the room's depth and its cell id
+    ("in_ao_uv", "2f", 8),  # the AO atlas of the meshes off the pages (rastergen.render.bake)
 )
 _SRGB8_ALPHA8 = 0x8C43
 _BUILDING = SCENE.by_name("building").id
@@ -90,6 +92,7 @@ class _Group:
     ao: moderngl.Texture | None = None  # baked AO over its UVs (AO variant)
     ground_ao: bool = False  # the ground's AO map by world x, y (GROUND_AO variant)
     window: bool = False  # panes with rooms behind them (WINDOW variant)
+    ao_atlas: bool = False  # ``ao`` over the vertices' atlas UVs (AO_ATLAS variant)
 
 
 #: block compression of the surface map (normal xy, roughness, metal): formats the
@@ -135,7 +138,9 @@ def _texture(
     if data.kind == "ao":  # RG8 ambient occlusion and sky visibility: trilinear
         tex = ctx.texture((w, h), comps, level0, alignment=1)
         upload_levels(tex, data.levels[1:], comps, False)
-        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        # an atlas comes as one level (its charts would bleed into each other in mips)
+        mips = len(data.levels) > 1
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR if mips else moderngl.LINEAR, moderngl.LINEAR)
         tex.repeat_x = tex.repeat_y = False
         return tex
     surface = SURFACE_COMPRESSION[variant] if data.kind == "surface" else None
@@ -202,6 +207,7 @@ class _GpuScene:
                 get(g.ao) if ambient else None,
                 ambient and g.ground_ao and plan.ground_ao is not None,
                 g.window,
+                ambient and g.ao_atlas,
             )
             for g in plan.groups
         ]  # fmt: skip
@@ -218,11 +224,13 @@ class _GpuScene:
             if own
             else None
         )
-        # the windows' environment map: where it is captured and the street space
+        # the environment map (the windows' reflections, the occluders' light): where
+        # it is captured and the street space
         self.windows = any(g.window for g in plan.groups)
+        self.ambient = ambient
         self.street = (
             street_box(scene.meshes, self.building_bounds)
-            if self.windows and self.building_bounds is not None
+            if (self.windows or ambient) and self.building_bounds is not None
             else None
         )
         self.vaos: dict[int, moderngl.VertexArray] = {}
@@ -368,9 +376,11 @@ class RasterRenderer:
         ``ambient_occlusion``: the ambient light and the sky reflections are occluded by
         the scene's baked AO maps (``rastergen.render.bake``): a prepared plan's bake,
         or one made at upload for a plan without (seconds, once per scene) over
-        ``ao_directions`` directions. Off (the library's default) the ambient term is
-        the unoccluded sky, as before the bake; a run config turns it on
-        (``render.ambient_occlusion``).
+        ``ao_directions`` directions. What occludes a surface sends it the light of the
+        block around the inspected building (the environment map seen from its centre,
+        once per scene and light: ``rastergen.render.windows.block_sh``). Off (the
+        library's default) the ambient term is the unoccluded sky, as before the bake; a
+        run config turns it on (``render.ambient_occlusion``).
 
         ``windows``: "plain" (the library's default: a pane is glass that mirrors the
         sky) or "interior" (rooms behind the glass, which mirrors the block:
@@ -419,7 +429,12 @@ class RasterRenderer:
         self._scene: _GpuScene | None = None
         self._targets: _Targets | None = None
         self._shadow: tuple[tuple, _Shadow] | None = None  # (key, _shadow_map's map)
-        self._env: tuple | None = None  # (key, the windows' environment map)
+        self._env: tuple | None = None  # (key, _environment's map and block SH)
+        # the split-sum environment BRDF (rastergen.render.brdf): (A, B), float, bilinear
+        table = env_brdf_table()
+        self._env_brdf = self.ctx.texture(table.shape[1::-1], 2, table.tobytes(), dtype="f4")
+        self._env_brdf.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self._env_brdf.repeat_x = self._env_brdf.repeat_y = False
         self._warps: dict[tuple, DistortionWarp] = {}
 
     # -- lifecycle --------------------------------------------------------------------
@@ -448,6 +463,7 @@ class RasterRenderer:
             vao.release()
             prog.release()
         self._sky_vbo.release()
+        self._env_brdf.release()
         for p in (*self._programs.values(), *self._pbr.values()):
             p.release()
 
@@ -699,7 +715,10 @@ class RasterRenderer:
     def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
         ctx = self.ctx
         shadow = self._shadow_map(gpu, scene)
-        env = self._environment(gpu, scene, shadow) if self._interiors(gpu) else None
+        env, block = None, None
+        if gpu.street is not None and (self._interiors(gpu) or gpu.ambient):
+            env, block = self._environment(gpu, scene, shadow)
+            env = env if self._interiors(gpu) else None
         clip_depth_zero_to_one(True)  # reversed z, as in the label pass
         fbo = tg.rgb_fbo
         fbo.use()
@@ -718,7 +737,9 @@ class RasterRenderer:
             fbo.clear(0.0, 0.0, 0.0, 1.0, depth=0.0)
             ctx.depth_func = ">"
         soft = shadow is not None and self._soft_shadows(gpu, shadow, cam)
-        self._draw_image(gpu, scene, cam, shadow, env=env, own_depth=self.msaa > 1, soft=soft)
+        self._draw_image(
+            gpu, scene, cam, shadow, env=env, block=block, own_depth=self.msaa > 1, soft=soft
+        )
         self._sky(scene, cam, tg.size, fbo, self.linear_rgb)
         fbo.depth_mask = True
         if self.msaa > 1:
@@ -743,15 +764,23 @@ class RasterRenderer:
         capture=False,
         own_depth=True,
         soft=False,
+        block: np.ndarray | None = None,
     ) -> None:
         """Every group through its PBR variant (``capture``: the environment map's,
-        linear and without the inspected building; ``env``: the windows' map;
+        linear and without the inspected building; ``env``: the windows' map; ``block``:
+        the occluders' light, (18, 3) SH of the block's radiance and cover (BOUNCE);
         ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
         so spall holes need no cut test here; ``soft``: the wider shadow filter)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         for g in gpu.groups:
             prog = self._pbr_program(
-                g, shadow is not None, scene.sky.cloud_cover > 0, capture, own_depth, soft
+                g,
+                shadow is not None,
+                scene.sky.cloud_cover > 0,
+                capture,
+                own_depth,
+                soft,
+                block is not None and (g.ao is not None or g.ground_ao),
             )
             if prog.glo not in ready:
                 ready.add(prog.glo)
@@ -764,8 +793,13 @@ class RasterRenderer:
                     _set(prog, "u_shadow", 3)
                     _set(prog, "u_shadow_texel", shadow.bias)
                     _set(prog, "u_shadow_fine_texel", shadow.fine_bias)
+                _set(prog, "u_env_brdf", 9)
                 if capture:
                     _set(prog, "u_skip_scene", _BUILDING)
+                    _set(prog, "u_ground_classes", sum(1 << c for c in GROUND_CLASSES))
+                if block is not None and "u_block" in prog:
+                    uniform(prog, "u_block").write(block[:6].tobytes())
+                    uniform(prog, "u_block_cover").write(block[6:].tobytes())
                 if env is not None and "u_env" in prog:
                     assert gpu.street is not None  # an environment map has its box
                     centre, lo, hi = gpu.street
@@ -773,6 +807,7 @@ class RasterRenderer:
                     _set(prog, "u_env_centre", tuple(centre))
                     _set(prog, "u_env_lo", tuple(lo))
                     _set(prog, "u_env_hi", tuple(hi))
+            self._env_brdf.use(location=9)
             if shadow is not None:
                 shadow.texture.use(location=3)
             if env is not None and g.window:
@@ -796,20 +831,22 @@ class RasterRenderer:
 
     def _environment(
         self, gpu: _GpuScene, scene: Scene, shadow: _Shadow | None
-    ) -> moderngl.Texture:
-        """The windows' environment map of ``gpu`` under ``scene``'s light
+    ) -> tuple[moderngl.Texture, np.ndarray]:
+        """The environment map of ``gpu`` under ``scene``'s light
         (``rastergen.render.windows``): six faces of the block without the inspected
-        building, linear radiance, rendered once per scene and light."""
+        building, linear radiance, rendered once per scene and light; and the SH of
+        what they show, (18, 3): radiance, then cover (``block_sh``)."""
         key = (gpu.uid, scene.sun, scene.sky, scene.exposure)
         if self._env is not None and self._env[0] == key:
-            return self._env[1]
+            return self._env[1], self._env[2]
         self._release_env()
-        assert gpu.street is not None  # only a scene with windows and a building
+        assert gpu.street is not None  # only a scene with a building
         ctx, n = self.ctx, ENV_SIZE
         colour = ctx.texture((n, n), 4, dtype="f4")
         depth = float_depth_texture(ctx, (n, n))
         fbo = ctx.framebuffer([colour], depth)
-        faces = []
+        faces: list[np.ndarray] = []
+        standing: list[np.ndarray] = []
         try:
             for cam in face_cameras(gpu.street[0], n):
                 fbo.use()
@@ -824,17 +861,22 @@ class RasterRenderer:
                 self._sky(scene, cam, (n, n), fbo, True)
                 fbo.depth_mask = True
                 finish_without_gil()
-                raw = fbo.read(components=3, dtype="f4")
-                faces.append(np.frombuffer(raw, np.float32).reshape(n, n, 3))
+                raw = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32)
+                face = raw.reshape(n, n, 4)
+                faces.append(face[..., :3].copy())
+                # alpha 0: the ground (CAPTURE); depth 0: nothing drawn (the sky)
+                drawn = np.frombuffer(depth.read(), np.float32).reshape(n, n) > 0
+                standing.append(drawn & (face[..., 3] > 0.5))
         finally:
             for obj in (fbo, depth, colour):
                 obj.release()
+        block = block_light(faces, standing, face_cameras(gpu.street[0], n))
         image = atlas(faces)
         tex = ctx.texture((3 * n, 2 * n), 3, image.tobytes(), dtype="f4")
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         tex.repeat_x = tex.repeat_y = False
-        self._env = (key, tex)
-        return tex
+        self._env = (key, tex, block)
+        return tex, block
 
     def _release_env(self) -> None:
         if self._env is not None:
@@ -862,10 +904,12 @@ class RasterRenderer:
         capture: bool = False,
         own_depth: bool = True,
         soft: bool = False,
+        bounce: bool = False,
     ) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on (``clouds``:
         a glossy surface reflects the sky's cloud layer; ``capture``: the windows'
-        environment map, linear and without the inspected building)."""
+        environment map, linear and without the inspected building; ``bounce``: its
+        occluders send the block's light, BOUNCE)."""
         tex, cut = g.textures, g.cut and own_depth
         defines = tuple(
             d
@@ -880,10 +924,12 @@ class RasterRenderer:
                 ("CUT", cut),
                 ("CRACK", g.crack is not None),
                 ("AO", g.ao is not None),
+                ("AO_ATLAS", g.ao is not None and g.ao_atlas),
                 ("GROUND_AO", g.ao is None and g.ground_ao),
                 ("WINDOW", g.window and self.windows == "interior" and not capture),
                 ("CAPTURE", capture),
                 ("LINEAR", self.linear_rgb or capture),
+                ("BOUNCE", bounce and not capture),
             )
             if on
         )

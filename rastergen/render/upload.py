@@ -39,13 +39,16 @@ from rastergen.core.scene import SceneMesh
 from rastergen.render.pages import pack, paste
 
 #: bump when a plan's layout or content changes (vertex layout, page packing, mips)
-UPLOAD_REVISION = 3  # 2: page groups marked, AO maps (rastergen.render.bake); 3: spall field, rooms
+# 2: page groups marked, AO maps (rastergen.render.bake); 3: spall field, rooms;
+# 4: the AO atlas UVs of the meshes off the pages
+UPLOAD_REVISION = 4
 #: page side in texels (llvmpipe allows 16384: 1 GiB per RGBA page)
 PAGE_LIMIT = 8192
 #: floats per vertex: position 3, normal 3, uv 2, tangent 4, ids 4 (uint32 bits), crack 2,
 #: room 6 (a window pane's point in its room, metres, the room's width, height and depth,
-#: and its cell id: SceneMesh.room)
-VERTEX_FLOATS = 24
+#: and its cell id: SceneMesh.room), AO atlas uv 2 (meshes off the texture pages: their
+#: point in the AO atlas that ``rastergen.render.bake`` lays out; zero before the bake)
+VERTEX_FLOATS = 26
 # page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
 MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 
@@ -89,6 +92,7 @@ class DrawGroup:
     inside: bool = False  # labelled spall (or rebar) all over (SceneMesh.inside_spall)
     page: bool = False  # drawn from a texture page (its UVs are the page's)
     ao: int | None = None  # its page's ambient-occlusion map (rastergen.render.bake)
+    ao_atlas: bool = False  # ``ao`` lies over the vertices' AO atlas UVs, not the page's
     ground_ao: bool = False  # shaded with the ground's AO map (UploadPlan.ground_ao)
     window: bool = False  # window panes with rooms behind (SceneMesh.room: WINDOW variant)
 

@@ -72,6 +72,39 @@ def face_cameras(centre: np.ndarray, size: int = ENV_SIZE) -> list[Camera]:
     return cams
 
 
+#: the ambient cube's axes, in the order of ``block_light``'s rows
+CUBE_AXES = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
+
+
+def block_light(
+    faces: list[np.ndarray], standing: list[np.ndarray], cams: list[Camera]
+) -> np.ndarray:
+    """(12, 3) float32: an ambient cube (Mitchell et al. 2006: per axis, the cosine-
+    weighted integral over the hemisphere around it) of what the six faces of an
+    environment map (``face_cameras``' images, linear radiance) show where something
+    stands (``standing``: drawn, and not ground): its irradiance (rows 0-5, along
+    ``CUBE_AXES``), then its cover (rows 6-11, the same in the three columns: pi where
+    it fills the hemisphere). The shader blends a normal's three axes by its squared
+    components; their ratio is then the mean radiance, cosine-weighted, of what stands
+    around the building over that normal's hemisphere: the light the image pass's
+    BOUNCE variant gives the occluded share of a texel's hemisphere (the AO bake's
+    occluders are what stands, not the ground). Unlike low-order spherical harmonics
+    an ambient cube never rings: a direction where nothing stands has no cover."""
+    axes = np.asarray(CUBE_AXES, np.float64)
+    out = np.zeros((12, 3))
+    for face, mask, cam in zip(faces, standing, cams, strict=True):
+        n = face.shape[0]
+        f, c = cam.K[0, 0], cam.K[0, 2]
+        u, v = np.meshgrid(np.arange(n, dtype=np.float64), np.arange(n, dtype=np.float64))
+        ray = np.stack([(u - c) / f, (v - c) / f, np.ones_like(u)], -1)
+        length = np.linalg.norm(ray, axis=-1)
+        d = (ray / length[..., None]) @ cam.R  # world directions (R: camera axes)
+        w = (mask / (f * f * length**3))[..., None] * np.maximum(d @ axes.T, 0.0)  # (n, n, 6)
+        out[:6] += np.einsum("ijk,ijc->kc", w, face.astype(np.float64))
+        out[6:] += w.sum((0, 1))[:, None]
+    return out.astype(np.float32)
+
+
 def atlas(faces: list[np.ndarray]) -> np.ndarray:
     """The six (N, N, 3) face images (image order, row 0 at the top) as one (2 N, 3 N, 3)
     float32 image, face k at column k % 3, row k // 3; uploaded as it is, its row 0 is

@@ -19,12 +19,15 @@ vec3 f_schlick(float voh, vec3 f0) {
     return f0 + (1.0 - f0) * pow(1.0 - voh, 5.0);
 }
 
-// Karis' analytic fit of the split-sum environment BRDF (mobile approximation).
+// The split-sum environment BRDF: (A, B) over (n.v, roughness) from a table that
+// rastergen.render.brdf integrates (f0 A + B of the lobe's light), scaled by the light
+// that bounces more than once between microfacets, 1 + f0 (1 / (A + B) - 1)
+// (Fdez-Aguera 2019; Cycles' multiscatter GGX keeps it too).
+uniform sampler2D u_env_brdf;
+
 vec3 env_brdf(vec3 f0, float roughness, float nov) {
-    const vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
-    const vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
-    vec4 r = roughness * c0 + c1;
-    float a004 = min(r.x * r.x, exp2(-9.28 * nov)) * r.x + r.y;
-    vec2 ab = vec2(-1.04, 1.04) * a004 + r.zw;
-    return f0 * ab.x + ab.y;
+    vec2 size = vec2(textureSize(u_env_brdf, 0));
+    vec2 at = (vec2(nov, roughness) * (size - 1.0) + 0.5) / size;  // texel centres at ends
+    vec2 ab = texture(u_env_brdf, at).rg;
+    return (f0 * ab.x + ab.y) * (1.0 + f0 * (1.0 / max(ab.x + ab.y, 1e-3) - 1.0));
 }

@@ -2,6 +2,7 @@
 image pass does with it: RGB only, labels untouched."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -79,6 +80,77 @@ def test_ground_beside_a_long_wall_sees_the_closed_form_sky():
     assert _ground_ao(plan, 0.0, -9.9)[0] >= 0.9
 
 
+def _atlas_ao(plan, point) -> np.ndarray:
+    """AO and sky visibility of the AO atlas at a world ``point`` on an upward face:
+    the atlas UVs of the triangle under it, interpolated, and the nearest texel."""
+    (group,) = {g.ao for g in plan.groups if g.ao_atlas}
+    level = plan.textures[group].levels[0]
+    faces = plan.indices.reshape(-1, 3)
+    v = plan.vertices
+    for tri in faces:
+        a, b, c = v[tri, :3].astype(np.float64)
+        if v[tri, 5].min() < 0.99 or abs(a[2] - point[2]) > 1e-4:
+            continue  # not an upward face at that height
+        m = np.array([[b[0] - a[0], c[0] - a[0]], [b[1] - a[1], c[1] - a[1]]])
+        s, t = np.linalg.solve(m, np.asarray(point[:2]) - a[:2])
+        if s >= 0 and t >= 0 and s + t <= 1:
+            uv = (1 - s - t) * v[tri[0], 24:26] + s * v[tri[1], 24:26] + t * v[tri[2], 24:26]
+            h, w = level.shape[:2]
+            return level[min(int(uv[1] * h), h - 1), min(int(uv[0] * w), w - 1)] / 255.0
+    raise AssertionError(f"no upward face at {point}")
+
+
+def test_a_city_roof_beside_a_taller_wall_sees_the_closed_form_sky_in_the_atlas():
+    """City meshes (off the pages) are baked into one AO atlas: a flat roof 3 m up at
+    distance d from a long wall rising 5 m above it sees the sky as the ground beside
+    a wall does, AO = (1 + cos a) / 2 with tan a = 5 / d, within 5 %."""
+    roof_z, height = 3.0, 8.0
+    meshes = (
+        _quad("ground", (-150, -150), (150, 150), 0.0, GROUND),
+        _box("low", (-100, -20, 0), (100, 0, roof_z), NEIGHBOUR),
+        _box("tall", (-100, 0, 0), (100, 0.3, height), NEIGHBOUR),
+    )
+    plan = bake_ambient(plan_upload(meshes))
+    assert [g.ao_atlas for g in plan.groups] == [False, True, True]
+    for d in (1.0, 2.0, 4.0, 8.0):
+        cos_a = d / math.hypot(d, height - roof_z)
+        expected = (1 + cos_a) / 2
+        ao, sky = _atlas_ao(plan, (0.0, -d, roof_z))
+        assert abs(ao - expected) <= 0.05 * expected, (d, ao, expected)
+        assert abs(sky - ao) <= 2 / 255
+    assert _atlas_ao(plan, (0.0, -19.0, roof_z))[0] >= 0.9
+
+
+def test_the_atlas_keeps_every_triangle_and_its_place():
+    """xatlas splits the city meshes' vertices along its charts' seams: every index of
+    the plan still points at a vertex with the same position, normal, UVs, ids and the
+    rest, in the same order (so every pass draws the same triangles), and every atlas
+    UV lies inside the atlas; a second bake lays it out the same."""
+    meshes = (
+        _quad("ground", (-20, -20), (20, 20), 0.0, GROUND),
+        _box("a", (-5, -5, 0), (-1, 5, 6), NEIGHBOUR),
+        _box("b", (1, -2, 0), (4, 2, 1.5), SCENE.by_name("vehicle").id),
+    )
+    before = plan_upload(meshes)
+    after = bake_ambient(before, directions=32)
+    assert len(after.indices) == len(before.indices)
+    old = before.vertices[before.indices][:, :24]
+    new = after.vertices[after.indices][:, :24]
+    assert np.array_equal(old, new)
+    uv = after.vertices[after.indices][:, 24:26]
+    atlas = [i for i, g in enumerate(after.groups) if g.ao_atlas]
+    on = np.zeros(len(after.indices), bool)
+    for i in atlas:
+        g = after.groups[i]
+        on[g.first : g.first + g.count] = True
+    assert on.sum() == 72  # the two boxes' 24 triangles
+    assert (uv[on] > 0).all() and (uv[on] < 1).all()
+    again = bake_ambient(before, directions=32)
+    assert np.array_equal(again.vertices, after.vertices)
+    for x, y in zip(again.textures, after.textures, strict=True):
+        assert np.array_equal(x.levels[0], y.levels[0])
+
+
 def _opening_view_factor(a: float, b: float, h: float) -> float:
     """View factor from the centre of an a x b floor to the parallel a x b opening at
     height h above it (four corner rectangles, each the classic differential-element
@@ -119,28 +191,49 @@ def test_the_floor_of_an_open_box_sees_the_sky_through_its_opening(depth):
 
 
 def test_ambient_occlusion_darkens_rgb_and_leaves_every_label_as_it_was(renderer):
-    """The image pass with the bake: corners darker, nothing brighter than without;
-    every label pass bit for bit the same as the renderer without it."""
+    """The image pass with the bake: every label pass bit for bit the same as the
+    renderer without it, a neighbour and a car beside the building (the AO atlas, whose
+    charts split their vertices) too. Under an overcast sky, the only light, whatever
+    occludes a surface is darker than the sky it hides: corners darker, the neighbour
+    and the car too, nothing brighter. (In sunlight an occluder in the sun may send more
+    light than the sky it hides: tests/render/test_cycles.py, the street's bounce.)"""
     from rastergen.cameras import Camera, look_at
     from rastergen.geometry import build_building
     from rastergen.render.raster import RasterRenderer
-    from rastergen.scene import scene_from_building
+    from rastergen.scene import Sky, Sun, scene_from_building
     from rastergen.spec import BuildingSpec
 
     spec = BuildingSpec.model_validate({"stories": 2, "bays_x": 2, "bays_y": 1})
     building = build_building(spec, texel_mm=40.0)
-    scene = scene_from_building(building)
+    plain_scene = scene_from_building(building)
     lo, hi = building.bounds()
     c = (lo + hi) / 2
-    R, t = look_at(c + np.array([9.0, -13.0, 3.0]), c)
+    city = (
+        _box("neighbour", (lo[0] - 9, lo[1], 0), (lo[0] - 3, hi[1], 8), NEIGHBOUR),
+        _box("car", (lo[0] - 8, lo[1] - 2.2, 0), (lo[0] - 4, lo[1] - 0.4, 1.5),
+             SCENE.by_name("vehicle").id),  # parked against the neighbour's front
+    )  # fmt: skip
+    sunlit = replace(plain_scene, meshes=(*plain_scene.meshes, *city))
+    overcast = replace(  # sunless: the sky is the only light
+        sunlit,
+        sun=Sun((0.3, -0.4, 0.87), (0.0, 0.0, 0.0)),
+        sky=Sky(zenith=(0.34, 0.35, 0.37), horizon=(0.97,) * 3, overcast=True),
+        exposure=2.0,
+    )
+    R, t = look_at(c + np.array([6.0, -16.0, 3.0]), c)
     cam = Camera.from_fov(160, 120, 55, R, t, near=0.3, far=300)
-    plain = renderer.render(scene, cam)
     with RasterRenderer(ambient_occlusion=True) as occluded:
-        baked = occluded.render(scene, cam)
-    for name in plain.arrays:
-        if name != "rgb":
-            assert np.array_equal(plain[name], baked[name]), name
+        for scene in (sunlit, overcast):
+            plain = renderer.render(scene, cam)
+            baked = occluded.render(scene, cam)
+            for name in plain.arrays:
+                if name != "rgb":
+                    assert np.array_equal(plain[name], baked[name]), name
     drawn = plain["depth"] > 0
     darker = plain["rgb"].astype(int).sum(-1) - baked["rgb"].astype(int).sum(-1)
-    assert (darker[drawn] >= -3).all()  # never brighter (beyond rounding)
+    assert (darker[drawn] >= -6).all()  # never brighter (beyond rounding: 2 levels a channel)
     assert (darker[drawn] > 6).mean() > 0.05  # somewhere clearly occluded
+    for name in ("neighbour", "vehicle"):
+        on = plain["scene"] == SCENE.by_name(name).id
+        assert on.sum() > 100, name
+        assert (darker[on] > 6).mean() > 0.05, name  # the atlas occludes it

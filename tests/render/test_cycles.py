@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from rastergen.cameras import Camera, look_at
+from rastergen.core.colour import srgb_to_linear
 from rastergen.render.cycles import INSTALL_HINT, CyclesRenderer, blender_python
 
 pytestmark = pytest.mark.gl
@@ -315,3 +316,58 @@ def test_cycles_cuts_spalls_by_the_same_field_below_a_texel(
     texel = np.clip(np.floor(uv * (w, h)).astype(int), 0, (w - 1, h - 1))
     staircase = ids[texel[:, 1], texel[:, 0]] == 2
     assert ((cyc["damage"].reshape(-1)[pix] == 2) != staircase).sum() > 10
+
+
+def test_a_sunlit_facade_lights_the_shaded_wall_across_the_street_in_both_backends(cycles):
+    """The inspected building's north wall in shade, facing a long neighbour facade 8 m
+    across the street in the sun: in Cycles most of the wall's light bounces off that
+    facade. The raster backend's occluded share of the wall's hemisphere takes the
+    light of what stands around the building in the environment map (BOUNCE). The
+    wall's linear radiance agrees within 15 %, and painting the facade nearly black
+    darkens the wall in both backends by the same within 15 % (Cycles at 256 samples).
+    Light bounced between occluders of the wall's own albedo (multi-bounce) would not
+    change the raster wall at all; the block's mean with the ground in it (the street
+    in front of the facade, the ground under the left-out building) darkened it by a
+    third less than Cycles."""
+    from rastergen.core.primitives import box
+    from rastergen.labels import SCENE
+    from rastergen.render.raster import RasterRenderer
+    from rastergen.scene import Material, Scene, SceneMesh, Sky, Sun
+
+    def mesh(name, lo, hi, scene_class, colour):
+        v, n, f = box(lo, hi)
+        return SceneMesh(
+            name,
+            v.astype(np.float32),
+            n.astype(np.float32),
+            np.zeros((len(v), 2), np.float32),
+            f.astype(np.uint32),
+            Material(name, base_color=(*colour, 1.0), roughness=0.9),
+            scene_class=SCENE.by_name(scene_class).id,
+        )
+
+    e = np.radians(35.0)
+    sun = Sun((0.0, -np.cos(e), np.sin(e)), (3.2, 3.0, 2.7))  # from the south
+    R, t = look_at(np.array([0.0, 9.0, 1.6]), np.array([0.0, 3.0, 3.5]))
+    cam = Camera.from_fov(96, 72, 60.0, R, t, near=0.1, far=300.0)
+    wall = {}
+    with RasterRenderer(ambient_occlusion=True) as raster, CyclesRenderer(samples=256) as path:
+        for paint, colour in (("light", (0.7, 0.68, 0.62)), ("black", (0.02, 0.02, 0.02))):
+            meshes = (
+                mesh("ground", (-60, -60, -0.2), (60, 60, 0.0), "ground", (0.2, 0.2, 0.2)),
+                mesh("building", (-3, -3, 0), (3, 3, 9), "building", (0.6, 0.6, 0.6)),
+                mesh("facade", (-40, 11, 0), (40, 14, 12), "neighbour", colour),
+            )
+            scene = Scene(meshes, sun, Sky())
+            ras, cyc = raster.render(scene, cam), path.render(scene, cam)
+            north = (ras["normals"] @ np.array([0, 1, 0], np.float32)) > 0.99
+            north &= ras["scene"] == SCENE.by_name("building").id
+            north &= cyc["scene"] == SCENE.by_name("building").id
+            assert north.sum() > 1500
+            wall[paint] = [srgb_to_linear(f["rgb"][north] / 255.0).mean(0) for f in (ras, cyc)]
+    r, c = wall["light"]
+    assert np.all(np.abs(c / r - 1) <= 0.15), (r.round(4), c.round(4))
+    drop_raster = wall["light"][0] - wall["black"][0]
+    drop_cycles = wall["light"][1] - wall["black"][1]
+    assert np.all(drop_raster > 0.5 * wall["light"][0]), drop_raster
+    assert np.all(np.abs(drop_cycles / drop_raster - 1) <= 0.15), (drop_raster, drop_cycles)

@@ -163,7 +163,9 @@ def test_cycles_shows_the_same_clouds_as_the_raster_backend(renderer, building_s
 def _ggx_reflection(sky: Sky, sun: Sun, n, v, f0, alpha: float, k: int = 256) -> np.ndarray:
     """The light a GGX metal (height-correlated Smith, Schlick Fresnel) reflects towards
     ``v`` from ``sky_radiance`` over the whole sphere (the ground's radiance below the
-    horizon), by quadrature in numpy."""
+    horizon), by quadrature in numpy; with the light that bounces between microfacets
+    more than once, 1 + f0 (1 / E - 1) of it, E the lobe's single-scattering albedo
+    (Fdez-Aguera 2019)."""
     theta = (np.arange(k) + 0.5) / k * np.pi
     phi = (np.arange(2 * k) + 0.5) / (2 * k) * 2 * np.pi
     th, ph = np.meshgrid(theta, phi, indexing="ij")
@@ -180,7 +182,8 @@ def _ggx_reflection(sky: Sky, sun: Sun, n, v, f0, alpha: float, k: int = 256) ->
     vis = 0.5 / np.maximum(gv + gl, 1e-9)
     fresnel = f0 + (1 - f0) * ((1 - voh) ** 5)[..., None]
     w = np.where(nol > 0, dist * vis * nol, 0.0) * np.sin(th) * (np.pi / k) ** 2
-    return (fresnel * (w[..., None] * sky_radiance(sky, sun, d))).sum((0, 1))
+    single = (fresnel * (w[..., None] * sky_radiance(sky, sun, d))).sum((0, 1))
+    return single * (1 + f0 * (1 / w.sum() - 1))
 
 
 def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
@@ -188,9 +191,10 @@ def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
     sun behind it: seen from below, its lobe reflects the bright sky; from above, at the
     same angle, the dark ground. The image pass looks the sky's irradiance up along the
     lobe's dominant direction, so the two views differ as the GGX integral over the sky
-    (numpy) says: their ratio within 10 %. The irradiance of the plate's normal, the
-    same in both views, would give a ratio of 1. (Each view's level is 20-25 % below
-    the integral's: the analytic environment BRDF, the same factor in both views.)"""
+    (numpy) says: each view within 10 % and their ratio within 10 %. The irradiance of
+    the plate's normal, the same in both views, would give a ratio of 1 (and Karis'
+    analytic environment BRDF, used before ``rastergen.render.brdf``, each view 20-25 %
+    low)."""
     from rastergen.render.raster import RasterRenderer
     from rastergen.scene import Material, SceneMesh
 
@@ -219,6 +223,8 @@ def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
             seen[name] = frame.radiance[12:20, 12:20].reshape(-1, 3).mean(0)
             view = (eye - target) / np.linalg.norm(eye - target)
             expected[name] = _ggx_reflection(sky, sun, n, view, base, 0.25)
+    np.testing.assert_allclose(seen["below"], expected["below"], rtol=0.10)
+    np.testing.assert_allclose(seen["above"], expected["above"], rtol=0.10)
     ratio, want = seen["below"] / seen["above"], expected["below"] / expected["above"]
     np.testing.assert_allclose(ratio, want, rtol=0.10)
     assert (want > 1.5).all()  # the test tells the lobe from the normal
