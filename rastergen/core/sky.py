@@ -143,9 +143,16 @@ def indicatrix(cie_type: int, gamma: np.ndarray) -> np.ndarray:
     return 1 + c * (np.exp(d * gamma) - np.exp(d * np.pi / 2)) + e * np.cos(gamma) ** 2
 
 
-def clear_radiance(sky: Sky, sun: Sun, dirs: np.ndarray) -> np.ndarray:
+#: the albedo of the ground that ``clear_radiance`` puts below the horizon
+GROUND_ALBEDO = 0.15
+
+
+def clear_radiance(
+    sky: Sky, sun: Sun, dirs: np.ndarray, ground_albedo: float | tuple = GROUND_ALBEDO
+) -> np.ndarray:
     """(..., 3) unit directions -> (..., 3) linear RGB radiance of the sky without clouds
-    (below the horizon: light reflected by a ground of albedo 0.15 lit by sun and sky)."""
+    (below the horizon: light reflected by a ground of ``ground_albedo``, a grey or an
+    RGB triple, lit by sun and sky)."""
     d = dirs / np.linalg.norm(dirs, axis=-1, keepdims=True)
     up = np.maximum(d[..., 2], 0.0)
     s = sun.unit()
@@ -153,15 +160,19 @@ def clear_radiance(sky: Sky, sun: Sun, dirs: np.ndarray) -> np.ndarray:
     rel = cie_relative(sky.cie_type, up, gamma, float(np.arccos(np.clip(s[2], -1, 1))))
     tint = np.asarray(sky.horizon) + (1 - np.asarray(sky.horizon)) * np.sqrt(up)[..., None]
     above = np.asarray(sky.zenith) * tint * rel[..., None]
-    ground = 0.15 * (np.asarray(sun.radiance) * max(s[2], 0.0) / np.pi + np.asarray(sky.zenith))
+    lit = np.asarray(sun.radiance) * max(s[2], 0.0) / np.pi + np.asarray(sky.zenith)
+    ground = np.asarray(ground_albedo, np.float64) * lit
     below = ground * np.ones_like(above)
     return np.where((d[..., 2] >= 0)[..., None], above, below)
 
 
-def sky_radiance(sky: Sky, sun: Sun, dirs: np.ndarray) -> np.ndarray:
-    """(..., 3) unit directions -> (..., 3) linear RGB radiance, clouds included."""
+def sky_radiance(
+    sky: Sky, sun: Sun, dirs: np.ndarray, ground_albedo: float | tuple = GROUND_ALBEDO
+) -> np.ndarray:
+    """(..., 3) unit directions -> (..., 3) linear RGB radiance, clouds included (the
+    ground below the horizon: ``clear_radiance``)."""
     d = dirs / np.linalg.norm(dirs, axis=-1, keepdims=True)
-    clear = clear_radiance(sky, sun, d)
+    clear = clear_radiance(sky, sun, d, ground_albedo)
     if sky.cloud_cover <= 0.0:
         return clear
     alpha, shade = _cloud_alpha_shade(sky, d)
@@ -378,16 +389,21 @@ def sh_irradiance(sky: Sky, sun: Sun, n: int = 128, around: bool = False) -> np.
 
 
 def sh_irradiance_parts(
-    sky: Sky, sun: Sun, n: int = 128, around: bool = True
+    sky: Sky,
+    sun: Sun,
+    n: int = 128,
+    around: bool = True,
+    ground_albedo: float | tuple = GROUND_ALBEDO,
 ) -> tuple[np.ndarray, ...]:
     """``sh_irradiance`` of the whole sky and, with ``around``, of the sky around the
-    sun: ((9, 3), (9, 3)), from one evaluation of the sky over the quadrature grid."""
+    sun: ((9, 3), (9, 3)), from one evaluation of the sky over the quadrature grid
+    (the ground below the horizon of ``ground_albedo``: ``clear_radiance``)."""
     theta = (np.arange(n) + 0.5) / n * np.pi
     phi = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
     t, p = np.meshgrid(theta, phi, indexing="ij")
     d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
     weight = np.sin(t) * (np.pi / n) * (np.pi / n)  # solid angle per sample
-    light = sky_radiance(sky, sun, d)
+    light = sky_radiance(sky, sun, d, ground_albedo)
     parts = [weight]
     if around:
         parts.append(weight * around_sun(sky, sun, d) * (d[..., 2] > 0))

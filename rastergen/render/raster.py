@@ -27,8 +27,8 @@ import numpy as np
 
 from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
-from rastergen.core.colour import tonemap_srgb8
-from rastergen.core.sky import sh_irradiance_parts, sky_uniforms
+from rastergen.core.colour import srgb_to_linear, tonemap_srgb8
+from rastergen.core.sky import GROUND_ALBEDO, sh_irradiance_parts, sky_uniforms
 from rastergen.labels import PAPER_COMPONENT_LUT, SCENE
 from rastergen.render.bake import DIRECTIONS as AO_DIRECTIONS
 from rastergen.render.bake import GROUND_CLASSES, bake_ambient, is_baked
@@ -166,6 +166,29 @@ def _texture(
     return tex
 
 
+def ground_albedo(meshes) -> tuple[float, float, float]:
+    """The area-weighted mean linear albedo of the ground (``GROUND_CLASSES``: ground,
+    road, marking, sidewalk, curb) of ``meshes``: what the ambient light's ground
+    below the horizon reflects (``rastergen.core.sky.GROUND_ALBEDO`` without any)."""
+    total, weight = np.zeros(3), 0.0
+    for m in meshes:
+        if m.scene_class not in GROUND_CLASSES or not len(m.faces):
+            continue
+        p = m.vertices[m.faces].astype(np.float64)
+        area = 0.5 * float(
+            np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()
+        )
+        colour = np.asarray(m.material.base_color[:3], np.float64)
+        if m.material.base_color_map is not None:
+            texels = m.material.base_color_map[..., :3].reshape(-1, 3)[::97] / 255.0
+            colour = colour * srgb_to_linear(texels).mean(0)
+        total += area * colour
+        weight += area
+    if weight <= 0:
+        return (GROUND_ALBEDO,) * 3
+    return tuple(float(c) for c in total / weight)  # type: ignore[return-value]
+
+
 class _GpuScene:
     """A scene's buffers and textures on one context, made from its ``UploadPlan``."""
 
@@ -233,6 +256,7 @@ class _GpuScene:
             if (self.windows or ambient) and self.building_bounds is not None
             else None
         )
+        self.ground_albedo = ground_albedo(scene.meshes)
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
@@ -886,7 +910,9 @@ class RasterRenderer:
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
         key = (scene.sky, scene.sun)
         if gpu._sh is None or gpu._sh[0] != key:
-            both = np.concatenate(sh_irradiance_parts(scene.sky, scene.sun))  # whole, around
+            # whole, around; the ground below the horizon is the scene's own
+            parts = sh_irradiance_parts(scene.sky, scene.sun, ground_albedo=gpu.ground_albedo)
+            both = np.concatenate(parts)
             gpu._sh = (key, both.astype(np.float32))
         return gpu._sh[1]
 

@@ -228,3 +228,53 @@ def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
     ratio, want = seen["below"] / seen["above"], expected["below"] / expected["above"]
     np.testing.assert_allclose(ratio, want, rtol=0.10)
     assert (want > 1.5).all()  # the test tells the lobe from the normal
+
+
+def test_the_ambient_light_from_below_is_the_scenes_own_ground():
+    """The SH ambient term's ground below the horizon reflects the albedo of the scene's
+    own ground meshes (area-weighted, their texture's mean included), not a fixed 0.15
+    grey: the underside of a white slab 2 m above a red ground, seen from below, takes
+    the ground's colour, as the closed form says (a uniform lower hemisphere of radiance
+    albedo x (E_sun sin(elevation) / pi + zenith), times the slab's albedo) within 10 %."""
+    from rastergen.core.sky import clear_radiance
+    from rastergen.labels import SCENE
+    from rastergen.render.raster import RasterRenderer, ground_albedo
+    from rastergen.scene import Material, SceneMesh
+
+    def slab(name, lo, hi, colour, scene_class, texture=None):
+        v, nrm, f = box(lo, hi)
+        return SceneMesh(
+            name,
+            v.astype(np.float32),
+            nrm.astype(np.float32),
+            np.zeros((len(v), 2), np.float32),
+            f.astype(np.uint32),
+            Material(name, base_color=(*colour, 1.0), roughness=1.0, base_color_map=texture),
+            scene_class=SCENE.by_name(scene_class).id,
+        )
+
+    red = np.zeros((8, 8, 3), np.uint8)
+    red[..., 0] = 200  # sRGB 200: linear 0.578
+    meshes = (
+        slab("ground", (-50, -50, -0.1), (50, 50, 0.0), (0.8, 0.8, 0.8), "ground", red),
+        slab("road", (-50, -1, 0.0), (50, 1, 0.01), (0.1, 0.1, 0.1), "road"),
+        slab("slab", (-3, -3, 2.0), (3, 3, 2.2), (0.9, 0.9, 0.9), "building"),
+    )
+    albedo = np.array(ground_albedo(meshes))
+    # the textured ground's 100 x 100 m (its top, sides and bottom) against the road's
+    # 100 x 2 m: the road's share of the area is about 1 %
+    assert albedo[0] > 0.4 and albedo[1] < 0.01 and albedo[2] < 0.01
+    sky = Sky()
+    sun = Sun((0.3, -0.5, 0.81), (3.2, 3.0, 2.7))
+    R, t = look_at(np.array([0.0, -0.5, 1.0]), np.array([0.0, 0.0, 2.0]))
+    cam = Camera.from_fov(32, 32, 20.0, R, t, near=0.1, far=100.0)
+    with RasterRenderer(linear_rgb=True) as r:
+        frame = r.render(Scene(meshes, sun, sky), cam, ("rgb", "scene"))
+    assert (frame["scene"] == SCENE.by_name("building").id).all()
+    seen = frame.radiance.reshape(-1, 3).mean(0)
+    below = clear_radiance(sky, sun, np.array([[0.0, 0.0, -1.0]]), tuple(albedo))[0]
+    # within 10 %, or 1 % of the red where the ground sends almost nothing (the SH's
+    # ringing leaks a little of the sky above into the nadir)
+    np.testing.assert_allclose(seen, 0.9 * below, rtol=0.10, atol=0.01 * seen[0])
+    grey = clear_radiance(sky, sun, np.array([[0.0, 0.0, -1.0]]))[0]
+    assert seen[0] / seen[2] > 3 * grey[0] / grey[2]  # the test tells the ground apart
