@@ -114,12 +114,9 @@ uniform float u_shadow_fine_texel;  // of the right half
 uniform sampler2D u_ao;  // RG: ambient occlusion, sky visibility (baked)
 #endif
 #if defined(BOUNCE)
-#define BLOCK_COVER_LOW 0.01
-#define BLOCK_COVER_HIGH 0.03
-// what stands around the building as an ambient cube (+x, -x, +y, -y, +z, -z): its
-// irradiance and its cover (rastergen.render.windows.block_light)
+// the mean radiance of what stands around the building, as an ambient cube (+x, -x,
+// +y, -y, +z, -z; rastergen.render.windows.block_light)
 uniform vec3 u_block[6];
-uniform vec3 u_block_cover[6];
 vec3 cube(vec3 c[6], vec3 n) {
     vec3 n2 = n * n;
     return n2.x * (n.x >= 0.0 ? c[0] : c[1]) + n2.y * (n.y >= 0.0 ? c[2] : c[3])
@@ -249,13 +246,15 @@ void main() {
     // (glass, wet paint: the GLOSSY variant) the sky along the reflected ray. What casts
     // a shadow here hides the sky around the sun with it (a building across the street
     // under a low sun: that sky is the brightest): its share goes with the sun's
-    vec3 irradiance = (sh_irradiance(n) - (1.0 - sun_seen) * sh_eval(u_sh_sun, n)) / PI;
+    vec3 sky_sh[9];  // the sky this pixel sees: the sky around the sun goes with the sun
+    for (int i = 0; i < 9; ++i) sky_sh[i] = (u_sh[i] - (1.0 - sun_seen) * u_sh_sun[i]) / PI;
+    vec3 irradiance = sh_eval(sky_sh, n);
     vec3 r = reflect(-v, n);
     // a rough lobe's light comes from between the mirror ray and the normal (Lagarde and
     // de Rousiers 2014, the specular dominant direction): a rough metal pole mirrors the
     // sky above and the street below, not the irradiance of its normal
     vec3 dom = normalize(mix(n, r, (1.0 - alpha) * (sqrt(1.0 - alpha) + alpha)));
-    vec3 env_spec = (sh_irradiance(dom) - (1.0 - sun_seen) * sh_eval(u_sh_sun, dom)) / PI;
+    vec3 env_spec = sh_eval(sky_sh, dom);
 #if defined(GLOSSY)
 #if defined(WINDOW)
     // the glass mirrors the block around the building (box-projected environment)
@@ -283,19 +282,11 @@ void main() {
         open_sky = texture(u_ao, at).rg;
 #endif
 #if defined(BOUNCE)
-    // where little stands around the building in a direction (a cover below a quarter
-    // of the hemisphere), its mean radiance says little: multi-bounce takes over
-    float cover = max(cube(u_block_cover, n).r, 1e-4);
-    vec3 block = cube(u_block, n) / cover;
-    float trust = smoothstep(BLOCK_COVER_LOW * PI, BLOCK_COVER_HIGH * PI, cover);
-    vec3 ambient = mix(irradiance * multi_bounce(open_sky.r, diffuse_color),
-                       irradiance * open_sky.r + (1.0 - open_sky.r) * block, trust);
+    vec3 ambient = irradiance * open_sky.r + (1.0 - open_sky.r) * cube(u_block, n);
 #if defined(WINDOW)
     vec3 spec_fill = vec3(0.0);  // the glass mirrors the environment map itself
 #else
-    float cover_dom = max(cube(u_block_cover, dom).r, 1e-4);
-    vec3 spec_fill = cube(u_block, dom) / cover_dom
-        * smoothstep(BLOCK_COVER_LOW * PI, BLOCK_COVER_HIGH * PI, cover_dom);
+    vec3 spec_fill = cube(u_block, dom);
 #endif
     color += diffuse_color * ambient
         + (env_spec * open_sky.g + (1.0 - open_sky.g) * spec_fill) * env_brdf(f0, rough, nov);

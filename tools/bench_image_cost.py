@@ -10,7 +10,12 @@ shared 2-core machine a process's frame times drift by 30 % from one process to 
 next), and prints per view the medians over all rounds and their ratio. Not a test.
 
     git worktree add /tmp/before 2c6ed78
-    python tools/bench_image_cost.py --reference /tmp/before [--rounds 5]
+    python tools/bench_image_cost.py --reference /tmp/before [--rounds 5] [--interleave]
+
+``--interleave``: both trees in one process per round instead (each tree's modules
+swapped into ``sys.modules`` while it runs, each with its own renderer and GL
+context), their frames alternating view by view and frame by frame, so that whatever
+makes one process slower than the next slows both trees alike.
 """
 
 from __future__ import annotations
@@ -64,6 +69,84 @@ def measure(config_path: str, frames: int) -> dict[str, float]:
     return out
 
 
+class _Tree:
+    """One rastergen checkout imported beside others in this process: while inside
+    ``with tree:`` its modules (and its own copy of ``bench_fidelity``) are the ones in
+    ``sys.modules``, so that imports made at call time find this tree's."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.modules: dict[str, object] = {}
+        self.saved: dict[str, object] = {}
+
+    @staticmethod
+    def _ours(name: str) -> bool:
+        return name in ("rastergen", "bench_fidelity") or name.startswith("rastergen.")
+
+    def __enter__(self) -> _Tree:
+        self.saved = {k: sys.modules.pop(k) for k in list(sys.modules) if self._ours(k)}
+        sys.modules.update(self.modules)  # type: ignore[arg-type]
+        sys.path[:0] = [str(self.root), str(ROOT / "tools")]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        del sys.path[:2]
+        self.modules = {k: sys.modules.pop(k) for k in list(sys.modules) if self._ours(k)}
+        sys.modules.update(self.saved)  # type: ignore[arg-type]
+
+
+def measure_both(reference: Path, config_path: str, frames: int) -> dict[str, list[float]]:
+    """Per view, [reference ms, this tree's ms]: both trees in this process, their
+    frames alternating (the order swapped every frame), medians of ``frames`` each."""
+    trees = [_Tree(reference), _Tree(ROOT)]
+    setups = []
+    for tree in trees:
+        with tree:
+            import bench_fidelity as bf
+
+            from rastergen.pipeline import BuildingRun, load_config
+            from rastergen.render.raster import RasterRenderer
+            from rastergen.scene.solar import daylight_at
+            from rastergen.store.cache import SceneCache
+
+            config = load_config(config_path)
+            run = BuildingRun(config, 0, cache=SceneCache())
+            lo, hi = run.building.bounds()
+            options = inspect.signature(RasterRenderer).parameters
+            kw = {}
+            if "ambient_occlusion" in options:
+                kw["ambient_occlusion"] = config.render.ambient_occlusion
+            if "windows" in options:
+                kw["windows"] = config.render.windows
+            renderer = RasterRenderer(**kw)
+            views = []
+            for v in bf.views():
+                az, el, overcast = bf.SUNS[v.sun]
+                sun, sky = daylight_at(az, el, overcast)
+                views.append((v.name, run.scene(sun, sky), bf._camera(v, lo, hi, 1920, 1080)))
+            setups.append((renderer, views))
+    out: dict[str, list[float]] = {}
+    try:
+        for k, (name, _, _) in enumerate(setups[0][1]):
+            times: list[list[float]] = [[], []]
+            for i in range(frames + 1):  # the first of each is a warm-up
+                order = (0, 1) if i % 2 == 0 else (1, 0)
+                for t in order:
+                    renderer, views = setups[t]
+                    _, scene, cam = views[k]
+                    with trees[t]:
+                        start = time.perf_counter()
+                        renderer.render(scene, cam, ("rgb",))
+                        if i:
+                            times[t].append((time.perf_counter() - start) * 1e3)
+            out[name] = [statistics.median(times[0]), statistics.median(times[1])]
+    finally:
+        for tree, (renderer, _) in zip(trees, setups, strict=True):
+            with tree:
+                renderer.close()
+    return out
+
+
 def _run(tree: Path, config: str, frames: int) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", config]
@@ -78,8 +161,15 @@ def main() -> None:
     ap.add_argument("--config", default=str(ROOT / "configs" / "quickstart.yaml"))
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--frames", type=int, default=5)
+    ap.add_argument(
+        "--interleave", action="store_true", help="both trees in one process, frames alternating"
+    )
     ap.add_argument("--measure", metavar="CONFIG", help=argparse.SUPPRESS)
+    ap.add_argument("--both", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.measure and args.both:  # the child process: both trees, one round
+        print(json.dumps(measure_both(args.both, args.measure, args.frames)))
+        return
     if args.measure:  # the child process: one tree, one round
         print(json.dumps(measure(args.measure, args.frames)))
         return
@@ -87,12 +177,24 @@ def main() -> None:
         ap.error("--reference: the rastergen tree to compare with (e.g. a git worktree)")
     ref_runs, new_runs = [], []
     for i in range(args.rounds):
+        if args.interleave:
+            cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", args.config]
+            cmd += ["--frames", str(args.frames), "--both", str(args.reference.resolve())]
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+            done = subprocess.run(
+                cmd, cwd=ROOT, env=env, capture_output=True, text=True, check=True
+            )
+            both = json.loads(done.stdout.strip().splitlines()[-1])
+            ref_runs.append({v: t[0] for v, t in both.items()})
+            new_runs.append({v: t[1] for v, t in both.items()})
+            continue
         turn = [(ref_runs, args.reference.resolve()), (new_runs, ROOT)]
         for runs, tree in turn[:: 1 if i % 2 == 0 else -1]:
             runs.append(_run(tree, args.config, args.frames))
+    how = "in one process, frames alternating" if args.interleave else "in turn"
     print(
         f"\nimage pass at 1920x1080, ms (median of {args.frames} frames, then of "
-        f"{args.rounds} rounds in turn); reference: {args.reference}\n"
+        f"{args.rounds} rounds {how}); reference: {args.reference}\n"
     )
     print("| view | reference | this tree | ratio |")
     print("|---|---|---|---|")

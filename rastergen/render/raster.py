@@ -792,7 +792,7 @@ class RasterRenderer:
     ) -> None:
         """Every group through its PBR variant (``capture``: the environment map's,
         linear and without the inspected building; ``env``: the windows' map; ``block``:
-        the occluders' light, (18, 3) SH of the block's radiance and cover (BOUNCE);
+        the occluders' light, ``block_light``'s ambient cube (BOUNCE);
         ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
         so spall holes need no cut test here; ``soft``: the wider shadow filter)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
@@ -822,8 +822,7 @@ class RasterRenderer:
                     _set(prog, "u_skip_scene", _BUILDING)
                     _set(prog, "u_ground_classes", sum(1 << c for c in GROUND_CLASSES))
                 if block is not None and "u_block" in prog:
-                    uniform(prog, "u_block").write(block[:6].tobytes())
-                    uniform(prog, "u_block_cover").write(block[6:].tobytes())
+                    uniform(prog, "u_block").write(block.tobytes())
                 if env is not None and "u_env" in prog:
                     assert gpu.street is not None  # an environment map has its box
                     centre, lo, hi = gpu.street
@@ -855,11 +854,11 @@ class RasterRenderer:
 
     def _environment(
         self, gpu: _GpuScene, scene: Scene, shadow: _Shadow | None
-    ) -> tuple[moderngl.Texture, np.ndarray]:
+    ) -> tuple[moderngl.Texture, np.ndarray | None]:
         """The environment map of ``gpu`` under ``scene``'s light
         (``rastergen.render.windows``): six faces of the block without the inspected
-        building, linear radiance, rendered once per scene and light; and the SH of
-        what they show, (18, 3): radiance, then cover (``block_sh``)."""
+        building, linear radiance, rendered once per scene and light; and the mean
+        light of what stands in them, an ambient cube (``block_light``; None: nothing)."""
         key = (gpu.uid, scene.sun, scene.sky, scene.exposure)
         if self._env is not None and self._env[0] == key:
             return self._env[1], self._env[2]

@@ -76,22 +76,27 @@ def face_cameras(centre: np.ndarray, size: int = ENV_SIZE) -> list[Camera]:
 CUBE_AXES = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
 
 
+#: below this cover (a share of a cosine-weighted hemisphere) an axis of
+#: ``block_light`` takes the mean over every axis: what little stands there says little
+BLOCK_COVER_MIN = 0.01
+
+
 def block_light(
     faces: list[np.ndarray], standing: list[np.ndarray], cams: list[Camera]
-) -> np.ndarray:
-    """(12, 3) float32: an ambient cube (Mitchell et al. 2006: per axis, the cosine-
-    weighted integral over the hemisphere around it) of what the six faces of an
+) -> np.ndarray | None:
+    """(6, 3) float32: the mean radiance, cosine-weighted, of what the six faces of an
     environment map (``face_cameras``' images, linear radiance) show where something
-    stands (``standing``: drawn, and not ground): its irradiance (rows 0-5, along
-    ``CUBE_AXES``), then its cover (rows 6-11, the same in the three columns: pi where
-    it fills the hemisphere). The shader blends a normal's three axes by its squared
-    components; their ratio is then the mean radiance, cosine-weighted, of what stands
-    around the building over that normal's hemisphere: the light the image pass's
-    BOUNCE variant gives the occluded share of a texel's hemisphere (the AO bake's
-    occluders are what stands, not the ground). Unlike low-order spherical harmonics
-    an ambient cube never rings: a direction where nothing stands has no cover."""
+    stands (``standing``: drawn, and not ground), over the hemisphere around each of
+    ``CUBE_AXES``: an ambient cube (Mitchell et al. 2006) of the ratio of its irradiance
+    to its cover. An axis whose hemisphere is less than ``BLOCK_COVER_MIN`` covered
+    takes the mean over all of them; None where nothing stands at all. The shader
+    blends a normal's three axes by its squared components: the light the image
+    pass's BOUNCE variant gives the occluded share of a texel's hemisphere (the AO
+    bake's occluders are what stands, not the ground). Unlike low-order spherical
+    harmonics an ambient cube never rings: a direction where nothing stands has no
+    cover."""
     axes = np.asarray(CUBE_AXES, np.float64)
-    out = np.zeros((12, 3))
+    light, cover = np.zeros((6, 3)), np.zeros(6)
     for face, mask, cam in zip(faces, standing, cams, strict=True):
         n = face.shape[0]
         f, c = cam.K[0, 0], cam.K[0, 2]
@@ -100,8 +105,13 @@ def block_light(
         length = np.linalg.norm(ray, axis=-1)
         d = (ray / length[..., None]) @ cam.R  # world directions (R: camera axes)
         w = (mask / (f * f * length**3))[..., None] * np.maximum(d @ axes.T, 0.0)  # (n, n, 6)
-        out[:6] += np.einsum("ijk,ijc->kc", w, face.astype(np.float64))
-        out[6:] += w.sum((0, 1))[:, None]
+        light += np.einsum("ijk,ijc->kc", w, face.astype(np.float64))
+        cover += w.sum((0, 1))
+    if cover.sum() <= 0:
+        return None
+    mean = light.sum(0) / cover.sum()
+    low = cover < BLOCK_COVER_MIN * np.pi
+    out = np.where(low[:, None], mean, light / np.maximum(cover, 1e-12)[:, None])
     return out.astype(np.float32)
 
 

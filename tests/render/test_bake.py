@@ -231,7 +231,9 @@ def test_ambient_occlusion_darkens_rgb_and_leaves_every_label_as_it_was(renderer
                     assert np.array_equal(plain[name], baked[name]), name
     drawn = plain["depth"] > 0
     darker = plain["rgb"].astype(int).sum(-1) - baked["rgb"].astype(int).sum(-1)
-    assert (darker[drawn] >= -6).all()  # never brighter (beyond rounding: 2 levels a channel)
+    # never brighter beyond rounding: 2 levels a channel, and a few edge pixels 4
+    assert (darker[drawn] >= -12).all()
+    assert (darker[drawn] < -6).mean() < 0.001
     assert (darker[drawn] > 6).mean() > 0.05  # somewhere clearly occluded
     for name in ("neighbour", "vehicle"):
         on = plain["scene"] == SCENE.by_name(name).id
