@@ -360,7 +360,7 @@ def atlas_layout(plan: UploadPlan, group_ids) -> tuple[UploadPlan, tuple[int, in
     area = 0.5 * float(np.linalg.norm(cross, axis=1).sum())
     # fewer texels per metre where the charts would not fit (xatlas fills about 80 %)
     per_m = min(ATLAS_TEXELS_PER_M, ATLAS_LIMIT * math.sqrt(0.7 / max(area, 1e-9)))
-    while True:
+    for _ in range(8):  # then as packed: only tiny charts by the thousand stay larger
         atlas = xatlas.Atlas()
         atlas.add_mesh(xyz, faces, np.ascontiguousarray(plan.vertices[ids, 3:6]))
         pack = xatlas.PackOptions()

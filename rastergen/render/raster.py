@@ -402,7 +402,7 @@ class RasterRenderer:
         or one made at upload for a plan without (seconds, once per scene) over
         ``ao_directions`` directions. What occludes a surface sends it the light of the
         block around the inspected building (the environment map seen from its centre,
-        once per scene and light: ``rastergen.render.windows.block_sh``). Off (the
+        once per scene and light: ``rastergen.render.windows.block_light``). Off (the
         library's default) the ambient term is the unoccluded sky, as before the bake; a
         run config turns it on (``render.ambient_occlusion``).
 
@@ -453,7 +453,7 @@ class RasterRenderer:
         self._scene: _GpuScene | None = None
         self._targets: _Targets | None = None
         self._shadow: tuple[tuple, _Shadow] | None = None  # (key, _shadow_map's map)
-        self._env: tuple | None = None  # (key, _environment's map and block SH)
+        self._env: tuple | None = None  # (key, _environment's map and block light)
         # the split-sum environment BRDF (rastergen.render.brdf): (A, B), float, bilinear
         table = env_brdf_table()
         self._env_brdf = self.ctx.texture(table.shape[1::-1], 2, table.tobytes(), dtype="f4")
