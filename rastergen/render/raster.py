@@ -180,7 +180,8 @@ def ground_albedo(meshes) -> tuple[float, float, float]:
         )
         colour = np.asarray(m.material.base_color[:3], np.float64)
         if m.material.base_color_map is not None:
-            texels = m.material.base_color_map[..., :3].reshape(-1, 3)[::97] / 255.0
+            texels = m.material.base_color_map[..., :3].reshape(-1, 3)
+            texels = texels[:: max(1, len(texels) // 4096)] / 255.0  # about 4096 of them
             colour = colour * srgb_to_linear(texels).mean(0)
         total += area * colour
         weight += area
