@@ -242,8 +242,9 @@ void main() {
         vec3 diff = (1.0 - f) * diffuse_color / PI;
         color += (diff + spec) * u_sun_radiance * nol * sun_seen;
     }
-    // ambient: SH irradiance once; rough surfaces reflect that blurred sky, glossy ones
-    // (glass, wet paint: the GLOSSY variant) the sky along the reflected ray. What casts
+    // ambient: SH irradiance; rough surfaces reflect that blurred sky along their lobe's
+    // dominant direction, glossy ones (glass, wet paint: the GLOSSY variant) the sky
+    // along the reflected ray. What casts
     // a shadow here hides the sky around the sun with it (a building across the street
     // under a low sun: that sky is the brightest): its share goes with the sun's
     vec3 sky_sh[9];  // the sky this pixel sees: the sky around the sun goes with the sun
@@ -267,7 +268,7 @@ void main() {
     // hemisphere, G of its sky. What occludes the rest sends light of its own: with
     // BOUNCE, the block's around the building (the environment map's mean radiance,
     // cosine-weighted, over the hemisphere of the normal, and of the reflection's
-    // dominant direction: rastergen.render.windows.block_sh; a wall across the street
+    // dominant direction: rastergen.render.windows.block_light; a wall across the street
     // in the sun lights a shaded one); else light bouncing between occluders of the
     // surface's own albedo (multi-bounce)
 #if defined(AO) || defined(GROUND_AO)
