@@ -33,9 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def measure(config_path: str, frames: int) -> dict[str, float]:
-    """ms per image pass per view, with the rastergen importable here."""
-    sys.path.insert(0, str(ROOT / "tools"))
+def _setup(config_path: str):
+    """A renderer with the config's settings and the ten views (name, scene, 1080p
+    camera) of ``tools/bench_fidelity.py``, from the rastergen importable now."""
     import bench_fidelity as bf
 
     from rastergen.pipeline import BuildingRun, load_config
@@ -52,20 +52,28 @@ def measure(config_path: str, frames: int) -> dict[str, float]:
         kw["ambient_occlusion"] = config.render.ambient_occlusion
     if "windows" in options:  # nor this one (rastergen.render.windows)
         kw["windows"] = config.render.windows
+    views = []
+    for v in bf.views():
+        az, el, overcast = bf.SUNS[v.sun]
+        sun, sky = daylight_at(az, el, overcast)
+        views.append((v.name, run.scene(sun, sky), bf._camera(v, lo, hi, 1920, 1080)))
+    return RasterRenderer(**kw), views
+
+
+def measure(config_path: str, frames: int) -> dict[str, float]:
+    """ms per image pass per view, with the rastergen importable here."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    renderer, views = _setup(config_path)
     out = {}
-    with RasterRenderer(**kw) as r:
-        for v in bf.views():
-            az, el, overcast = bf.SUNS[v.sun]
-            sun, sky = daylight_at(az, el, overcast)
-            scene = run.scene(sun, sky)
-            cam = bf._camera(v, lo, hi, 1920, 1080)
+    with renderer as r:
+        for name, scene, cam in views:
             r.render(scene, cam, ("rgb",))
             times = []
             for _ in range(frames):
                 t = time.perf_counter()
                 r.render(scene, cam, ("rgb",))
                 times.append((time.perf_counter() - t) * 1e3)
-            out[v.name] = statistics.median(times)
+            out[name] = statistics.median(times)
     return out
 
 
@@ -102,29 +110,7 @@ def measure_both(reference: Path, config_path: str, frames: int) -> dict[str, li
     setups = []
     for tree in trees:
         with tree:
-            import bench_fidelity as bf
-
-            from rastergen.pipeline import BuildingRun, load_config
-            from rastergen.render.raster import RasterRenderer
-            from rastergen.scene.solar import daylight_at
-            from rastergen.store.cache import SceneCache
-
-            config = load_config(config_path)
-            run = BuildingRun(config, 0, cache=SceneCache())
-            lo, hi = run.building.bounds()
-            options = inspect.signature(RasterRenderer).parameters
-            kw = {}
-            if "ambient_occlusion" in options:
-                kw["ambient_occlusion"] = config.render.ambient_occlusion
-            if "windows" in options:
-                kw["windows"] = config.render.windows
-            renderer = RasterRenderer(**kw)
-            views = []
-            for v in bf.views():
-                az, el, overcast = bf.SUNS[v.sun]
-                sun, sky = daylight_at(az, el, overcast)
-                views.append((v.name, run.scene(sun, sky), bf._camera(v, lo, hi, 1920, 1080)))
-            setups.append((renderer, views))
+            setups.append(_setup(config_path))
     out: dict[str, list[float]] = {}
     try:
         for k, (name, _, _) in enumerate(setups[0][1]):

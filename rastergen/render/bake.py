@@ -52,7 +52,7 @@ import xatlas
 from rastergen.labels import SCENE
 from rastergen.render.context import clip_depth_zero_to_one, create_context
 from rastergen.render.shaders import load_program, uniform
-from rastergen.render.upload import TextureData, UploadPlan, mip_chain
+from rastergen.render.upload import TextureData, UploadPlan, mip_chain, vertex_format
 
 #: page texels per AO texel along each side
 AO_STEP = 8
@@ -180,21 +180,8 @@ class _Baker:
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
         if prog.glo not in self.vaos:
-            layout = (
-                ("in_position", "3f", 12),
-                ("in_normal", "3f", 12),
-                ("in_uv", "2f", 8),
-                ("in_tangent", "4f", 16),
-                ("in_ids", "4u", 16),
-                ("in_crack", "2f", 8),
-                ("in_room", "4f", 16),
-                ("in_room_cell", "2f", 8),
-                ("in_ao_uv", "2f", 8),
-            )  # the upload layout (VERTEX_FLOATS): what a program does not read is padding
-            fmt = [f if n in prog else f"{s}x" for n, f, s in layout]
-            used = [n for n, _, _ in layout if n in prog]
             self.vaos[prog.glo] = self.ctx.vertex_array(
-                prog, [(self.vbo, " ".join(fmt), *used)], self.ibo
+                prog, [(self.vbo, *vertex_format(prog))], self.ibo
             )
         return self.vaos[prog.glo]
 

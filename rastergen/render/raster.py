@@ -47,22 +47,10 @@ from rastergen.render.context import (
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
-from rastergen.render.upload import TextureData, UploadPlan, plan_upload
+from rastergen.render.upload import TextureData, UploadPlan, plan_upload, vertex_format
 from rastergen.render.windows import ENV_SIZE, atlas, block_light, face_cameras, street_box
 from rastergen.scene import Scene
 
-# one interleaved vertex layout for every program (104 bytes): attribute, format, bytes
-_LAYOUT = (
-    ("in_position", "3f", 12),
-    ("in_normal", "3f", 12),
-    ("in_uv", "2f", 8),
-    ("in_tangent", "4f", 16),
-    ("in_ids", "4u", 16),
-    ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
-    ("in_room", "4f", 16),  # a pane's point in its room and the room's size (SceneMesh.room)
-    ("in_room_cell", "2f", 8),  # the room's depth and its cell id
-    ("in_ao_uv", "2f", 8),  # the AO atlas of the meshes off the pages (rastergen.render.bake)
-)
 _SRGB8_ALPHA8 = 0x8C43
 _BUILDING = SCENE.by_name("building").id
 # reversed z (``Camera.gl_projection(reversed_z=True)``) into float depth: near is 1,
@@ -265,15 +253,8 @@ class _GpuScene:
         attributes a program does not use are skipped as padding)."""
         key = prog.glo
         if key not in self.vaos:
-            fmt, names = [], []
-            for name, f, size in _LAYOUT:
-                if name in prog:
-                    fmt.append(f)
-                    names.append(name)
-                else:
-                    fmt.append(f"{size}x")
             self.vaos[key] = self.ctx.vertex_array(
-                prog, [(self.vbo, " ".join(fmt), *names)], self.ibo
+                prog, [(self.vbo, *vertex_format(prog))], self.ibo
             )
         return self.vaos[key]
 
@@ -797,6 +778,7 @@ class RasterRenderer:
         ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
         so spall holes need no cut test here; ``soft``: the wider shadow filter)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
+        self._env_brdf.use(location=9)  # no other texture takes unit 9
         for g in gpu.groups:
             prog = self._pbr_program(
                 g,
@@ -831,7 +813,6 @@ class RasterRenderer:
                     _set(prog, "u_env_centre", tuple(centre))
                     _set(prog, "u_env_lo", tuple(lo))
                     _set(prog, "u_env_hi", tuple(hi))
-            self._env_brdf.use(location=9)
             if shadow is not None:
                 shadow.texture.use(location=3)
             if env is not None and g.window:

@@ -49,6 +49,31 @@ PAGE_LIMIT = 8192
 #: and its cell id: SceneMesh.room), AO atlas uv 2 (meshes off the texture pages: their
 #: point in the AO atlas that ``rastergen.render.bake`` lays out; zero before the bake)
 VERTEX_FLOATS = 26
+#: the same interleaved layout as GL attributes (104 bytes), one for every program that
+#: reads the plan's buffer: attribute, format, bytes (a program skips what it does not
+#: read as padding)
+VERTEX_LAYOUT = (
+    ("in_position", "3f", 12),
+    ("in_normal", "3f", 12),
+    ("in_uv", "2f", 8),
+    ("in_tangent", "4f", 16),
+    ("in_ids", "4u", 16),
+    ("in_crack", "2f", 8),  # crack half width and offset range, texels (CrackMap)
+    ("in_room", "4f", 16),  # a pane's point in its room and the room's size (SceneMesh.room)
+    ("in_room_cell", "2f", 8),  # the room's depth and its cell id
+    ("in_ao_uv", "2f", 8),  # the AO atlas of the meshes off the pages (rastergen.render.bake)
+)
+assert sum(size for _, _, size in VERTEX_LAYOUT) == 4 * VERTEX_FLOATS
+
+
+def vertex_format(attributes) -> tuple[str, ...]:
+    """moderngl's buffer format and attribute names for a program whose attributes are
+    ``attributes`` (``name in program``): ``VERTEX_LAYOUT``, what it does not read
+    skipped as padding."""
+    fmt = [f if name in attributes else f"{size}x" for name, f, size in VERTEX_LAYOUT]
+    return (" ".join(fmt), *(name for name, _, _ in VERTEX_LAYOUT if name in attributes))
+
+
 # page fill where a map is absent: white base, flat normal, factor-1 roughness and metal
 MAP_FILL = {"base": 255, "normal": 128, "mr": 255, "crack": CRACK_FAR}
 

@@ -318,7 +318,9 @@ def test_cycles_cuts_spalls_by_the_same_field_below_a_texel(
     assert ((cyc["damage"].reshape(-1)[pix] == 2) != staircase).sum() > 10
 
 
-def test_a_sunlit_facade_lights_the_shaded_wall_across_the_street_in_both_backends(cycles):
+def test_a_sunlit_facade_lights_the_shaded_wall_across_the_street_in_both_backends(
+    cycles, box_mesh
+):
     """The inspected building's north wall in shade, facing a long neighbour facade 8 m
     across the street in the sun: in Cycles most of the wall's light bounces off that
     facade. The raster backend's occluded share of the wall's hemisphere takes the
@@ -329,22 +331,9 @@ def test_a_sunlit_facade_lights_the_shaded_wall_across_the_street_in_both_backen
     change the raster wall at all; the block's mean with the ground in it (the street
     in front of the facade, the ground under the left-out building) darkened it by a
     third less than Cycles."""
-    from rastergen.core.primitives import box
     from rastergen.labels import SCENE
     from rastergen.render.raster import RasterRenderer
-    from rastergen.scene import Material, Scene, SceneMesh, Sky, Sun
-
-    def mesh(name, lo, hi, scene_class, colour):
-        v, n, f = box(lo, hi)
-        return SceneMesh(
-            name,
-            v.astype(np.float32),
-            n.astype(np.float32),
-            np.zeros((len(v), 2), np.float32),
-            f.astype(np.uint32),
-            Material(name, base_color=(*colour, 1.0), roughness=0.9),
-            scene_class=SCENE.by_name(scene_class).id,
-        )
+    from rastergen.scene import Scene, Sky, Sun
 
     e = np.radians(35.0)
     sun = Sun((0.0, -np.cos(e), np.sin(e)), (3.2, 3.0, 2.7))  # from the south
@@ -354,9 +343,9 @@ def test_a_sunlit_facade_lights_the_shaded_wall_across_the_street_in_both_backen
     with RasterRenderer(ambient_occlusion=True) as raster, CyclesRenderer(samples=256) as path:
         for paint, colour in (("light", (0.7, 0.68, 0.62)), ("black", (0.02, 0.02, 0.02))):
             meshes = (
-                mesh("ground", (-60, -60, -0.2), (60, 60, 0.0), "ground", (0.2, 0.2, 0.2)),
-                mesh("building", (-3, -3, 0), (3, 3, 9), "building", (0.6, 0.6, 0.6)),
-                mesh("facade", (-40, 11, 0), (40, 14, 12), "neighbour", colour),
+                box_mesh("ground", (-60, -60, -0.2), (60, 60, 0.0), "ground", (0.2, 0.2, 0.2)),
+                box_mesh("building", (-3, -3, 0), (3, 3, 9), "building", (0.6, 0.6, 0.6)),
+                box_mesh("facade", (-40, 11, 0), (40, 14, 12), "neighbour", colour),
             )
             scene = Scene(meshes, sun, Sky())
             ras, cyc = raster.render(scene, cam), path.render(scene, cam)

@@ -7,28 +7,14 @@ import numpy as np
 import pytest
 
 from rastergen.cameras import Camera, look_at
-from rastergen.core.primitives import box
 from rastergen.labels import SCENE
-from rastergen.scene import Material, Scene, SceneMesh, Sky, Sun
+from rastergen.scene import Scene, Sky, Sun
 
 pytestmark = pytest.mark.gl
 
 
-def _box(name, lo, hi, scene_class, colour=(0.3, 0.3, 0.3, 1.0)):
-    v, n, f = box(lo, hi)
-    return SceneMesh(
-        name,
-        v.astype(np.float32),
-        n.astype(np.float32),
-        np.zeros((len(v), 2), np.float32),
-        f.astype(np.uint32),
-        Material(name, base_color=colour, roughness=0.9),
-        scene_class=scene_class,
-    )
-
-
 @pytest.mark.parametrize("elevation", [25.0, 50.0])
-def test_a_ledge_casts_its_closed_form_shadow_line_on_the_wall_below(renderer, elevation):
+def test_a_ledge_casts_its_closed_form_shadow_line_on_the_wall_below(renderer, box_mesh, elevation):
     """A 0.3 m ledge at 3 m on a wall facing the sun (due south of it, at ``elevation``)
     shades the wall down to 3 - 0.3 tan(elevation); the block around it (a 400 m ground
     and a neighbour 150 m away) makes one shadow map over every caster 20 cm a texel,
@@ -37,10 +23,10 @@ def test_a_ledge_casts_its_closed_form_shadow_line_on_the_wall_below(renderer, e
     building, ground = SCENE.by_name("building").id, SCENE.by_name("ground").id
     neighbour = SCENE.by_name("neighbour").id
     meshes = (
-        _box("ground", (-200, -200, -0.1), (200, 200, 0.0), ground),
-        _box("neighbour", (140, 140, 0.0), (150, 150, 10.0), neighbour),
-        _box("wall", (-5, 0, 0), (5, 0.2, 6), building),
-        _box("ledge", (-5, -0.3, 3.0), (5, 0.0, 3.1), building),
+        box_mesh("ground", (-200, -200, -0.1), (200, 200, 0.0), ground),
+        box_mesh("neighbour", (140, 140, 0.0), (150, 150, 10.0), neighbour),
+        box_mesh("wall", (-5, 0, 0), (5, 0.2, 6), building),
+        box_mesh("ledge", (-5, -0.3, 3.0), (5, 0.0, 3.1), building),
     )
     e = math.radians(elevation)
     sun = Sun((0.0, -math.cos(e), math.sin(e)), (3.2, 3.0, 2.7))
@@ -70,7 +56,7 @@ def test_a_ledge_casts_its_closed_form_shadow_line_on_the_wall_below(renderer, e
 
 
 @pytest.mark.parametrize("elevation", [12.0, 40.0])
-def test_a_shadow_hides_the_sky_around_the_sun_with_the_sun(elevation):
+def test_a_shadow_hides_the_sky_around_the_sun_with_the_sun(box_mesh, elevation):
     """A wall facing the sun (due east, at ``elevation``) in the shadow of a slab in
     front of it: a caster that hides the sun hides the sky around it too (under a low
     sun the brightest part of a clear sky), so the shaded wall's sky light is the whole
@@ -87,8 +73,8 @@ def test_a_shadow_hides_the_sky_around_the_sun_with_the_sun(elevation):
     sun_dir = (math.cos(e), 0.0, math.sin(e))
     slab_height = 5.0 + 4.0 * math.tan(e)  # its shadow covers the wall
     meshes = (
-        _box("wall", (-0.2, -3.0, 0.0), (0.0, 3.0, 3.0), building, (0.5, 0.5, 0.5, 1.0)),
-        _box("slab", (4.0, -40.0, 0.0), (4.2, 40.0, slab_height), building),
+        box_mesh("wall", (-0.2, -3.0, 0.0), (0.0, 3.0, 3.0), building, (0.5, 0.5, 0.5)),
+        box_mesh("slab", (4.0, -40.0, 0.0), (4.2, 40.0, slab_height), building),
     )
     R, t = look_at(np.array([2.0, -0.5, 1.5]), np.array([0.0, 0.0, 1.5]))
     cam = Camera.from_fov(96, 72, 50.0, R, t, near=0.1, far=100.0)

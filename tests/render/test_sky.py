@@ -9,7 +9,6 @@ import pytest
 
 from rastergen.cameras import Camera, look_at
 from rastergen.core.colour import linear_to_srgb
-from rastergen.core.primitives import box
 from rastergen.core.scene import Scene
 from rastergen.core.sky import Sky, Sun, sky_radiance
 from rastergen.render.cycles import _sky_image
@@ -186,7 +185,7 @@ def _ggx_reflection(sky: Sky, sun: Sun, n, v, f0, alpha: float, k: int = 256) ->
     return single * (1 + f0 * (1 / w.sum() - 1))
 
 
-def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
+def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below(box_mesh):
     """A rough metal plate (roughness 0.5) facing the camera under an overcast sky, the
     sun behind it: seen from below, its lobe reflects the bright sky; from above, at the
     same angle, the dark ground. The image pass looks the sky's irradiance up along the
@@ -196,17 +195,10 @@ def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
     analytic environment BRDF, used before ``rastergen.render.brdf``, each view 20-25 %
     low)."""
     from rastergen.render.raster import RasterRenderer
-    from rastergen.scene import Material, SceneMesh
 
     base = np.array([0.9, 0.8, 0.7])
-    v, nrm, f = box((-4.0, 0.0, -2.0), (4.0, 0.2, 8.0))
-    plate = SceneMesh(
-        "plate",
-        v.astype(np.float32),
-        nrm.astype(np.float32),
-        np.zeros((len(v), 2), np.float32),
-        f.astype(np.uint32),
-        Material("metal", base_color=(*base, 1.0), roughness=0.5, metallic=1.0),
+    plate = box_mesh(
+        "plate", (-4.0, 0.0, -2.0), (4.0, 0.2, 8.0), 0, base, roughness=0.5, metallic=1.0
     )
     sky = Sky(zenith=(0.34, 0.35, 0.37), horizon=(0.97,) * 3, overcast=True)
     sun = Sun((0.0, 0.8, 0.6), (3.2, 3.0, 2.7))  # behind the plate
@@ -230,7 +222,7 @@ def test_a_rough_metal_reflects_the_sky_above_and_the_ground_below():
     assert (want > 1.5).all()  # the test tells the lobe from the normal
 
 
-def test_the_ambient_light_from_below_is_the_scenes_own_ground():
+def test_the_ambient_light_from_below_is_the_scenes_own_ground(box_mesh):
     """The SH ambient term's ground below the horizon reflects the albedo of the scene's
     own ground meshes (area-weighted, their texture's mean included), not a fixed 0.15
     grey: the underside of a white slab 2 m above a red ground, seen from below, takes
@@ -239,26 +231,15 @@ def test_the_ambient_light_from_below_is_the_scenes_own_ground():
     from rastergen.core.sky import clear_radiance
     from rastergen.labels import SCENE
     from rastergen.render.raster import RasterRenderer, ground_albedo
-    from rastergen.scene import Material, SceneMesh
-
-    def slab(name, lo, hi, colour, scene_class, texture=None):
-        v, nrm, f = box(lo, hi)
-        return SceneMesh(
-            name,
-            v.astype(np.float32),
-            nrm.astype(np.float32),
-            np.zeros((len(v), 2), np.float32),
-            f.astype(np.uint32),
-            Material(name, base_color=(*colour, 1.0), roughness=1.0, base_color_map=texture),
-            scene_class=SCENE.by_name(scene_class).id,
-        )
 
     red = np.zeros((8, 8, 3), np.uint8)
     red[..., 0] = 200  # sRGB 200: linear 0.578
     meshes = (
-        slab("ground", (-50, -50, -0.1), (50, 50, 0.0), (0.8, 0.8, 0.8), "ground", red),
-        slab("road", (-50, -1, 0.0), (50, 1, 0.01), (0.1, 0.1, 0.1), "road"),
-        slab("slab", (-3, -3, 2.0), (3, 3, 2.2), (0.9, 0.9, 0.9), "building"),
+        box_mesh(
+            "ground", (-50, -50, -0.1), (50, 50, 0), "ground", (0.8,) * 3, 1.0, base_color_map=red
+        ),
+        box_mesh("road", (-50, -1, 0.0), (50, 1, 0.01), "road", (0.1,) * 3, 1.0),
+        box_mesh("slab", (-3, -3, 2.0), (3, 3, 2.2), "building", (0.9,) * 3, 1.0),
     )
     albedo = np.array(ground_albedo(meshes))
     # the textured ground's 100 x 100 m (its top, sides and bottom) against the road's

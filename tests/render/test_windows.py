@@ -5,14 +5,13 @@ import numpy as np
 import pytest
 
 from rastergen.cameras import Camera, look_at
-from rastergen.core.primitives import box
 from rastergen.core.sky import Sun
 from rastergen.geometry import build_building
 from rastergen.geometry.scene_mesh import window_rooms
 from rastergen.labels import SCENE, ComponentClass
 from rastergen.render.raster import RasterRenderer
 from rastergen.render.windows import OPEN_REACH, street_box
-from rastergen.scene import Material, Scene, SceneMesh, scene_from_building
+from rastergen.scene import Scene, scene_from_building
 from rastergen.spec import BuildingSpec
 
 pytestmark = pytest.mark.gl
@@ -42,19 +41,10 @@ def _pane(building, story: int, bay: int):
     return next(c for c in building.components if c.name == name)
 
 
-def _wall(name: str, x0: float, x1: float, y: float, height: float, colour) -> SceneMesh:
+def _wall(box_mesh, name: str, x0: float, x1: float, y: float, height: float, colour):
     """A neighbour's facade: a thin box across the street, casting no shadow."""
-    v, n, f = box((x0, y - 0.2, 0.0), (x1, y + 0.2, height))
-    return SceneMesh(
-        name,
-        v.astype(np.float32),
-        n.astype(np.float32),
-        np.zeros((len(v), 2), np.float32),
-        f.astype(np.uint32),
-        Material(name, (*colour, 1.0), 0.9),
-        scene_class=NEIGHBOUR,
-        casts_shadow=False,
-    )
+    lo, hi = (x0, y - 0.2, 0.0), (x1, y + 0.2, height)
+    return box_mesh(name, lo, hi, NEIGHBOUR, colour, casts_shadow=False)
 
 
 def test_every_pane_has_the_room_behind_its_wall_panel(small_building):
@@ -127,7 +117,7 @@ def test_rooms_shift_with_the_view_while_every_label_stays(building, interiors, 
     assert costs[0] > 3.0  # the rooms move clearly
 
 
-def test_the_glass_mirrors_the_block_across_the_street(building, interiors, renderer):
+def test_the_glass_mirrors_the_block_across_the_street(building, interiors, renderer, box_mesh):
     """A neighbour facade behind the camera shows in the panes in its own colour
     (red or blue) with rooms on, and not at all in plain glass (which mirrors the sky)."""
     lo, hi = building.bounds()
@@ -139,7 +129,7 @@ def test_the_glass_mirrors_the_block_across_the_street(building, interiors, rend
     cam = Camera.from_fov(160, 120, 40, R, t, near=0.2, far=300)
     frames = {}
     for colour, rgb in (("red", (0.8, 0.02, 0.02)), ("blue", (0.02, 0.02, 0.8))):
-        wall = _wall("across", lo[0] - 30, hi[0] + 30, lo[1] - 12.0, 20.0, rgb)
+        wall = _wall(box_mesh, "across", lo[0] - 30, hi[0] + 30, lo[1] - 12.0, 20.0, rgb)
         base = scene_from_building(building, sun=Sun((0.1710, 0.4698, 0.8660)))
         scene = Scene((*base.meshes, wall), sun=base.sun, sky=base.sky)
         for name, r in (("interior", interiors), ("plain", renderer)):
@@ -153,13 +143,13 @@ def test_the_glass_mirrors_the_block_across_the_street(building, interiors, rend
     assert (red[:, 0] - red[:, 2]).mean() - (blue[:, 0] - blue[:, 2]).mean() > 10.0
 
 
-def test_the_street_space_reaches_the_facades_across_it():
+def test_the_street_space_reaches_the_facades_across_it(box_mesh):
     """The proxy box stops at the nearest neighbour facade facing each side, and reaches
     OPEN_REACH where none stands across."""
     building = np.array([[0.0, 0.0, 0.0], [10.0, 8.0, 9.0]])
-    south = _wall("s", -5.0, 15.0, -12.0, 14.0, (0.5, 0.5, 0.5))
-    far_south = _wall("s2", -5.0, 15.0, -20.0, 30.0, (0.5, 0.5, 0.5))
-    aside = _wall("x", 30.0, 40.0, -9.0, 8.0, (0.5, 0.5, 0.5))  # not across from it
+    south = _wall(box_mesh, "s", -5.0, 15.0, -12.0, 14.0, (0.5, 0.5, 0.5))
+    far_south = _wall(box_mesh, "s2", -5.0, 15.0, -20.0, 30.0, (0.5, 0.5, 0.5))
+    aside = _wall(box_mesh, "x", 30.0, 40.0, -9.0, 8.0, (0.5, 0.5, 0.5))  # not across from it
     centre, lo, hi = street_box((south, far_south, aside), building)
     assert np.allclose(centre, (5.0, 4.0, 4.5))
     assert np.isclose(lo[1], -11.8)  # the near facade of the nearest wall
