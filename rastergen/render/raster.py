@@ -44,6 +44,7 @@ from rastergen.render.context import (
     upload_compressed_levels,
     upload_levels,
 )
+from rastergen.render.cull import Chunks, chunk_groups, runs, visible
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
@@ -56,6 +57,8 @@ _BUILDING = SCENE.by_name("building").id
 # reversed z (``Camera.gl_projection(reversed_z=True)``) into float depth: near is 1,
 # far and "nothing drawn" 0, so nearer is greater
 _DEPTH_TIES = {"first": ">", "last": ">="}
+#: per draw group, the (first index, index count) runs a frame draws (None: all)
+_Draws = list[list[tuple[int, int]]] | None
 #: what a window pane shows (``RasterRenderer(windows=...)``, ``render.windows``)
 WINDOWS = ("plain", "interior")
 
@@ -227,6 +230,10 @@ class _GpuScene:
         self.ground_rect = plan.ground_rect
         self.vbo = ctx.buffer(plan.vertices)
         self.ibo = ctx.buffer(plan.indices)
+        # the groups' triangles in chunks for the frame camera's culling
+        self.chunks: Chunks = chunk_groups(
+            plan.vertices[:, 0:3], plan.indices, [(g.first, g.count) for g in plan.groups]
+        )
         self.bounds = plan.bounds
         self.caster_bounds = plan.caster_bounds
         # the inspected building: the sun's fine cascade frames it
@@ -257,6 +264,12 @@ class _GpuScene:
                 prog, [(self.vbo, *vertex_format(prog))], self.ibo
             )
         return self.vaos[key]
+
+    def draw(self, prog: moderngl.Program, g: _Group, draws: _Draws, k: int) -> None:
+        """Group ``g`` (the ``k``-th) through ``prog``: whole, or its ``draws`` runs."""
+        vao = self.vao(prog)
+        for first, count in ((g.first, g.count),) if draws is None else draws[k]:
+            vao.render(moderngl.TRIANGLES, vertices=count, first=first)
 
     def release(self) -> None:
         owned: list[moderngl.VertexArray | moderngl.Texture | moderngl.Buffer]
@@ -360,6 +373,7 @@ class RasterRenderer:
         ambient_occlusion: bool = False,
         ao_directions: int = AO_DIRECTIONS,
         windows: str = "plain",
+        cull: bool = True,
     ):
         """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
@@ -390,7 +404,11 @@ class RasterRenderer:
 
         ``windows``: "plain" (the library's default: a pane is glass that mirrors the
         sky) or "interior" (rooms behind the glass, which mirrors the block:
-        ``rastergen.render.windows``; a run config's default, ``render.windows``)."""
+        ``rastergen.render.windows``; a run config's default, ``render.windows``).
+
+        ``cull`` (on by default): the label and image passes send the GL only the chunks
+        of triangles that the frame's camera may show (``rastergen.render.cull``:
+        conservative, the same bits as without); off, every triangle every frame."""
         if windows not in WINDOWS:
             raise RenderError(
                 f"windows: {windows!r}; allowed: " + ", ".join(repr(k) for k in WINDOWS)
@@ -422,6 +440,7 @@ class RasterRenderer:
         self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
         self.shadow_map_size = shadow_map_size
         self.texture_pages = texture_pages
+        self.cull = bool(cull)
         self.linear_rgb = bool(linear_rgb)
         self.ambient_occlusion = bool(ambient_occlusion)
         self.ao_directions = int(ao_directions)
@@ -503,7 +522,8 @@ class RasterRenderer:
         cam = warp.render_camera if warp else camera
         targets = self._targets_for((cam.width, cam.height))
         # the label pass always runs: it is the image pass's depth pre-pass too
-        arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"}, only)
+        draws = self._draws(gpu, cam)
+        arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"}, only, draws)
         if not arrays["depth"].any():
             raise NothingInView(
                 f"camera at {np.round(camera.center, 2).tolist()} looking along "
@@ -512,7 +532,7 @@ class RasterRenderer:
                 f"; near {camera.near}, far {camera.far})"
             )
         if "rgb" in passes:
-            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets)
+            arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets, draws)
         if self.linear_rgb and "rgb" in passes:
             arrays["radiance"] = arrays["rgb"]
         if warp is not None:
@@ -581,7 +601,17 @@ class RasterRenderer:
         )
         return DistortionWarp(render, w.map_x, w.map_y)
 
-    def _label_pass(self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes, only: int = 0) -> dict:
+    def _draws(self, gpu: _GpuScene, cam: Camera) -> _Draws:
+        """Per group, the (first index, index count) runs that ``cam`` may show
+        (``rastergen.render.cull``), or None to draw every group whole."""
+        if not self.cull:
+            return None
+        clip = cam.gl_projection(reversed_z=True) @ cam.view_matrix()
+        return runs(gpu.chunks, visible(gpu.chunks, clip, cam.center), len(gpu.groups))
+
+    def _label_pass(
+        self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes, only: int = 0, draws: _Draws = None
+    ) -> dict:
         ctx = self.ctx
         # no label asked for but depth (an image, the live view): the depth target alone
         depth_only = set(passes) - {"rgb"} <= {"depth"}
@@ -599,7 +629,9 @@ class RasterRenderer:
         # without the damage pass skips it (the same labels, fewer texture fetches)
         cracks = "damage" in passes
         ready: set[int] = set()  # programs whose per-frame uniforms are set
-        for g in gpu.groups:
+        for k, g in enumerate(gpu.groups):
+            if draws is not None and not draws[k]:
+                continue  # nothing of it in view
             defines = tuple(
                 d
                 for d, on in (
@@ -626,7 +658,7 @@ class RasterRenderer:
             if g.crack is not None:
                 g.crack.use(location=1)
                 _set(prog, "u_crack_map", 1)
-            gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+            gpu.draw(prog, g, draws, k)
         return self._read_labels(tg, passes)
 
     def _read_labels(self, tg: _Targets, passes) -> dict:
@@ -718,7 +750,9 @@ class RasterRenderer:
         distance = max(float(np.linalg.norm(cam.center - nearest)), cam.near)
         return shadow.texel * float(cam.K[0, 0]) / distance > SOFT_SHADOW_PX
 
-    def _rgb_pass(self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets) -> np.ndarray:
+    def _rgb_pass(
+        self, gpu: _GpuScene, scene: Scene, cam: Camera, tg: _Targets, draws: _Draws = None
+    ) -> np.ndarray:
         ctx = self.ctx
         shadow = self._shadow_map(gpu, scene)
         env, block = None, None
@@ -744,7 +778,15 @@ class RasterRenderer:
             ctx.depth_func = ">"
         soft = shadow is not None and self._soft_shadows(gpu, shadow, cam)
         self._draw_image(
-            gpu, scene, cam, shadow, env=env, block=block, own_depth=self.msaa > 1, soft=soft
+            gpu,
+            scene,
+            cam,
+            shadow,
+            env=env,
+            block=block,
+            own_depth=self.msaa > 1,
+            soft=soft,
+            draws=draws,
         )
         self._sky(scene, cam, tg.size, fbo, self.linear_rgb)
         fbo.depth_mask = True
@@ -771,15 +813,19 @@ class RasterRenderer:
         own_depth=True,
         soft=False,
         block: np.ndarray | None = None,
+        draws: _Draws = None,
     ) -> None:
         """Every group through its PBR variant (``capture``: the environment map's,
         linear and without the inspected building; ``env``: the windows' map; ``block``:
         the occluders' light, ``block_light``'s ambient cube (BOUNCE);
         ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
-        so spall holes need no cut test here; ``soft``: the wider shadow filter)."""
+        so spall holes need no cut test here; ``soft``: the wider shadow filter;
+        ``draws``: the frame camera's culled runs, ``_draws``)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         self._env_brdf.use(location=9)  # no other texture takes unit 9
-        for g in gpu.groups:
+        for k, g in enumerate(gpu.groups):
+            if draws is not None and not draws[k]:
+                continue  # nothing of it in view
             prog = self._pbr_program(
                 g,
                 shadow is not None,
@@ -832,7 +878,7 @@ class RasterRenderer:
                 _set(prog, "u_ao", 6)
                 if g.ao is None:
                     _set(prog, "u_ground_rect", gpu.ground_rect)
-            gpu.vao(prog).render(moderngl.TRIANGLES, vertices=g.count, first=g.first)
+            gpu.draw(prog, g, draws, k)
 
     def _environment(
         self, gpu: _GpuScene, scene: Scene, shadow: _Shadow | None

@@ -30,3 +30,18 @@ def box_mesh():
         )
 
     return make
+
+
+@pytest.fixture(scope="session")
+def quickstart_run(tmp_path_factory):
+    """The main job's building run (``configs/quickstart.yaml`` at its real size: the
+    damaged, textured building with its spall reliefs, rebar and crack fields in its city
+    block), built once for the render tests that check a property over its 55 views."""
+    from pathlib import Path
+
+    from rastergen.pipeline import BuildingRun, load_config
+
+    cache = tmp_path_factory.mktemp("panels")
+    path = Path(__file__).resolve().parents[2] / "configs" / "quickstart.yaml"
+    config = load_config(path, {"structure": {"local": {"cache_dir": str(cache)}}})
+    return BuildingRun(config, base_dir=path.parent)

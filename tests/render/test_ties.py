@@ -101,16 +101,12 @@ def test_the_bundled_presets_default_views_have_no_ties(renderer, last_wins):
         assert _ties(renderer, last_wins, scene, camera) == 0, preset
 
 
-def test_the_quickstart_views_have_no_ties(renderer, last_wins, tmp_path_factory):
+def test_the_quickstart_views_have_no_ties(renderer, last_wins, quickstart_run):
     """Every view of the main job at its real size: the damaged, textured building
     (spall reliefs, rebar, crack fields) in its city block."""
     from rastergen.generate import frame_jobs
-    from rastergen.pipeline import BuildingRun, load_config
 
-    cache = tmp_path_factory.mktemp("panels")
-    path = REPO / "configs" / "quickstart.yaml"
-    config = load_config(path, {"structure": {"local": {"cache_dir": str(cache)}}})
-    run = BuildingRun(config, base_dir=path.parent)
+    run = quickstart_run
     jobs = frame_jobs([run])
     assert len(jobs) == 55  # UAV survey, ground views, close-ups
     counts = {}
