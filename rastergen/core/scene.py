@@ -73,6 +73,23 @@ class Room:
 
 
 @dataclass(frozen=True, eq=False)
+class Lod:
+    """A coarser level of a mesh's geometry (``SceneMesh.coarser``): the raster backend
+    draws it instead of the finer levels in a frame whose camera shows the mesh at fewer
+    than ``below_px_per_m`` pixels a metre (at the mesh's nearest point), with the same
+    material, maps, labels and flags. A spall relief's cells of 6 and 12 cm where its
+    3 cm cells would come out smaller than a few pixels (``rastergen.materials.relief``).
+    Every other consumer of the scene (the Cycles backend, the AO bake, the shadow map,
+    the sweep's surface samples) uses the mesh's own, finest geometry."""
+
+    below_px_per_m: float
+    vertices: np.ndarray  # (V, 3) float32 world
+    normals: np.ndarray  # (V, 3) float32
+    uvs: np.ndarray  # (V, 2) float32, over the mesh's maps
+    faces: np.ndarray  # (F, 3) uint32
+
+
+@dataclass(frozen=True, eq=False)
 class SceneMesh:
     """One mesh to draw; labels are ids of the sets in ``rastergen.labels``."""
 
@@ -106,6 +123,9 @@ class SceneMesh:
     # positive inside) to the outline (``rastergen.constants``); a ``cut`` mesh's holes
     # follow it. None: a hole's edge runs between its texels' centres
     spall_field: np.ndarray | None = None
+    # coarser levels of this geometry for the raster backend's distant frames, each
+    # drawn below a smaller ``Lod.below_px_per_m`` than the one before
+    coarser: tuple[Lod, ...] = ()
 
     def bounds(self) -> np.ndarray:
         return np.stack([self.vertices.min(0), self.vertices.max(0)])

@@ -59,7 +59,7 @@ from rastergen.geometry.scene_mesh import window_rooms
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
 from rastergen.materials.cracks import crack_map
-from rastergen.materials.relief import rebar_geometry, spall_relief
+from rastergen.materials.relief import rebar_geometry, relief_lods, spall_relief
 from rastergen.seeding import Seeds
 
 C = ComponentClass
@@ -476,6 +476,7 @@ def textured_meshes(
                 faces=f,
                 crack_map=None,
                 inside_spall=True,
+                coarser=relief_lods(comp, d),  # the raster backend's distant frames
             )
         )
     return meshes

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from rastergen.core.primitives import cylinder
+from rastergen.core.scene import Lod
 from rastergen.damage.building import ComponentDamage
 from rastergen.damage.members import face_frame, member_section
 from rastergen.geometry import Component
@@ -34,6 +35,28 @@ def relief_step(texel_mm: float) -> int:
     finish's ledge (``rastergen.damage.masks.RIM_MM``) spans about a cell. (2 cm cells
     doubled the quickstart's triangles, to 440,000, and cost a tenth of a 1080p frame.)"""
     return max(MIN_STEP, round(CELL_MM / texel_mm))
+
+
+#: a relief's coarser levels (``SceneMesh.coarser``): cells this many times the finest
+#: level's, each drawn where the level before it would show its cells smaller than
+#: ``LOD_PX`` pixels (3 cm cells come out at 1-2 pixels in the quickstart's ground and
+#: UAV views, and llvmpipe shades each visible pixel's quad once per triangle over it)
+LOD_FACTORS, LOD_PX = (2, 4), 4.0
+
+
+def relief_lods(comp: Component, damage: ComponentDamage) -> tuple[Lod, ...]:
+    """The coarser levels of ``comp``'s relief (``spall_relief`` at ``LOD_FACTORS``
+    times its step), each with the pixels a metre below which it is drawn."""
+    step = relief_step(comp.texel_mm)
+    cell = step * comp.texel_mm / 1000  # metres
+    out = []
+    for factor in LOD_FACTORS:
+        level = spall_relief(comp, damage, step * factor)
+        if level is None:
+            break
+        out.append(Lod(LOD_PX / cell, *level))
+        cell = step * factor * comp.texel_mm / 1000
+    return tuple(out)
 
 
 def _corner_depths(

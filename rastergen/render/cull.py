@@ -20,6 +20,12 @@ that can show something:
   ``(d.a + r) cos + (|d - (d.a) a| + r) sin < 0`` (the largest ``n . (eye - p)`` over the
   cone and the sphere), tested with a margin.
 
+The same chunks carry the levels of detail (``SceneMesh.coarser``, the plan's
+``LodTable``): of each mesh with coarser levels a frame draws one level, the coarsest
+whose ``below`` exceeds the camera's pixels a metre at the mesh's nearest point
+(``lod_rows``), whether or not it culls; every other pass draws level 0. A spall
+relief's 3 cm cells become 6 and 12 cm cells where they would show under 4 pixels wide.
+
 Both tests are conservative: a culled chunk has no triangle that could make a fragment,
 so every pass's output is the same bit for bit with and without culling (the draws keep
 their order, and within a group the surviving triangles keep theirs). Only the frame
@@ -30,8 +36,13 @@ bakes see from elsewhere and draw everything.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from rastergen.cameras import Camera
+    from rastergen.render.upload import LodTable
 
 #: triangles per chunk: smaller chunks cull tighter (narrower cones) but cost more draws
 CHUNK_TRIANGLES = 128
@@ -49,6 +60,7 @@ class Chunks:
     group: np.ndarray  # (C,) int64: the draw group it belongs to
     first: np.ndarray  # (C,) int64: its first index (an offset into the index buffer)
     count: np.ndarray  # (C,) int64: its number of indices (3 a triangle)
+    unit: np.ndarray  # (C,) int64: its row of the plan's LodTable (-1: none)
     lo: np.ndarray  # (C, 3) float64: bounding box
     hi: np.ndarray  # (C, 3) float64
     axis: np.ndarray  # (C, 3) float64: unit axis of its normals' cone (0: none)
@@ -61,24 +73,29 @@ class Chunks:
 def chunk_groups(
     positions: np.ndarray,
     indices: np.ndarray,
-    groups: list[tuple[int, int]],
+    spans: list[tuple[int, int, int, int]],
     size: int = CHUNK_TRIANGLES,
 ) -> Chunks:
-    """The chunks of ``groups`` ((first index, index count) each) over the triangles
-    ``indices`` of ``positions`` ((V, 3))."""
-    starts, owner = [], []
-    for k, (first, count) in enumerate(groups):
+    """The chunks of ``spans`` ((first index, index count, draw group, level-of-detail
+    row or -1) each, in buffer order, disjoint) over the triangles ``indices`` of
+    ``positions`` ((V, 3)): ``size`` triangles each, none across a span's end."""
+    starts, owner, units, ends = [], [], [], []
+    for first, count, k, row in spans:
         t0, n = first // 3, count // 3
         s = np.arange(t0, t0 + n, size, dtype=np.int64)
         starts.append(s)
         owner.append(np.full(len(s), k, np.int64))
+        units.append(np.full(len(s), row, np.int64))
+        ends.append(np.full(len(s), t0 + n, np.int64))
     start = np.concatenate(starts) if starts else np.zeros(0, np.int64)
     group = np.concatenate(owner) if owner else np.zeros(0, np.int64)
-    ends = np.array([(f + c) // 3 for f, c in groups], np.int64)
-    stop = np.minimum(np.r_[start[1:], np.iinfo(np.int64).max], ends[group])
+    lod = np.concatenate(units) if units else np.zeros(0, np.int64)
     if not len(start):
         z = np.zeros((0, 3))
-        return Chunks(group, start, start.copy(), z, z, z, np.zeros(0))
+        return Chunks(group, start, start.copy(), lod, z, z, z, np.zeros(0))
+    if np.any(np.diff(start) <= 0):
+        raise ValueError("spans: not in buffer order")
+    stop = np.minimum(np.r_[start[1:], np.iinfo(np.int64).max], np.concatenate(ends))
     tri = positions[indices.reshape(-1, 3)].astype(np.float64)  # (T, 3, 3)
     # chunks cover the groups, which need not cover the buffer: reduce over every
     # triangle from each chunk's start, then keep the reductions of the chunks' spans
@@ -104,7 +121,7 @@ def chunk_groups(
     cosine = np.where(inside & (length > 0), cosine, 1.0)
     least = np.minimum.reduceat(cosine, cuts)[at]
     least = np.where(norm > 1e-9, least, -1.0)
-    return Chunks(group, 3 * start, 3 * (stop - start), lo, hi, axis, least)
+    return Chunks(group, 3 * start, 3 * (stop - start), lod, lo, hi, axis, least)
 
 
 def visible(chunks: Chunks, clip: np.ndarray, eye: np.ndarray) -> np.ndarray:
@@ -130,6 +147,24 @@ def visible(chunks: Chunks, clip: np.ndarray, eye: np.ndarray) -> np.ndarray:
     facing = (along + radius) * chunks.cos + (across + radius) * sine
     away = (chunks.cos > 0) & (facing < -FACING_MARGIN * (np.linalg.norm(d, axis=1) + radius))
     return ~(outside | away)
+
+
+def lod_rows(table: LodTable | None, camera: Camera) -> np.ndarray:
+    """(L,) bool: the levels of detail ``camera`` draws, one of each mesh's: the
+    coarsest whose ``below`` exceeds the camera's pixels a metre at the mesh's nearest
+    point (``max(fx, fy) / distance``; level 0 within the mesh's box)."""
+    if table is None or not len(table):
+        return np.zeros(0, bool)
+    eye = np.asarray(camera.center, np.float64)
+    gap = np.maximum(np.maximum(table.lo - eye, eye - table.hi), 0.0)
+    distance = np.linalg.norm(gap, axis=1)
+    focal = float(max(camera.K[0, 0], camera.K[1, 1]))
+    with np.errstate(divide="ignore"):
+        per_m = np.where(distance > 0, focal / distance, np.inf)
+    coarse_enough = per_m < table.below  # level 0's below is inf: always
+    chosen = np.zeros(int(table.mesh.max()) + 1, np.int64)
+    np.maximum.at(chosen, table.mesh, np.where(coarse_enough, table.level, 0))
+    return table.level == chosen[table.mesh]
 
 
 def runs(chunks: Chunks, shown: np.ndarray, n_groups: int) -> list[list[tuple[int, int]]]:

@@ -19,7 +19,7 @@ GL objects are released explicitly (``close``), never left to the garbage collec
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import moderngl
@@ -44,11 +44,17 @@ from rastergen.render.context import (
     upload_compressed_levels,
     upload_levels,
 )
-from rastergen.render.cull import Chunks, chunk_groups, runs, visible
+from rastergen.render.cull import Chunks, chunk_groups, lod_rows, runs, visible
 from rastergen.render.distortion import DistortionWarp, distortion_warp
 from rastergen.render.frame import PASSES, Frame, NothingInView, RenderError, check_passes
 from rastergen.render.shaders import load_program, uniform
-from rastergen.render.upload import TextureData, UploadPlan, plan_upload, vertex_format
+from rastergen.render.upload import (
+    LodTable,
+    TextureData,
+    UploadPlan,
+    plan_upload,
+    vertex_format,
+)
 from rastergen.render.windows import ENV_SIZE, atlas, block_light, face_cameras, street_box
 from rastergen.scene import Scene
 
@@ -230,9 +236,11 @@ class _GpuScene:
         self.ground_rect = plan.ground_rect
         self.vbo = ctx.buffer(plan.vertices)
         self.ibo = ctx.buffer(plan.indices)
-        # the groups' triangles in chunks for the frame camera's culling
+        # the levels of detail, and the groups' triangles in chunks for the frame
+        # camera's culling and choice of level
+        self.lods = _lod_table(plan.lods, self.groups)
         self.chunks: Chunks = chunk_groups(
-            plan.vertices[:, 0:3], plan.indices, [(g.first, g.count) for g in plan.groups]
+            plan.vertices[:, 0:3], plan.indices, _spans(plan.groups, self.lods)
         )
         self.bounds = plan.bounds
         self.caster_bounds = plan.caster_bounds
@@ -603,11 +611,19 @@ class RasterRenderer:
 
     def _draws(self, gpu: _GpuScene, cam: Camera) -> _Draws:
         """Per group, the (first index, index count) runs that ``cam`` may show
-        (``rastergen.render.cull``), or None to draw every group whole."""
-        if not self.cull:
+        (``rastergen.render.cull``) of the levels of detail it draws, or None to draw
+        every group whole (no culling and no levels)."""
+        chunks = gpu.chunks
+        if not self.cull and gpu.lods is None:
             return None
-        clip = cam.gl_projection(reversed_z=True) @ cam.view_matrix()
-        return runs(gpu.chunks, visible(gpu.chunks, clip, cam.center), len(gpu.groups))
+        shown = np.ones(len(chunks), bool)
+        if self.cull:
+            clip = cam.gl_projection(reversed_z=True) @ cam.view_matrix()
+            shown = visible(chunks, clip, cam.center)
+        if gpu.lods is not None:  # one level of each mesh with levels of detail
+            drawn = np.r_[lod_rows(gpu.lods, cam), True]  # unit -1: not a level
+            shown &= drawn[chunks.unit]
+        return runs(chunks, shown, len(gpu.groups))
 
     def _label_pass(
         self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes, only: int = 0, draws: _Draws = None
@@ -1034,6 +1050,49 @@ class RasterRenderer:
         fbo.depth_mask = False
         self.ctx.disable(moderngl.CULL_FACE)
         vao.render(moderngl.TRIANGLES)
+
+
+def _lod_table(table: LodTable | None, groups: list[_Group]) -> LodTable | None:
+    """``table`` as this upload draws it: a mesh drawn with an AO atlas keeps level 0
+    (only its own vertices carry atlas UVs: ``rastergen.render.bake.atlas_layout``)."""
+    if table is None:
+        return None
+    atlas = np.array([groups[k].ao_atlas for k in table.group.tolist()], bool)
+    if not atlas.any():
+        return table
+    return replace(table, below=np.where(atlas & (table.level > 0), 0.0, table.below))
+
+
+def _spans(groups, lods: LodTable | None) -> list[tuple[int, int, int, int]]:
+    """(first, count, group, LodTable row or -1) spans of the index buffer in buffer
+    order: every group's run, split at its meshes' level-0 runs, then the coarser
+    levels' runs after them."""
+    cuts: dict[int, list[tuple[int, int, int]]] = {}
+    coarse = []
+    if lods is not None:
+        rows = zip(
+            lods.group.tolist(),
+            lods.first.tolist(),
+            lods.count.tolist(),
+            lods.level.tolist(),
+            strict=True,
+        )
+        for row, (g, first, count, level) in enumerate(rows):
+            if level == 0:
+                cuts.setdefault(g, []).append((first, count, row))
+            else:
+                coarse.append((first, count, g, row))
+    spans = []
+    for k, g in enumerate(groups):
+        at, end = g.first, g.first + g.count
+        for first, count, row in sorted(cuts.get(k, [])):
+            if first > at:
+                spans.append((at, first - at, k, -1))
+            spans.append((first, count, k, row))
+            at = first + count
+        if end > at:
+            spans.append((at, end - at, k, -1))
+    return spans + sorted(coarse)
 
 
 def _sky_grid(nx: int = 48, ny: int = 27) -> np.ndarray:

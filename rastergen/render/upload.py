@@ -40,8 +40,8 @@ from rastergen.render.pages import pack, paste
 
 #: bump when a plan's layout or content changes (vertex layout, page packing, mips)
 # 2: page groups marked, AO maps (rastergen.render.bake); 3: spall field, rooms;
-# 4: the AO atlas UVs of the meshes off the pages
-UPLOAD_REVISION = 4
+# 4: the AO atlas UVs of the meshes off the pages; 5: levels of detail (LodTable)
+UPLOAD_REVISION = 5
 #: page side in texels (llvmpipe allows 16384: 1 GiB per RGBA page)
 PAGE_LIMIT = 8192
 #: floats per vertex: position 3, normal 3, uv 2, tangent 4, ids 4 (uint32 bits), crack 2,
@@ -147,6 +147,29 @@ class MapSources:
 
 
 @dataclass(frozen=True, eq=False)
+class LodTable:
+    """The levels of detail in a plan (``SceneMesh.coarser``), one row per level of a
+    mesh that has coarser levels: a frame draws, of each such mesh, the one level that
+    its camera asks for (``rastergen.render.cull.lod_levels``). Level 0 is the mesh's
+    own run inside its draw group; the coarser levels' runs lie after every group's, in
+    no group, and are drawn with the group of their level 0 (its maps and variant), so
+    the passes that draw whole groups (the shadow map, the AO bake, the environment
+    capture) see level 0 alone."""
+
+    group: np.ndarray  # (L,) int64: the draw group whose maps and variant it uses
+    first: np.ndarray  # (L,) int64: its first index
+    count: np.ndarray  # (L,) int64: its number of indices
+    mesh: np.ndarray  # (L,) int64: the mesh (scene order): its levels switch together
+    level: np.ndarray  # (L,) int64: 0 the mesh's own geometry, then coarser
+    below: np.ndarray  # (L,) float64: drawn under this many pixels a metre (level 0: inf)
+    lo: np.ndarray  # (L, 3) float64: the mesh's bounding box (level 0's)
+    hi: np.ndarray  # (L, 3) float64
+
+    def __len__(self) -> int:
+        return len(self.first)
+
+
+@dataclass(frozen=True, eq=False)
 class UploadPlan:
     vertices: np.ndarray  # (N, VERTEX_FLOATS) float32
     indices: np.ndarray  # (3 F,) uint32
@@ -159,6 +182,7 @@ class UploadPlan:
     # the ground's AO map (a texture index) over the world rectangle (x0, y0, x1, y1)
     ground_ao: int | None = None
     ground_rect: tuple[float, float, float, float] | None = None
+    lods: LodTable | None = None  # the meshes' coarser levels (None: there are none)
 
     @property
     def texture_bytes(self) -> int:
@@ -391,6 +415,9 @@ def plan_upload(
     keyed.sort(key=lambda k: k[0])
     sources: list[MapSources] = [MapSources()] * len(meshes)
     groups: list[DrawGroup] = []
+    # levels of detail: (group, first, count, mesh, level, below) rows; meshes to add
+    lod_rows: list[tuple[int, int, int, int, int, float]] = []
+    coarse: list[tuple[int, int, int | None]] = []
     verts, idx, base, first, last = [], [], 0, 0, None
     for order, (cut, inside, casts, window), i in keyed:
         m, s = meshes[i], mesh_slot[i]
@@ -437,18 +464,7 @@ def plan_upload(
             else None,
             rects.get("crack") if m.crack_map is not None else None,
         )
-        labels = [m.component_class, m.instance_id, m.damage_state, m.scene_class]
-        ids = np.tile(np.array(labels, np.uint32), (n, 1))
-        block = np.zeros((n, VERTEX_FLOATS), np.float32)
-        block[:, 0:3], block[:, 3:6], block[:, 6:8] = m.vertices, m.normals, uvs
-        block[:, 8:12] = tangents(m.vertices, m.uvs, m.faces, m.normals)
-        block[:, 12:16] = ids.view(np.float32)
-        if m.crack_map is not None:
-            block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
-        if m.room is not None:
-            block[:, 18:20] = m.room.coordinates(m.vertices)
-            block[:, 20:24] = m.room.width, m.room.height, m.room.depth, m.room.cell
-        verts.append(block)
+        verts.append(_vertex_block(m, m.vertices, m.normals, m.uvs, uvs, m.faces))
         idx.append((m.faces.astype(np.uint32) + base).ravel())
         if order == last:
             groups[-1] = replace(groups[-1], count=groups[-1].count + m.faces.size)
@@ -473,7 +489,23 @@ def plan_upload(
                 )
             )
         last = order
+        if m.coarser:  # levels of detail
+            lod_rows.append((len(groups) - 1, first, m.faces.size, i, 0, np.inf))
+            coarse.append((len(groups) - 1, i, s))
         base, first = base + n, first + m.faces.size
+    # the coarser levels after every group's run, drawn with their level 0's group
+    for group, i, s in coarse:
+        m = meshes[i]
+        for level, lod in enumerate(m.coarser, start=1):
+            uvs = (
+                lod.uvs
+                if s is None
+                else places[s].remap(lod.uvs, tex.items[pages[places[s].page]["base"]].size)
+            )
+            verts.append(_vertex_block(m, lod.vertices, lod.normals, lod.uvs, uvs, lod.faces))
+            idx.append((lod.faces.astype(np.uint32) + base).ravel())
+            lod_rows.append((group, first, lod.faces.size, i, level, float(lod.below_px_per_m)))
+            base, first = base + len(lod.vertices), first + lod.faces.size
     bounds = np.stack([np.stack([m.vertices.min(0), m.vertices.max(0)]) for m in meshes])
     casters = [k for k, m in enumerate(meshes) if m.casts_shadow]
     cb = bounds[casters] if casters else None
@@ -486,7 +518,42 @@ def plan_upload(
         np.stack([bounds[:, 0].min(0), bounds[:, 1].max(0)]).astype(np.float64),
         np.stack([cb[:, 0].min(0), cb[:, 1].max(0)]) if cb is not None else None,
         page_limit,
+        lods=_lod_table(lod_rows, bounds) if lod_rows else None,
     )
+
+
+def _lod_table(rows, bounds: np.ndarray) -> LodTable:
+    group, first, count, mesh, level, below = (np.array(c) for c in zip(*rows, strict=True))
+    box = bounds[mesh].astype(np.float64)
+    return LodTable(
+        group.astype(np.int64),
+        first.astype(np.int64),
+        count.astype(np.int64),
+        mesh.astype(np.int64),
+        level.astype(np.int64),
+        below.astype(np.float64),
+        box[:, 0],
+        box[:, 1],
+    )
+
+
+def _vertex_block(m: SceneMesh, vertices, normals, own_uvs, uvs, faces) -> np.ndarray:
+    """(V, VERTEX_FLOATS) float32: the interleaved vertices of ``m``'s geometry
+    ``vertices``, ``normals``, ``faces`` (its own geometry or a coarser level's), with
+    ``uvs`` as drawn (remapped into a page) and tangents from ``own_uvs``."""
+    n = len(vertices)
+    labels = [m.component_class, m.instance_id, m.damage_state, m.scene_class]
+    ids = np.tile(np.array(labels, np.uint32), (n, 1))
+    block = np.zeros((n, VERTEX_FLOATS), np.float32)
+    block[:, 0:3], block[:, 3:6], block[:, 6:8] = vertices, normals, uvs
+    block[:, 8:12] = tangents(vertices, own_uvs, faces, normals)
+    block[:, 12:16] = ids.view(np.float32)
+    if m.crack_map is not None:
+        block[:, 16:18] = m.crack_map.half_width, m.crack_map.range
+    if m.room is not None:
+        block[:, 18:20] = m.room.coordinates(vertices)
+        block[:, 20:24] = m.room.width, m.room.height, m.room.depth, m.room.cell
+    return block
 
 
 def _filled(shape: tuple[int, int], texel: tuple[int, ...]) -> np.ndarray:

@@ -25,9 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from rastergen.core.scene import CrackMap, Material, SceneMesh
+from rastergen.core.scene import CrackMap, Lod, Material, SceneMesh
 from rastergen.render.upload import (
     DrawGroup,
+    LodTable,
     MapRect,
     MapSources,
     TextureData,
@@ -92,6 +93,9 @@ def encode(p: PreparedScene) -> tuple[dict[str, Any], list[np.ndarray]]:
         "page_limit": plan.page_limit,
         "ground_ao": plan.ground_ao,
         "ground_rect": None if plan.ground_rect is None else list(plan.ground_rect),
+        "lods": None
+        if plan.lods is None
+        else {f.name: arrays.add(getattr(plan.lods, f.name)) for f in fields(LodTable)},
     }
     # materials, damage maps and crack maps once each, in the order the meshes show them
     materials: dict[int, int] = {}
@@ -135,6 +139,13 @@ def encode(p: PreparedScene) -> tuple[dict[str, Any], list[np.ndarray]]:
                 "damage_map": None if m.damage_map is None else damage[id(m.damage_map)],
                 "crack_map": None if m.crack_map is None else cracks[id(m.crack_map)],
                 "counts": [len(m.vertices), len(m.faces)],
+                "coarser": [
+                    {
+                        "below": float(lod.below_px_per_m),
+                        **{name: arrays.add(getattr(lod, name)) for name in _GEOMETRY},
+                    }
+                    for lod in m.coarser
+                ],
                 **{f: _plain(getattr(m, f)) for f in _FLAGS},
             }
         )
@@ -208,6 +219,9 @@ def decode(meta: dict[str, Any], arrays: list[np.ndarray]) -> PreparedScene:
         mp["page_limit"],
         mp.get("ground_ao"),
         None if mp.get("ground_rect") is None else tuple(mp["ground_rect"]),
+        None
+        if mp.get("lods") is None
+        else LodTable(**{k: arrays[i] for k, i in mp["lods"].items()}),
     )
 
     def view(rect: list[int]) -> np.ndarray:
@@ -240,6 +254,10 @@ def decode(meta: dict[str, Any], arrays: list[np.ndarray]) -> PreparedScene:
                 damage_map=None if m["damage_map"] is None else damage[m["damage_map"]],
                 crack_map=None if m["crack_map"] is None else cracks[m["crack_map"]],
                 spall_field=None if m["damage_map"] is None else fields[m["damage_map"]],
+                coarser=tuple(
+                    Lod(c["below"], *(arrays[c[name]] for name in _GEOMETRY))
+                    for c in m.get("coarser", ())
+                ),
                 **{f: m[f] for f in _FLAGS},
             )
         )

@@ -166,3 +166,73 @@ def test_nothing_shows_through_the_wall_around_a_spall(spalled, renderer):
         seen = (f["instance"] == comp.instance_id) | (f["depth"] < plane - 1e-3)
         assert (f["instance"][inside] == comp.instance_id).mean() > 0.5
         assert seen[inside].all()
+
+
+def test_a_distant_camera_draws_a_coarser_relief_with_no_gap(spalled, renderer):
+    """The relief's coarser levels (6 and 12 cm cells, ``relief_lods``): a camera far
+    enough for the 12 cm level draws it, the hole's pixels take its depth (a ray cast
+    onto that level's triangles), and nothing shows through the wall around the spall;
+    a close camera draws the finest level."""
+    import trimesh
+
+    from rastergen.materials.relief import LOD_FACTORS, LOD_PX, relief_step
+    from rastergen.render.cull import lod_rows
+
+    scene, comp, wall, _ = spalled
+    relief = next(m for m in scene.meshes if m.name == f"{wall.name}/relief")
+    assert len(relief.coarser) == len(LOD_FACTORS)
+    cell = relief_step(comp.texel_mm) * comp.texel_mm / 1000
+    assert relief.coarser[0].below_px_per_m == pytest.approx(LOD_PX / cell)
+    assert relief.coarser[1].below_px_per_m == pytest.approx(LOD_PX / (cell * LOD_FACTORS[0]))
+    assert len(relief.coarser[1].faces) < len(relief.faces) / 8
+    spot, u, v, n = _edge_spot(comp, wall)
+    eye = spot + n * 12.0 + u * 2.0 + v * 1.0
+    far = _camera(eye, spot, 600.0, 96)  # about 50 px a metre at the wall: level 2
+    renderer.render(scene, far, ("depth",))
+    gpu = renderer._scene
+    drawn = lod_rows(gpu.lods, far)
+    mine = next(i for i, m in enumerate(scene.meshes) if m is relief)
+    rows = np.flatnonzero(gpu.lods.mesh == mine)
+    assert gpu.lods.level[rows[drawn[rows]]].tolist() == [2]
+    f = renderer.render(scene, far, ("instance", "depth"))
+    origin, rays = far.rays()
+    lod = relief.coarser[1]
+    o = np.asarray(comp.panel.origin, float)
+    behind = (n @ (o - origin)) / (rays @ n) * (rays @ far.R[2])  # the face plane's depth
+    hole = (f["instance"] == comp.instance_id) & (f["depth"] > behind + 1e-3)
+    assert hole.sum() > 30
+    rows_, cols = np.nonzero(hole)
+
+    def cast(mesh_v, mesh_f):
+        hit = trimesh.Trimesh(mesh_v, mesh_f, process=False)
+        locs, ray_ids, _ = hit.ray.intersects_location(
+            np.repeat(origin[None], len(rows_), 0), rays[rows_, cols], multiple_hits=False
+        )
+        z = np.zeros(len(rows_))
+        z[ray_ids] = (locs - origin) @ far.R[2]
+        return z
+
+    z, fine = cast(lod.vertices, lod.faces), cast(relief.vertices, relief.faces)
+    depth = f["depth"][rows_, cols]
+    assert np.mean(np.abs(z - depth) < 1e-3) > 0.97
+    apart = np.abs(z - fine) > 3e-3  # where the levels differ, the 12 cm one is drawn
+    assert apart.sum() > 10 and np.mean(np.abs(z - depth)[apart] < 1e-3) > 0.97
+    # nothing behind the wall shows through around the spall
+    dist = (n @ (o - origin)) / (rays @ n)
+    at = origin + rays * dist[..., None] - o
+    a, b = at @ u, at @ v
+    p = comp.panel
+    inside = (a > 0.05) & (a < p.width - 0.05) & (b > 0.05) & (b < p.height - 0.05)
+    _, op = SPEC.opening_at(comp.facade, comp.story, comp.bay)
+    if op.kind != "none":
+        centre = SPEC.clear_span(comp.facade, comp.bay) / 2 + op.offset
+        inside &= ~(
+            (np.abs(a - centre) < op.width / 2 + 0.05)
+            & (b > op.sill - 0.05)
+            & (b < op.sill + op.height + 0.05)
+        )
+    seen = (f["instance"] == comp.instance_id) | (f["depth"] < dist * (rays @ far.R[2]) - 1e-3)
+    assert inside.sum() > 1000 and seen[inside].all()
+    near = _camera(spot + n * 0.6, spot, 120.0, 96)
+    drawn = lod_rows(gpu.lods, near)
+    assert gpu.lods.level[rows[drawn[rows]]].tolist() == [0]

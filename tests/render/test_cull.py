@@ -97,7 +97,9 @@ def test_a_culled_chunk_holds_no_triangle_that_could_show(scene):
     triangle that could make a fragment, and culling removes a good share."""
     plan = plan_upload(scene.meshes)
     vertices, indices = plan.vertices[:, 0:3], plan.indices
-    chunks = chunk_groups(vertices, indices, [(g.first, g.count) for g in plan.groups])
+    chunks = chunk_groups(
+        vertices, indices, [(g.first, g.count, k, -1) for k, g in enumerate(plan.groups)]
+    )
     tri = vertices[indices.reshape(-1, 3)].astype(np.float64)
     culled, total = 0, 0
     for cam in _cameras():
@@ -134,10 +136,11 @@ def test_runs_keep_the_buffer_order_and_join_neighbours():
     positions = np.zeros((3, 3), np.float32)
     positions[1, 0] = positions[2, 1] = 1.0
     indices = np.tile(np.uint32([0, 1, 2]), 10)  # ten triangles
-    chunks = chunk_groups(positions, indices, [(0, 12), (12, 18)], size=2)
+    chunks = chunk_groups(positions, indices, [(0, 12, 0, -1), (12, 18, 1, 7)], size=2)
     assert chunks.first.tolist() == [0, 6, 12, 18, 24]
     assert chunks.count.tolist() == [6, 6, 6, 6, 6]
     assert chunks.group.tolist() == [0, 0, 1, 1, 1]
+    assert chunks.unit.tolist() == [-1, -1, 7, 7, 7]
     shown = np.array([True, True, True, False, True])
     assert runs(chunks, shown, 2) == [[(0, 12)], [(12, 6), (24, 6)]]
     assert runs(chunks, np.zeros(5, bool), 2) == [[], []]
@@ -168,3 +171,33 @@ def test_the_quickstart_views_are_the_same_with_and_without_culling(renderer, qu
     finally:
         renderer.cull = True
     assert min(drawn) < 0.5  # a close-up leaves most of the block out
+
+
+def test_a_frame_draws_one_level_of_each_mesh_by_its_pixels_a_metre():
+    """Two meshes with two coarser levels each (drawn below 100 and 50 px/m): from
+    a camera with fx = 1000 the level follows the distance to each mesh's box."""
+    from rastergen.render.cull import lod_rows
+    from rastergen.render.upload import LodTable
+
+    box = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    lo = np.array([box[0], box[0], box[0], box[0] + 30, box[0] + 30, box[0] + 30])
+    table = LodTable(
+        group=np.zeros(6, np.int64),
+        first=np.arange(6, dtype=np.int64) * 3,
+        count=np.full(6, 3, np.int64),
+        mesh=np.array([0, 0, 0, 1, 1, 1]),
+        level=np.array([0, 1, 2, 0, 1, 2]),
+        below=np.array([np.inf, 100.0, 50.0] * 2),
+        lo=lo,
+        hi=lo + 1.0,
+    )
+
+    def drawn(x: float) -> list[int]:
+        R, t = look_at((x, 0.5, 0.5), (x + 1.0, 0.5, 0.5))
+        cam = Camera(np.array([[1000.0, 0, 32], [0, 1000.0, 32], [0, 0, 1]]), 64, 64, R, t)
+        return table.level[lod_rows(table, cam)].tolist()
+
+    assert drawn(-5.0) == [0, 2]  # 5 m: 200 px/m, level 0; 35 m from the second: 2
+    assert drawn(-15.0) == [1, 2]  # 15 m: 67 px/m
+    assert drawn(-25.0) == [2, 2]
+    assert drawn(0.5) == [0, 2]  # inside the first box

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 import pytest
 
 from rastergen.core.primitives import box
-from rastergen.core.scene import CrackMap, Material, SceneMesh
-from rastergen.render.upload import UploadPlan, plan_upload
+from rastergen.core.scene import CrackMap, Lod, Material, SceneMesh
+from rastergen.render.upload import LodTable, UploadPlan, plan_upload
 from rastergen.store.prepared import PreparedScene
 
 
@@ -19,6 +21,11 @@ def _mesh(name, lo, hi, material, **kw) -> SceneMesh:
     return SceneMesh(
         name, v.astype(np.float32), n.astype(np.float32), uv, f.astype(np.uint32), material, **kw
     )
+
+
+def _lod(lo, hi, below: float) -> Lod:
+    m = _mesh("level", lo, hi, None)
+    return Lod(below, m.vertices, m.normals, m.uvs, m.faces)
 
 
 def tiny_meshes(seed: int = 0) -> tuple[SceneMesh, ...]:
@@ -44,7 +51,9 @@ def tiny_meshes(seed: int = 0) -> tuple[SceneMesh, ...]:
         _mesh("wall", (0, 0, 0), (4, 0.2, 3), wall, component_class=3, instance_id=1,
               damage_state=3, damage_map=damage, crack_map=cracks, cut=True, scene_class=1),
         _mesh("wall/relief", (0, 0.2, 0), (4, 0.25, 3), wall, instance_id=1,
-              damage_map=damage, inside_spall=True, scene_class=1),
+              damage_map=damage, inside_spall=True, scene_class=1,
+              coarser=(_lod((0, 0.21, 0), (4, 0.25, 3), 100.0),
+                       _lod((0, 0.22, 0), (4, 0.25, 3), 50.0))),
         _mesh("sign", (5, 0, 0), (6, 0.1, 1), rgba, instance_id=2, scene_class=2),
         _mesh("odd", (7, 0, 0), (8, 1, 1), mixed, instance_id=3, scene_class=2),
         _mesh("ground", (-10, -10, -0.1), (10, 10, 0), plain, casts_shadow=False, scene_class=3),
@@ -81,6 +90,10 @@ def assert_same_scene(a: PreparedScene, b: PreparedScene) -> None:
             assert _same(getattr(x, f), getattr(y, f)), (x.name, f)
         for f in _IDS:
             assert getattr(x, f) == getattr(y, f), (x.name, f)
+        assert len(x.coarser) == len(y.coarser), x.name
+        for c, d in zip(x.coarser, y.coarser, strict=True):
+            assert c.below_px_per_m == d.below_px_per_m
+            assert all(_same(getattr(c, f), getattr(d, f)) for f in _MESH[:4]), x.name
         for f in _MAPS:
             assert _same(getattr(x.material, f), getattr(y.material, f)), (x.name, f)
         mx, my = x.material, y.material
@@ -99,6 +112,10 @@ def assert_same_plan(p: UploadPlan, q: UploadPlan) -> None:
     assert _same(p.vertices, q.vertices) and _same(p.indices, q.indices)
     assert p.groups == q.groups and p.sources == q.sources
     assert _same(p.bounds, q.bounds) and _same(p.caster_bounds, q.caster_bounds)
+    assert (p.lods is None) == (q.lods is None)
+    if p.lods is not None:
+        for f in fields(LodTable):
+            assert _same(getattr(p.lods, f.name), getattr(q.lods, f.name)), f.name
     assert [t.kind for t in p.textures] == [t.kind for t in q.textures]
     for s, t in zip(p.textures, q.textures, strict=True):
         assert len(s.levels) == len(t.levels)

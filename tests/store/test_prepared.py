@@ -29,6 +29,10 @@ def test_a_prepared_scene_reads_back_equal_and_plans_the_same(
     assert wall.material is relief.material and wall.damage_map is relief.damage_map
     # the read meshes plan to the very plan that was stored
     same_plan(plan_upload(read.meshes), made.plan)
+    # the relief's two coarser levels are in the plan, after every group's run
+    assert made.plan.lods is not None and made.plan.lods.level.tolist() == [0, 1, 2]
+    ends = max(g.first + g.count for g in made.plan.groups)
+    assert (made.plan.lods.first[1:] >= ends).all()
     # every kind of map layout was exercised: a page and textures of their own
     assert {t.kind for t in made.plan.textures} == {"base", "surface", "crack"}
     assert len(made.plan.textures) > 3
