@@ -5,7 +5,8 @@ once (vertex buffer, textures) and re-rendered from any camera; the upload is ke
 by the scene's meshes tuple, so a scene with the same meshes under another sun or sky
 (``Scene(scene.meshes, sun, sky)``) reuses it; render targets are
 kept per image size and the sun's shadow map per (scene, sun), so a frame costs
-only its passes. Per frame:
+only its passes. A frame draws only the chunks of triangles its camera may show, and
+one level of detail of each mesh that has them (``rastergen.render.cull``). Per frame:
 
 1. label pass (when any label, depth or normal pass is asked): one geometry pass
    into integer targets (class, instance, damage state, damage, scene), linear depth
@@ -416,7 +417,9 @@ class RasterRenderer:
 
         ``cull`` (on by default): the label and image passes send the GL only the chunks
         of triangles that the frame's camera may show (``rastergen.render.cull``:
-        conservative, the same bits as without); off, every triangle every frame."""
+        conservative, the same bits as without); off, every triangle of the levels of
+        detail drawn (``SceneMesh.coarser``: a frame draws one level of each mesh that
+        has them either way)."""
         if windows not in WINDOWS:
             raise RenderError(
                 f"windows: {windows!r}; allowed: " + ", ".join(repr(k) for k in WINDOWS)
@@ -836,7 +839,8 @@ class RasterRenderer:
         the occluders' light, ``block_light``'s ambient cube (BOUNCE);
         ``own_depth`` off: the label pass's depth is in the buffer, tested for equality,
         so spall holes need no cut test here; ``soft``: the wider shadow filter;
-        ``draws``: the frame camera's culled runs, ``_draws``)."""
+        ``draws``: the frame camera's runs, culled, of the levels of detail it draws:
+        ``_draws``)."""
         ready: set[int] = set()  # programs whose per-frame uniforms are set
         self._env_brdf.use(location=9)  # no other texture takes unit 9
         for k, g in enumerate(gpu.groups):

@@ -150,7 +150,7 @@ class MapSources:
 class LodTable:
     """The levels of detail in a plan (``SceneMesh.coarser``), one row per level of a
     mesh that has coarser levels: a frame draws, of each such mesh, the one level that
-    its camera asks for (``rastergen.render.cull.lod_levels``). Level 0 is the mesh's
+    its camera asks for (``rastergen.render.cull.lod_rows``). Level 0 is the mesh's
     own run inside its draw group; the coarser levels' runs lie after every group's, in
     no group, and are drawn with the group of their level 0 (its maps and variant), so
     the passes that draw whole groups (the shadow map, the AO bake, the environment
