@@ -317,10 +317,13 @@ class _Targets:
         self.label_fbo = ctx.framebuffer(list(self.labels.values()), self.depth)
         # the depth target alone (label.glsl's DEPTH_ONLY variant)
         self.depth_fbo = ctx.framebuffer([self.labels["depth"]], self.depth)
+        # the depth buffer alone: an image's depth pre-pass, nothing read back
+        self.z_fbo = ctx.framebuffer([], self.depth)
         self.color = ctx.texture(size, 4, dtype=colour)
         self.owned: list[moderngl.Framebuffer | moderngl.Texture | moderngl.Renderbuffer] = [
             self.label_fbo,
             self.depth_fbo,
+            self.z_fbo,
             *self.labels.values(),
             self.color,
             self.depth,
@@ -472,6 +475,8 @@ class RasterRenderer:
         self._env_brdf.filter = (moderngl.LINEAR, moderngl.LINEAR)
         self._env_brdf.repeat_x = self._env_brdf.repeat_y = False
         self._warps: dict[tuple, DistortionWarp] = {}
+        # the samples an image's depth pre-pass drew (nothing in view: none)
+        self._seen = self.ctx.query(samples=True)
 
     # -- lifecycle --------------------------------------------------------------------
     @property
@@ -499,7 +504,7 @@ class RasterRenderer:
             vao.release()
             prog.release()
         self._sky_vbo.release()
-        self._env_brdf.release()
+        self._env_brdf.release()  # (the samples query goes with the context)
         for p in (*self._programs.values(), *self._pbr.values()):
             p.release()
 
@@ -532,18 +537,20 @@ class RasterRenderer:
         warp = self._warp(camera) if camera.distorted else None
         cam = warp.render_camera if warp else camera
         targets = self._targets_for((cam.width, cam.height))
-        # the label pass always runs: it is the image pass's depth pre-pass too
+        # the label pass always runs: it is the image pass's depth pre-pass too. An
+        # image alone writes the depth buffer only and reads nothing back in between
+        # (llvmpipe bins the image pass while it still rasterizes the pre-pass), and
+        # learns from a samples query whether anything was in view
         draws = self._draws(gpu, cam)
-        arrays = self._label_pass(gpu, cam, targets, {*passes, "depth"}, only, draws)
-        if not arrays["depth"].any():
-            raise NothingInView(
-                f"camera at {np.round(camera.center, 2).tolist()} looking along "
-                f"{np.round(camera.R[2], 3).tolist()} sees no scene geometry (the scene spans "
-                f"{np.round(gpu.bounds[0], 1).tolist()} to {np.round(gpu.bounds[1], 1).tolist()}"
-                f"; near {camera.near}, far {camera.far})"
-            )
+        image_only = set(passes) == {"rgb"}
+        asked = set(passes) if image_only else {*passes, "depth"}
+        arrays = self._label_pass(gpu, cam, targets, asked, only, draws)
+        if not image_only and not arrays["depth"].any():
+            raise self._nothing_in_view(camera, gpu)
         if "rgb" in passes:
             arrays["rgb"] = self._rgb_pass(gpu, scene, cam, targets, draws)
+        if image_only and self._seen.samples == 0:  # the image read back: at no wait
+            raise self._nothing_in_view(camera, gpu)
         if self.linear_rgb and "rgb" in passes:
             arrays["radiance"] = arrays["rgb"]
         if warp is not None:
@@ -554,6 +561,15 @@ class RasterRenderer:
             arrays["rgb"] = tonemap_srgb8(radiance, scene.exposure)
         passed = {p: arrays[p] for p in passes}
         return Frame(camera, passed, self.backend, self.supported_passes, radiance=radiance)
+
+    @staticmethod
+    def _nothing_in_view(camera: Camera, gpu: _GpuScene) -> NothingInView:
+        return NothingInView(
+            f"camera at {np.round(camera.center, 2).tolist()} looking along "
+            f"{np.round(camera.R[2], 3).tolist()} sees no scene geometry (the scene spans "
+            f"{np.round(gpu.bounds[0], 1).tolist()} to {np.round(gpu.bounds[1], 1).tolist()}"
+            f"; near {camera.near}, far {camera.far})"
+        )
 
     def _upload(self, scene: Scene) -> _GpuScene:
         if self._scene is None or self._scene.meshes is not scene.meshes:
@@ -632,9 +648,11 @@ class RasterRenderer:
         self, gpu: _GpuScene, cam: Camera, tg: _Targets, passes, only: int = 0, draws: _Draws = None
     ) -> dict:
         ctx = self.ctx
-        # no label asked for but depth (an image, the live view): the depth target alone
+        # no label asked for but depth (the live view): the depth target alone; an image
+        # alone: the depth buffer alone, its samples counted (``_render``)
         depth_only = set(passes) - {"rgb"} <= {"depth"}
-        fbo = tg.depth_fbo if depth_only else tg.label_fbo
+        image_only = not set(passes) - {"rgb"}
+        fbo = tg.z_fbo if image_only else tg.depth_fbo if depth_only else tg.label_fbo
         fbo.use()
         fbo.viewport = (0, 0, *tg.size)
         ctx.disable(moderngl.BLEND)
@@ -648,36 +666,44 @@ class RasterRenderer:
         # without the damage pass skips it (the same labels, fewer texture fetches)
         cracks = "damage" in passes
         ready: set[int] = set()  # programs whose per-frame uniforms are set
-        for k, g in enumerate(gpu.groups):
-            if draws is not None and not draws[k]:
-                continue  # nothing of it in view
-            defines = tuple(
-                d
-                for d, on in (
-                    ("DEPTH_ONLY", depth_only),
-                    ("CRACK", not depth_only and g.crack is not None and cracks),
-                    ("CUT", g.cut),
-                    ("ONLY_SCENE", only != 0),
+
+        def draw_all() -> None:
+            for k, g in enumerate(gpu.groups):
+                if draws is not None and not draws[k]:
+                    continue  # nothing of it in view
+                defines = tuple(
+                    d
+                    for d, on in (
+                        ("DEPTH_ONLY", depth_only),
+                        ("CRACK", not depth_only and g.crack is not None and cracks),
+                        ("CUT", g.cut),
+                        ("ONLY_SCENE", only != 0),
+                    )
+                    if on
                 )
-                if on
-            )
-            prog = self._program("label.glsl", defines)
-            if prog.glo not in ready:
-                ready.add(prog.glo)
-                if only:
-                    _set(prog, "u_only_scene", only)
-                _write_mat(prog, "u_view", cam.view_matrix())
-                _write_mat(prog, "u_proj", cam.gl_projection(reversed_z=True))
-            has = g.damage is not None
-            _set(prog, "u_has_damage", has)
-            _set(prog, "u_inside", g.inside)
-            if g.damage is not None:
-                g.damage.use(location=0)
-                _set(prog, "u_damage", 0)
-            if g.crack is not None:
-                g.crack.use(location=1)
-                _set(prog, "u_crack_map", 1)
-            gpu.draw(prog, g, draws, k)
+                prog = self._program("label.glsl", defines)
+                if prog.glo not in ready:
+                    ready.add(prog.glo)
+                    if only:
+                        _set(prog, "u_only_scene", only)
+                    _write_mat(prog, "u_view", cam.view_matrix())
+                    _write_mat(prog, "u_proj", cam.gl_projection(reversed_z=True))
+                has = g.damage is not None
+                _set(prog, "u_has_damage", has)
+                _set(prog, "u_inside", g.inside)
+                if g.damage is not None:
+                    g.damage.use(location=0)
+                    _set(prog, "u_damage", 0)
+                if g.crack is not None:
+                    g.crack.use(location=1)
+                    _set(prog, "u_crack_map", 1)
+                gpu.draw(prog, g, draws, k)
+
+        if image_only:  # nothing to read back: the samples say whether anything shows
+            with self._seen:
+                draw_all()
+            return {}
+        draw_all()
         return self._read_labels(tg, passes)
 
     def _read_labels(self, tg: _Targets, passes) -> dict:

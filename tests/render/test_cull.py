@@ -168,6 +168,9 @@ def test_the_quickstart_views_are_the_same_with_and_without_culling(renderer, qu
             b = renderer.render(scene, cam, passes)
             for p in passes:
                 assert np.array_equal(a[p], b[p]), (job.frame, p)
+            if "rgb" in passes:  # an image alone (its depth buffer only): the same image
+                alone = renderer.render(scene, cam, ("rgb",))
+                assert np.array_equal(alone["rgb"], a["rgb"]), job.frame
     finally:
         renderer.cull = True
     assert min(drawn) < 0.5  # a close-up leaves most of the block out
@@ -201,3 +204,23 @@ def test_a_frame_draws_one_level_of_each_mesh_by_its_pixels_a_metre():
     assert drawn(-15.0) == [1, 2]  # 15 m: 67 px/m
     assert drawn(-25.0) == [2, 2]
     assert drawn(0.5) == [0, 2]  # inside the first box
+
+
+def test_a_view_of_nothing_is_refused_whatever_the_passes(renderer, box_mesh):
+    """An image alone learns that nothing is in view from the depth pre-pass's samples
+    query (it reads no depth back); labels and depth from the depth they read."""
+    from rastergen.render.frame import NothingInView
+
+    scene = Scene((box_mesh("b", (0, 0, 0), (1, 1, 1), "building"),))
+    R, t = look_at((5.0, 5.0, 5.0), (0.5, 0.5, 0.5))
+    seen = Camera.from_fov(64, 48, 60.0, R, t)
+    image = renderer.render(scene, seen, ("rgb",))["rgb"]
+    assert image.std() > 0  # the box and the sky
+    assert np.array_equal(image, renderer.render(scene, seen, PASSES)["rgb"])
+    R, t = look_at((5.0, 5.0, 5.0), (15.0, 15.0, 15.0))  # looking away
+    away = Camera.from_fov(64, 48, 60.0, R, t)
+    for passes in (("rgb",), ("rgb", "depth"), ("instance",), ("depth",)):
+        with pytest.raises(NothingInView, match="sees no scene geometry"):
+            renderer.render(scene, away, passes)
+    # and the renderer goes on: the next image is the one before
+    assert np.array_equal(renderer.render(scene, seen, ("rgb",))["rgb"], image)
