@@ -59,7 +59,7 @@ from rastergen.geometry.scene_mesh import window_rooms
 from rastergen.labels import DAMAGE, ComponentClass
 from rastergen.materials import textures as tx
 from rastergen.materials.cracks import crack_map
-from rastergen.materials.relief import rebar_geometry, relief_lods, spall_relief
+from rastergen.materials.relief import rebar_geometry, relief_levels
 from rastergen.seeding import Seeds
 
 C = ComponentClass
@@ -432,7 +432,7 @@ def textured_meshes(
         rough = 0.12 if comp.cls == C.WINDOW_PANE else 1.0
         material = Material(comp.name, (1.0, 1.0, 1.0, 1.0), rough, 1.0, **tex)
         state = 0 if d is None else d.params.state + 1
-        relief = spall_relief(comp, d) if d is not None else None
+        relief = relief_levels(comp, d) if d is not None else None
         room = rooms.get(comp.instance_id)
         face = replace(
             component_mesh(comp, material, state, damage_map, room),
@@ -463,7 +463,7 @@ def textured_meshes(
             )
         # the spalls are holes in the face, filled from behind by their relief
         meshes.append(replace(face, cut=True))
-        v, n, uv, f = relief
+        (v, n, uv, f), coarser = relief
         # all of the relief is inside a spall: seen through the hole at an angle it shows
         # points whose texel lies outside the spall, still spall
         meshes.append(
@@ -476,7 +476,7 @@ def textured_meshes(
                 faces=f,
                 crack_map=None,
                 inside_spall=True,
-                coarser=relief_lods(comp, d),  # the raster backend's distant frames
+                coarser=coarser,  # the raster backend's distant frames
             )
         )
     return meshes

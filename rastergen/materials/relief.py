@@ -44,19 +44,40 @@ def relief_step(texel_mm: float) -> int:
 LOD_FACTORS, LOD_PX = (2, 4), 4.0
 
 
-def relief_lods(comp: Component, damage: ComponentDamage) -> tuple[Lod, ...]:
-    """The coarser levels of ``comp``'s relief (``spall_relief`` at ``LOD_FACTORS``
-    times its step), each with the pixels a metre below which it is drawn."""
+def relief_levels(
+    comp: Component, damage: ComponentDamage
+) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[Lod, ...]] | None:
+    """``comp``'s relief (``spall_relief``) and its coarser levels (the same grid at
+    ``LOD_FACTORS`` times the step), each level with the pixels a metre below which it
+    is drawn; None without spalls. The texels the cut can open are found once for all
+    levels (``openable``: most of a relief's cost)."""
     step = relief_step(comp.texel_mm)
+    opened = _opened(damage)
+    base = _relief(comp, damage, step, 2.0, opened)
+    if base is None:
+        return None
     cell = step * comp.texel_mm / 1000  # metres
     out = []
     for factor in LOD_FACTORS:
-        level = spall_relief(comp, damage, step * factor)
-        if level is None:
-            break
+        level = _relief(comp, damage, step * factor, 2.0, opened)
+        assert level is not None  # the same spalls as the finest level's
         out.append(Lod(LOD_PX / cell, *level))
         cell = step * factor * comp.texel_mm / 1000
-    return tuple(out)
+    return base, tuple(out)
+
+
+def _opened(damage: ComponentDamage) -> list[np.ndarray | None]:
+    """Per sheet, the texels the cut can open (``openable``; rows as v texels), or None
+    for a sheet without spalls."""
+    out: list[np.ndarray | None] = []
+    for sheet in damage.sheets:
+        spall = sheet.masks.spall[::-1]  # row = v texel
+        field = sheet.masks.spall_field
+        if not spall.any():
+            out.append(None)
+        else:
+            out.append(spall if field is None else openable(field[::-1], spall))
+    return out
 
 
 def _corner_depths(
@@ -106,22 +127,32 @@ def spall_relief(
     uint32) of the relief behind ``comp``'s spalls, or None without spalls; ``step``
     texels a cell (None: ``relief_step``)."""
     step = relief_step(comp.texel_mm) if step is None else step
+    return _relief(comp, damage, step, floor_mm, _opened(damage))
+
+
+def _relief(
+    comp: Component,
+    damage: ComponentDamage,
+    step: int,
+    floor_mm: float,
+    opened: list[np.ndarray | None],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """``spall_relief`` at ``step`` with the sheets' ``_opened`` texels."""
     charts = {c.name: c for c in comp.charts}
     atlas = np.asarray(comp.atlas_size, np.float64)
     t = comp.texel_mm / 1000
     verts, norms, uvs, faces = [], [], [], []
     base = 0
-    for sheet in damage.sheets:
+    for sheet, opens in zip(damage.sheets, opened, strict=True):
         spall = sheet.masks.spall[::-1]  # row = v texel
-        if not spall.any():
+        if opens is None:
             continue
         depth = sheet.masks.spall_depth_mm[::-1]
         chart = charts[sheet.chart]
         h, w = spall.shape
         ny, nx = -(-h // step), -(-w // step)
         pad = np.zeros((ny * step, nx * step), bool)
-        field = sheet.masks.spall_field
-        pad[:h, :w] = spall if field is None else openable(field[::-1], spall)
+        pad[:h, :w] = opens
         cells = pad.reshape(ny, step, nx, step).any(axis=(1, 3))
         rim = sheet.masks.spall_rim
         corner = _corner_depths(depth, spall, None if rim is None else rim[::-1], step)

@@ -169,7 +169,7 @@ def test_nothing_shows_through_the_wall_around_a_spall(spalled, renderer):
 
 
 def test_a_distant_camera_draws_a_coarser_relief_with_no_gap(spalled, renderer):
-    """The relief's coarser levels (6 and 12 cm cells, ``relief_lods``): a camera far
+    """The relief's coarser levels (6 and 12 cm cells, ``relief_levels``): a camera far
     enough for the 12 cm level draws it, the hole's pixels take its depth (a ray cast
     onto that level's triangles), and nothing shows through the wall around the spall;
     a close camera draws the finest level."""
