@@ -28,6 +28,8 @@ from rastergen.geometry import Component
 
 #: the relief's cell: about this many millimetres, at least ``MIN_STEP`` texels
 CELL_MM, MIN_STEP = 30.0, 3
+#: the least depth of a relief's corner (mm): beside the hole the face wins the depth test
+FLOOR_MM = 2.0
 
 
 def relief_step(texel_mm: float) -> int:
@@ -53,13 +55,13 @@ def relief_levels(
     levels (``openable``: most of a relief's cost)."""
     step = relief_step(comp.texel_mm)
     opened = _opened(damage)
-    base = _relief(comp, damage, step, 2.0, opened)
+    base = _relief(comp, damage, step, FLOOR_MM, opened)
     if base is None:
         return None
     cell = step * comp.texel_mm / 1000  # metres
     out = []
     for factor in LOD_FACTORS:
-        level = _relief(comp, damage, step * factor, 2.0, opened)
+        level = _relief(comp, damage, step * factor, FLOOR_MM, opened)
         assert level is not None  # the same spalls as the finest level's
         out.append(Lod(LOD_PX / cell, *level))
         cell = step * factor * comp.texel_mm / 1000
@@ -121,7 +123,10 @@ def openable(field: np.ndarray, spall: np.ndarray, scale: int = 8) -> np.ndarray
 
 
 def spall_relief(
-    comp: Component, damage: ComponentDamage, step: int | None = None, floor_mm: float = 2.0
+    comp: Component,
+    damage: ComponentDamage,
+    step: int | None = None,
+    floor_mm: float = FLOOR_MM,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """(vertices (V, 3) float32, normals (V, 3) float32, uvs (V, 2) float32, faces (F, 3)
     uint32) of the relief behind ``comp``'s spalls, or None without spalls; ``step``

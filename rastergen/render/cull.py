@@ -103,9 +103,7 @@ def chunk_groups(
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     length = np.linalg.norm(cross, axis=1)
     unit = np.divide(cross, length[:, None], out=np.zeros_like(cross), where=length[:, None] > 0)
-    bounds = np.r_[start, stop]
-    order = np.argsort(bounds, kind="stable")
-    cuts = np.unique(bounds[order])
+    cuts = np.unique(np.r_[start, stop])  # sorted
     cuts = cuts[cuts < len(tri)]
     at = np.searchsorted(cuts, start)  # each chunk's reduction segment
     lo = np.minimum.reduceat(t_lo, cuts)[at]

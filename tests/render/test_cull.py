@@ -162,10 +162,11 @@ def test_the_quickstart_views_are_the_same_with_and_without_culling(renderer, qu
             renderer.cull = True
             a = renderer.render(scene, cam, passes)
             gpu = renderer._scene
-            draws = renderer._draws(gpu, cam)
-            drawn.append(sum(c for d in draws for _, c in d) / gpu.chunks.count.sum())
+            culled = sum(c for d in renderer._draws(gpu, cam) for _, c in d)
             renderer.cull = False
             b = renderer.render(scene, cam, passes)
+            # against the same levels of detail drawn whole
+            drawn.append(culled / sum(c for d in renderer._draws(gpu, cam) for _, c in d))
             for p in passes:
                 assert np.array_equal(a[p], b[p]), (job.frame, p)
             if "rgb" in passes:  # an image alone (its depth buffer only): the same image
