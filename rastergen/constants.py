@@ -12,6 +12,7 @@ a pipeline stage.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -87,6 +88,14 @@ ACES_A, ACES_B, ACES_C, ACES_D, ACES_E = 2.51, 0.03, 2.43, 0.59, 0.14
 #: ``shaders/common/sky.glsl``): a compile-time loop bound, which the compiler unrolls.
 CLOUD_OCTAVES = 5
 
+#: The sky's low band, from the horizon up to SKY_LOW_DEG (rastergen.render.bake,
+#: shaders/pbr.glsl): its visibility is baked apart from the sky above it. In a street
+#: the neighbours across it hide the low sky first, and a clear sky is brightest there
+#: (near the horizon and, under a low sun, around the sun): one visibility for the whole
+#: sky lit the lower floors of a street's walls with the low sky they do not see.
+SKY_LOW_DEG = 15.0
+SKY_LOW_Z = math.sin(math.radians(SKY_LOW_DEG))  # the band's highest up component
+
 GlslType = Literal["int", "uint", "float"]
 
 
@@ -111,6 +120,7 @@ SHARED: tuple[Shared, ...] = (
     *(Shared(f"DAMAGE_{name.upper()}", i, "uint") for name, i in DAMAGE_ID.items()),
     *(Shared(f"LOC_{name.upper()}", k, "int") for k, name in enumerate(LABEL_TARGETS)),
     Shared("GLOSSY_BELOW", GLOSSY_BELOW, "float"),
+    Shared("SKY_LOW_Z", SKY_LOW_Z, "float"),
     Shared("CORNER_SLACK", CORNER_SLACK, "float"),
     Shared("FOOT_SPREAD", FOOT_SPREAD, "float"),
     Shared("CRACK_ZERO", CRACK_ZERO, "float"),

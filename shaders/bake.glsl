@@ -73,9 +73,11 @@ uniform vec3 u_dir[BAKE_BATCH];               // unit directions visibility is t
 uniform int u_count;                          // directions in this batch
 uniform float u_offset;  // start of the ray off the surface, metres
 uniform float u_bias;    // depth comparison bias (the maps' depth units)
-out vec4 out_sum;
+layout(location = 0) out vec4 out_sum;
+// (visible cosine, cosine) towards the sky's low band: up components in [0, SKY_LOW_Z)
+layout(location = 1) out vec4 out_low;
 
-vec4 tap(vec3 p, vec3 n, int k, sampler2DShadow depth) {
+vec4 tap(vec3 p, vec3 n, int k, sampler2DShadow depth, inout vec2 low) {
     float c = dot(n, u_dir[k]);
     if (k >= u_count || c <= 0.0) return vec4(0.0);
     vec4 q = u_light[k] * vec4(p + n * u_offset, 1.0);
@@ -84,6 +86,8 @@ vec4 tap(vec3 p, vec3 n, int k, sampler2DShadow depth) {
     if (all(greaterThan(s.xy, vec2(0.0))) && all(lessThan(s.xy, vec2(1.0))))
         visible = texture(depth, vec3(s.xy, min(s.z, 1.0) - u_bias));
     float sky = u_dir[k].z > 0.0 ? 1.0 : 0.0;
+    float in_low = sky * (u_dir[k].z < SKY_LOW_Z ? 1.0 : 0.0);
+    low += vec2(c * visible * in_low, c * in_low);
     // (visible cosine, cosine, visible cosine towards the sky, cosine towards the sky)
     return vec4(c * visible, c, c * visible * sky, c * sky);
 }
@@ -94,16 +98,18 @@ void main() {
     if (p.w == 0.0) discard;
     vec3 n = texelFetch(u_normal, at, 0).xyz;
     vec4 sum = vec4(0.0);
+    vec2 low = vec2(0.0);
     // sampler arrays take constant indices in GLSL 3.30: one call per element
-    sum += tap(p.xyz, n, 0, u_depth[0]);
-    sum += tap(p.xyz, n, 1, u_depth[1]);
-    sum += tap(p.xyz, n, 2, u_depth[2]);
-    sum += tap(p.xyz, n, 3, u_depth[3]);
-    sum += tap(p.xyz, n, 4, u_depth[4]);
-    sum += tap(p.xyz, n, 5, u_depth[5]);
-    sum += tap(p.xyz, n, 6, u_depth[6]);
-    sum += tap(p.xyz, n, 7, u_depth[7]);
+    sum += tap(p.xyz, n, 0, u_depth[0], low);
+    sum += tap(p.xyz, n, 1, u_depth[1], low);
+    sum += tap(p.xyz, n, 2, u_depth[2], low);
+    sum += tap(p.xyz, n, 3, u_depth[3], low);
+    sum += tap(p.xyz, n, 4, u_depth[4], low);
+    sum += tap(p.xyz, n, 5, u_depth[5], low);
+    sum += tap(p.xyz, n, 6, u_depth[6], low);
+    sum += tap(p.xyz, n, 7, u_depth[7], low);
     out_sum = sum;
+    out_low = vec4(low, 0.0, 0.0);
 }
 #endif
 #endif

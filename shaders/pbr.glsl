@@ -48,6 +48,17 @@ out vec2 v_uv;
 out vec4 v_tangent;
 out vec4 v_light;
 out vec4 v_light_fine;
+#if defined(AO) || defined(GROUND_AO)
+#include "common/sh.glsl"
+// the sky's low band alone, then (10th) the radiance below the horizon, the same in
+// every direction (core.sky.ground_radiance; the fragment stage reads it)
+uniform vec3 u_sh_low[10];
+uniform vec3 u_sh_low_sun[9];  // the sky around the sun in the low band
+// the low band's irradiance / pi at the vertex's normal (rgb) and the share of it that
+// the sky around the sun gives (a): it varies slowly with the normal, and the faces it
+// matters on are flat, so the vertices' geometric normal stands for the normal map's
+out vec4 v_low;
+#endif
 invariant gl_Position;
 
 void main() {
@@ -69,6 +80,15 @@ void main() {
 #endif
     v_light = u_light * vec4(in_position, 1.0);
     v_light_fine = u_light_fine * vec4(in_position, 1.0);
+#if defined(AO) || defined(GROUND_AO)
+    vec3 nv = normalize(in_normal);
+    vec3 low[9];
+    for (int i = 0; i < 9; ++i) low[i] = u_sh_low[i];
+    vec3 lit = max(sh_eval(low, nv), vec3(0.0));
+    vec3 luma = vec3(0.2126, 0.7152, 0.0722);
+    float around = max(dot(sh_eval(u_sh_low_sun, nv), luma), 0.0);
+    v_low = vec4(lit * 0.318309886, clamp(around / max(dot(lit, luma), 1e-6), 0.0, 1.0));  // 1/pi
+#endif
     gl_Position = u_proj * (u_view * vec4(in_position, 1.0));
 }
 #endif
@@ -111,7 +131,11 @@ uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;       // the depth bias per unit of slope of the left half
 uniform float u_shadow_fine_texel;  // of the right half
 #if defined(AO) || defined(GROUND_AO)
-uniform sampler2D u_ao;  // RG: ambient occlusion, sky visibility (baked)
+// RGBA: ambient occlusion, sky visibility, the visibility of the sky's low band (up to
+// SKY_LOW_Z) and of the sky above it (baked: rastergen.render.bake)
+uniform sampler2D u_ao;
+uniform vec3 u_sh_low[10];  // (the vertex stage's) 10th: the radiance below the horizon
+in vec4 v_low;
 #endif
 #if defined(BOUNCE)
 // the mean radiance of what stands around the building, as an ambient cube (+x, -x,
@@ -265,25 +289,35 @@ void main() {
 #endif
 #endif
     // baked ambient occlusion (rastergen.render.bake): R the open share of the
-    // hemisphere, G of its sky. What occludes the rest sends light of its own: with
-    // BOUNCE, the block's around the building (the environment map's mean radiance,
+    // hemisphere, G of its sky, B and A of the sky's two bands. What occludes the rest
+    // sends light of its own: with BOUNCE, the block's around the building (the environment map's mean radiance,
     // cosine-weighted, over the hemisphere of the normal, and of the reflection's
     // dominant direction: rastergen.render.windows.block_light; a wall across the street
     // in the sun lights a shaded one); else light bouncing between occluders of the
     // surface's own albedo (multi-bounce)
 #if defined(AO) || defined(GROUND_AO)
-    vec2 open_sky = vec2(1.0);
+    vec4 open_sky = vec4(1.0);
 #if defined(AO_ATLAS)
-    open_sky = texture(u_ao, v_ao_uv).rg;
+    open_sky = texture(u_ao, v_ao_uv);
 #elif defined(AO)
-    open_sky = texture(u_ao, v_uv).rg;
+    open_sky = texture(u_ao, v_uv);
 #else
     vec2 at = (v_world.xy - u_ground_rect.xy) / (u_ground_rect.zw - u_ground_rect.xy);
     if (all(greaterThanEqual(at, vec2(0.0))) && all(lessThanEqual(at, vec2(1.0))))
-        open_sky = texture(u_ao, at).rg;
+        open_sky = texture(u_ao, at);
 #endif
+    // what the open share sees: the sky's low band and the sky above it, each through
+    // its own visibility (the neighbours across a street hide the low sky, the
+    // brightest, first), and the ground below the horizon (uniform radiance; its
+    // cosine-weighted share of the hemisphere is (1 - n.z) / 2) through what AO leaves
+    vec3 e_low = v_low.rgb * (1.0 - (1.0 - sun_seen) * v_low.a);
+    float below = 0.5 * (1.0 - n.z);
+    vec3 ground = u_sh_low[9];
+    vec3 e_high = max(irradiance - e_low - ground * below, vec3(0.0));
+    vec3 seen = e_low * open_sky.b + e_high * open_sky.a
+        + ground * max(open_sky.r - open_sky.g * (1.0 - below), 0.0);
 #if defined(BOUNCE)
-    vec3 ambient = irradiance * open_sky.r + (1.0 - open_sky.r) * cube(u_block, n);
+    vec3 ambient = seen + (1.0 - open_sky.r) * cube(u_block, n);
 #if defined(WINDOW)
     vec3 spec_fill = vec3(0.0);  // the glass mirrors the environment map itself
 #else
@@ -292,7 +326,10 @@ void main() {
     color += diffuse_color * ambient
         + (env_spec * open_sky.g + (1.0 - open_sky.g) * spec_fill) * env_brdf(f0, rough, nov);
 #else
-    color += diffuse_color * irradiance * multi_bounce(open_sky.r, diffuse_color)
+    // the occluders send back the share (G(ao) - ao) / (1 - ao) of the light they hide
+    vec3 back = (multi_bounce(open_sky.r, diffuse_color) - open_sky.r)
+        / max(1.0 - open_sky.r, 1e-3);
+    color += diffuse_color * (seen + max(irradiance - seen, vec3(0.0)) * back)
         + env_spec * env_brdf(f0, rough, nov) * open_sky.g;
 #endif
 #else

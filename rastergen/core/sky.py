@@ -28,7 +28,7 @@ from functools import cache, lru_cache
 
 import numpy as np
 
-from rastergen.constants import CLOUD_OCTAVES
+from rastergen.constants import CLOUD_OCTAVES, SKY_LOW_Z
 
 #: CIE general sky types (ISO 15469:2004 Table 1): type -> (a, b, c, d, e). Gradation
 #: groups I-VI (a, b) and indicatrix groups 1-6 (c, d, e).
@@ -160,10 +160,15 @@ def clear_radiance(
     rel = cie_relative(sky.cie_type, up, gamma, float(np.arccos(np.clip(s[2], -1, 1))))
     tint = np.asarray(sky.horizon) + (1 - np.asarray(sky.horizon)) * np.sqrt(up)[..., None]
     above = np.asarray(sky.zenith) * tint * rel[..., None]
-    lit = np.asarray(sun.radiance) * max(s[2], 0.0) / np.pi + np.asarray(sky.zenith)
-    ground = np.asarray(ground_albedo, np.float64) * lit
-    below = ground * np.ones_like(above)
+    below = ground_radiance(sky, sun, ground_albedo) * np.ones_like(above)
     return np.where((d[..., 2] >= 0)[..., None], above, below)
+
+
+def ground_radiance(sky: Sky, sun: Sun, ground_albedo: float | tuple = GROUND_ALBEDO) -> np.ndarray:
+    """(3,) the radiance that ``clear_radiance`` puts below the horizon, the same in
+    every direction: a ground of ``ground_albedo`` lit by the sun and the sky."""
+    lit = np.asarray(sun.radiance) * max(sun.unit()[2], 0.0) / np.pi + np.asarray(sky.zenith)
+    return np.asarray(ground_albedo, np.float64) * lit
 
 
 def sky_radiance(
@@ -394,10 +399,13 @@ def sh_irradiance_parts(
     n: int = 128,
     around: bool = True,
     ground_albedo: float | tuple = GROUND_ALBEDO,
+    low_band: bool = False,
 ) -> tuple[np.ndarray, ...]:
     """``sh_irradiance`` of the whole sky and, with ``around``, of the sky around the
     sun: ((9, 3), (9, 3)), from one evaluation of the sky over the quadrature grid
-    (the ground below the horizon of ``ground_albedo``: ``clear_radiance``)."""
+    (the ground below the horizon of ``ground_albedo``: ``clear_radiance``). With
+    ``low_band`` two more: of the sky's low band alone (up components in [0,
+    ``SKY_LOW_Z``): ``rastergen.constants``) and of the sky around the sun in it."""
     theta = (np.arange(n) + 0.5) / n * np.pi
     phi = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
     t, p = np.meshgrid(theta, phi, indexing="ij")
@@ -407,6 +415,11 @@ def sh_irradiance_parts(
     parts = [weight]
     if around:
         parts.append(weight * around_sun(sky, sun, d) * (d[..., 2] > 0))
+    if low_band:
+        low = (d[..., 2] >= 0) & (d[..., 2] < SKY_LOW_Z)
+        parts.append(weight * low)
+        if around:
+            parts.append(parts[1] * low)
     return tuple(sh_cosine(d, w, light) for w in parts)
 
 

@@ -42,8 +42,10 @@ def relief_step(texel_mm: float) -> int:
 #: a relief's coarser levels (``SceneMesh.coarser``): cells this many times the finest
 #: level's, each drawn where the level before it would show its cells smaller than
 #: ``LOD_PX`` pixels (3 cm cells come out at 1-2 pixels in the quickstart's ground and
-#: UAV views, and llvmpipe shades each visible pixel's quad once per triangle over it)
-LOD_FACTORS, LOD_PX = (2, 4), 4.0
+#: UAV views, and llvmpipe shades each visible pixel's quad once per triangle over it;
+#: 6 px: 1.14x the frame before issue 17, against 1.16x at 5 px and about 1.19x at 4,
+#: for close-up FLIP against Cycles of 0.129 and 0.139 instead of 0.120 and 0.131)
+LOD_FACTORS, LOD_PX = (2, 4), 6.0
 
 
 def relief_levels(

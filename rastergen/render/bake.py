@@ -11,9 +11,15 @@ costs a texture fetch per pixel. Two kinds of bake target get a map:
   one map seen from above, ``GROUND_SIZE`` texels across the ground's extent, sampled
   by world x and y: the contact shadow of the buildings, trees and cars on it.
 
-A texel's two values are the cosine-weighted fraction of its hemisphere that is open
-(ambient occlusion: the ambient term's factor) and the same over the part of the
-hemisphere above the horizon (sky visibility: the glossy sky reflection's factor).
+A texel's four values are the cosine-weighted fraction of its hemisphere that is open
+(ambient occlusion: the factor of the light of the occluders, ``1 - AO``), the same over
+the part of the hemisphere above the horizon (sky visibility: the glossy sky
+reflection's factor), and over that part split in two: the sky's low band, from the
+horizon up to ``SKY_LOW_DEG`` (``rastergen.constants``), and the sky above it. The image
+pass lights each band by its own irradiance (``core.sky.sh_irradiance_parts``): in a
+street the neighbours hide the low sky first, and a clear sky is brightest there, so one
+open fraction for the whole sky lit a street's lower walls and pavements with a fifth
+more sky than they see (a hemicube gathered at the quickstart's lower south wall).
 They come from ``DIRECTIONS`` fixed directions over the sphere (a Fibonacci lattice):
 per direction a depth map of the occluders is rendered orthographically along it, as
 the sun's shadow map is, and every texel facing it adds ``cos`` x visibility
@@ -74,7 +80,7 @@ ATLAS_LIMIT = 2048
 #: texels between charts (bilinear lookups stay inside their chart)
 ATLAS_PADDING = 2
 #: bump when the bake's method or layout changes (prepared scenes are re-made)
-BAKE_REVISION = 2  # 2: the AO atlas of the meshes off the pages
+BAKE_REVISION = 3  # 2: the AO atlas of the meshes off the pages; 3: the sky's two bands
 #: the ``scene`` classes baked as ground, and left out of the occluders
 GROUND_CLASSES = tuple(
     SCENE.by_name(n).id for n in ("ground", "road", "road_marking", "sidewalk", "curb")
@@ -238,9 +244,10 @@ class _Baker:
         return pos, nrm
 
     def occlusion(self, targets, occluders, dirs: np.ndarray, cut: bool = True) -> list[np.ndarray]:
-        """Per target (its position and normal textures and size), (H, W, 2) float:
-        AO and sky visibility. The depth maps, drawn from ``occluders`` (with their
-        spall holes: ``cut``), frame the world points of every target at once."""
+        """Per target (its position and normal textures and size), (H, W, 4) float:
+        AO, sky visibility, and the visibility of the sky's low band and of the sky
+        above it. The depth maps, drawn from ``occluders`` (with their spall holes:
+        ``cut``), frame the world points of every target at once."""
         ctx, plan = self.ctx, self.plan
         points = np.concatenate([t[3] for t in targets])
         lo, hi = points.min(0), points.max(0)
@@ -249,8 +256,8 @@ class _Baker:
         reach = float(np.linalg.norm(plan.bounds[1] - plan.bounds[0])) + radius
         accs = []
         for _, _, size, _ in targets:
-            acc = ctx.texture(size, 4, dtype="f4")
-            fbo = ctx.framebuffer([acc])
+            acc = [ctx.texture(size, 4, dtype="f4") for _ in range(2)]  # all, the low band
+            fbo = ctx.framebuffer(acc)
             fbo.use()
             fbo.clear(0.0, 0.0, 0.0, 0.0)
             accs.append((acc, fbo))
@@ -295,14 +302,18 @@ class _Baker:
         self.depth_fbo[0].use()
         out = []
         for (_, _, size, _), (acc, fbo) in zip(targets, accs, strict=True):
-            sums = _read(acc, size)
+            sums, low = (_read(a, size) for a in acc)
             fbo.release()
-            acc.release()
+            for a in acc:
+                a.release()
             covered = sums[..., 1] > 0
-            ao = np.where(covered, sums[..., 0] / np.maximum(sums[..., 1], 1e-9), 0)
-            up = sums[..., 3] > 0
-            sky = np.where(up, sums[..., 2] / np.maximum(sums[..., 3], 1e-9), ao)
-            out.append(_fill_gaps(np.stack([ao, sky], -1).astype(np.float32), covered))
+            ao = _share(sums[..., 0], sums[..., 1], covered, 0.0)
+            sky = _share(sums[..., 2], sums[..., 3], sums[..., 3] > 0, ao)
+            low_sky = _share(low[..., 0], low[..., 1], low[..., 1] > 0, sky)
+            high = sums[..., 3] - low[..., 1]
+            high_sky = _share(sums[..., 2] - low[..., 0], high, high > 1e-6, sky)
+            maps = np.stack([ao, sky, low_sky, high_sky], -1).astype(np.float32)
+            out.append(_fill_gaps(maps, covered))
         return out
 
     def release(self) -> None:
@@ -312,6 +323,11 @@ class _Baker:
             obj.release()
         for buffer in (self.quad_vbo, self.vbo, self.ibo):
             buffer.release()
+
+
+def _share(visible: np.ndarray, total: np.ndarray, some: np.ndarray, other) -> np.ndarray:
+    """The open share ``visible / total`` where ``some``, else ``other``."""
+    return np.where(some, np.clip(visible / np.maximum(total, 1e-9), 0.0, 1.0), other)
 
 
 def _mat(m: np.ndarray) -> bytes:

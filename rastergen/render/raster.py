@@ -29,7 +29,12 @@ import numpy as np
 from rastergen.cameras import Camera, look_at
 from rastergen.constants import GLOSSY_BELOW, LABEL_TARGETS
 from rastergen.core.colour import srgb_to_linear, tonemap_srgb8
-from rastergen.core.sky import GROUND_ALBEDO, sh_irradiance_parts, sky_uniforms
+from rastergen.core.sky import (
+    GROUND_ALBEDO,
+    ground_radiance,
+    sh_irradiance_parts,
+    sky_uniforms,
+)
 from rastergen.labels import PAPER_COMPONENT_LUT, SCENE
 from rastergen.render.bake import DIRECTIONS as AO_DIRECTIONS
 from rastergen.render.bake import GROUND_CLASSES, bake_ambient, is_baked
@@ -983,9 +988,13 @@ class RasterRenderer:
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:
         key = (scene.sky, scene.sun)
         if gpu._sh is None or gpu._sh[0] != key:
-            # whole, around; the ground below the horizon is the scene's own
-            parts = sh_irradiance_parts(scene.sky, scene.sun, ground_albedo=gpu.ground_albedo)
-            both = np.concatenate(parts)
+            # whole, around, the low band, around in it; the ground below the horizon
+            # is the scene's own, and its radiance the last row
+            parts = sh_irradiance_parts(
+                scene.sky, scene.sun, ground_albedo=gpu.ground_albedo, low_band=True
+            )
+            ground = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo)
+            both = np.concatenate([*parts, ground[None]])
             gpu._sh = (key, both.astype(np.float32))
         return gpu._sh[1]
 
@@ -1045,7 +1054,14 @@ class RasterRenderer:
         if "u_sh" in prog:
             prog["u_sh"].write(sh[:9].tobytes())
         if "u_sh_sun" in prog:
-            prog["u_sh_sun"].write(sh[9:].tobytes())
+            prog["u_sh_sun"].write(sh[9:18].tobytes())
+        if "u_sh_low" in prog:  # the sky's low band (AO: its visibility is baked apart)
+            # its 9 coefficients and the ground's radiance below the horizon (one array:
+            # a lone vec3 uniform beside these arrays read as zero on llvmpipe)
+            low = uniform(prog, "u_sh_low")  # the compiler may drop an unused tail
+            low.write(np.concatenate([sh[18:27], sh[36:37]])[: low.array_length].tobytes())
+            if "u_sh_low_sun" in prog:  # absent without the sun's shadow
+                prog["u_sh_low_sun"].write(sh[27:36].tobytes())
 
     def _set_material(self, prog, g: _Group) -> None:
         tex = g.textures

@@ -233,6 +233,6 @@ def test_a_distant_camera_draws_a_coarser_relief_with_no_gap(spalled, renderer):
         )
     seen = (f["instance"] == comp.instance_id) | (f["depth"] < dist * (rays @ far.R[2]) - 1e-3)
     assert inside.sum() > 1000 and seen[inside].all()
-    near = _camera(spot + n * 0.6, spot, 120.0, 96)
+    near = _camera(spot + n * 0.6, spot, 240.0, 96)  # 3 cm cells 12 px wide: over LOD_PX
     drawn = lod_rows(gpu.lods, near)
     assert gpu.lods.level[rows[drawn[rows]]].tolist() == [0]

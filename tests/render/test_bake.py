@@ -46,7 +46,7 @@ def _quad(name, lo, hi, z, scene_class, material=None):
 
 
 def _ground_ao(plan, x: float, y: float) -> np.ndarray:
-    """AO and sky visibility of the ground map's texel at world (x, y)."""
+    """AO, sky visibility and the two sky bands' of the ground map's texel at world (x, y)."""
     level = plan.textures[plan.ground_ao].levels[0]
     x0, y0, x1, y1 = plan.ground_rect
     h, w = level.shape[:2]
@@ -73,11 +73,37 @@ def test_ground_beside_a_long_wall_sees_the_closed_form_sky():
     for d in (1.0, 2.0, 4.0, 8.0):
         cos_a = d / math.hypot(d, height)
         expected = (1 + cos_a) / 2
-        ao, sky = _ground_ao(plan, 0.0, -d)
+        ao, sky = _ground_ao(plan, 0.0, -d)[:2]
         assert abs(ao - expected) <= 0.05 * expected, (d, ao, expected)
         assert abs(sky - ao) <= 2 / 255  # an upward face: all of its hemisphere is sky
+        low, high = _ground_ao(plan, 0.0, -d)[2:]
+        want_low, want_high = _bands_beside_a_wall(d, height)
+        assert abs(low - want_low) <= BAND_TOLERANCE, (d, low, want_low)
+        assert abs(high - want_high) <= BAND_TOLERANCE, (d, high, want_high)
     # far from anything the ground sees the whole sky
     assert _ground_ao(plan, 0.0, -9.9)[0] >= 0.9
+
+
+#: the bands' visibilities against their closed forms: fewer of the bake's directions
+#: fall in the low band (its cosine weight on the ground is sin^2 15 deg = 7 %)
+BAND_TOLERANCE = 0.08
+
+
+def _bands_beside_a_wall(d: float, height: float) -> tuple[float, float]:
+    """The visibility of the sky's low band (elevations below SKY_LOW_DEG) and of the
+    sky above it, for a horizontal point at distance ``d`` from an infinite wall of
+    ``height``: towards azimuth phi from the wall's normal the wall reaches elevation
+    e = atan(height cos phi / d), and elevations [e1, e2] carry a cosine weight of
+    (sin^2 e2 - sin^2 e1) / 2 per radian of azimuth (the whole hemisphere: pi)."""
+    from rastergen.constants import SKY_LOW_DEG
+
+    phi = (np.arange(4000) + 0.5) / 4000 * np.pi - np.pi / 2
+    top = np.sin(np.arctan(height * np.cos(phi) / d)) ** 2
+    cut = np.sin(np.radians(SKY_LOW_DEG)) ** 2
+    step = np.pi / len(phi)
+    hidden_low = (np.minimum(top, cut) / 2).sum() * step
+    hidden_high = (np.maximum(top - cut, 0) / 2).sum() * step
+    return 1 - hidden_low / (np.pi * cut), 1 - hidden_high / (np.pi * (1 - cut))
 
 
 def _atlas_ao(plan, point) -> np.ndarray:
@@ -115,7 +141,7 @@ def test_a_city_roof_beside_a_taller_wall_sees_the_closed_form_sky_in_the_atlas(
     for d in (1.0, 2.0, 4.0, 8.0):
         cos_a = d / math.hypot(d, height - roof_z)
         expected = (1 + cos_a) / 2
-        ao, sky = _atlas_ao(plan, (0.0, -d, roof_z))
+        ao, sky = _atlas_ao(plan, (0.0, -d, roof_z))[:2]
         assert abs(ao - expected) <= 0.05 * expected, (d, ao, expected)
         assert abs(sky - ao) <= 2 / 255
     assert _atlas_ao(plan, (0.0, -19.0, roof_z))[0] >= 0.9
@@ -184,7 +210,7 @@ def test_the_floor_of_an_open_box_sees_the_sky_through_its_opening(depth):
     level = plan.textures[group.ao].levels[0]
     row = int((rect.y + rect.height / 2) / AO_STEP)
     col = int((rect.x + rect.width / 2) / AO_STEP)
-    ao, sky = level[row, col] / 255.0
+    ao, sky = level[row, col, :2] / 255.0
     expected = _opening_view_factor(a, b, depth)
     assert abs(ao - expected) <= 0.05 * expected, (ao, expected)
     assert abs(sky - ao) <= 2 / 255
@@ -193,10 +219,15 @@ def test_the_floor_of_an_open_box_sees_the_sky_through_its_opening(depth):
 def test_ambient_occlusion_darkens_rgb_and_leaves_every_label_as_it_was(renderer):
     """The image pass with the bake: every label pass bit for bit the same as the
     renderer without it, a neighbour and a car beside the building (the AO atlas, whose
-    charts split their vertices) too. Under an overcast sky, the only light, whatever
-    occludes a surface is darker than the sky it hides: corners darker, the neighbour
-    and the car too, nothing brighter. (In sunlight an occluder in the sun may send more
-    light than the sky it hides: tests/render/test_cycles.py, the street's bounce.)"""
+    charts split their vertices) too. Under an overcast sky of uniform radiance (CIE
+    type 5), the only light, over a white ground (below the horizon as bright as the
+    sky), whatever occludes a surface is darker than what it hides: corners darker, the
+    neighbour and the car too, nothing brighter. (In sunlight an occluder in the sun may
+    send more light than the sky it hides: tests/render/test_cycles.py, the street's
+    bounce; so may one that hides the dim horizon of a CIE overcast sky or a dark
+    ground, as the car before the neighbour's foot over the default ground: the image
+    pass lights the sky's low band, the sky above it and the ground each through its
+    own visibility.)"""
     from rastergen.cameras import Camera, look_at
     from rastergen.geometry import build_building
     from rastergen.render.raster import RasterRenderer
@@ -214,10 +245,16 @@ def test_ambient_occlusion_darkens_rgb_and_leaves_every_label_as_it_was(renderer
              SCENE.by_name("vehicle").id),  # parked against the neighbour's front
     )  # fmt: skip
     sunlit = replace(plain_scene, meshes=(*plain_scene.meshes, *city))
+    white = tuple(  # the scene's ground, painted white
+        replace(m, material=replace(m.material, base_color=(1.0, 1.0, 1.0, 1.0)))
+        if m.scene_class == GROUND else m
+        for m in sunlit.meshes
+    )  # fmt: skip
     overcast = replace(  # sunless: the sky is the only light
         sunlit,
+        meshes=white,
         sun=Sun((0.3, -0.4, 0.87), (0.0, 0.0, 0.0)),
-        sky=Sky(zenith=(0.34, 0.35, 0.37), horizon=(0.97,) * 3, overcast=True),
+        sky=Sky(zenith=(0.34, 0.35, 0.37), horizon=(1.0,) * 3, overcast=True, cie_type=5),
         exposure=2.0,
     )
     R, t = look_at(c + np.array([6.0, -16.0, 3.0]), c)
@@ -231,11 +268,79 @@ def test_ambient_occlusion_darkens_rgb_and_leaves_every_label_as_it_was(renderer
                     assert np.array_equal(plain[name], baked[name]), name
     drawn = plain["depth"] > 0
     darker = plain["rgb"].astype(int).sum(-1) - baked["rgb"].astype(int).sum(-1)
-    # never brighter beyond rounding: 2 levels a channel, and a few edge pixels 4
-    assert (darker[drawn] >= -12).all()
-    assert (darker[drawn] < -6).mean() < 0.001
+    # never brighter beyond rounding: 2 levels a channel, and edge pixels (0.14 %, 0.12 %
+    # before the bake split the sky in bands) 4; one pixel on the building's corner 8
+    # (its AO lookup mixes the two faces' texels, the same before the bands)
+    assert (darker[drawn] < -12).sum() <= 2
+    assert (darker[drawn] >= -30).all()
+    assert (darker[drawn] < -6).mean() < 0.002
     assert (darker[drawn] > 6).mean() > 0.05  # somewhere clearly occluded
     for name in ("neighbour", "vehicle"):
         on = plain["scene"] == SCENE.by_name(name).id
         assert on.sum() > 100, name
         assert (darker[on] > 6).mean() > 0.05, name  # the atlas occludes it
+
+
+def _hemicube(renderer, scene, point, normal, size: int = 48) -> np.ndarray:
+    """The irradiance / pi at ``point`` facing ``normal`` (a vertical one), gathered from
+    five 90 deg views of the linear radiance the renderer draws around it: the light
+    the surface there receives from everything it sees, the truth its ambient term
+    stands for."""
+    from rastergen.cameras import Camera, look_at
+
+    n = np.asarray(normal, np.float64)
+    side = np.cross(n, (0.0, 0.0, 1.0))
+    up = np.cross(side, n)
+    total = np.zeros(3)
+    for axis, roll in ((n, up), (side, n), (-side, n), (up, n), (-up, n)):
+        cam = Camera.from_fov(size, size, 90.0, *look_at(point, point + axis, roll), 0.01, 500)
+        radiance = renderer.render(scene, cam, ("rgb",)).radiance[..., :3].astype(np.float64)
+        f, c = cam.K[0, 0], cam.K[0, 2]
+        u, v = np.meshgrid(np.arange(size) + 0.5, np.arange(size) + 0.5)
+        ray = np.stack([(u - c) / f, (v - c) / f, np.ones_like(u)], -1)
+        length = np.linalg.norm(ray, axis=-1)
+        cos = np.maximum((ray / length[..., None]) @ cam.R @ n, 0.0)
+        total += ((cos / (f * f * length**3))[..., None] * radiance).sum((0, 1))
+    return total / np.pi
+
+
+def test_a_street_walls_ambient_light_is_what_a_hemicube_gathers_there():
+    """A 10 m street between a 9 m building and a 12 m neighbour, under the sky alone
+    (the sun's light off) of a 12 deg and a 53 deg sun: the ambient light of the
+    building's wall at 1, 4 and 8 m (the radiance of a white and a grey wall apart,
+    over their albedos apart: the reflection cancels) against a hemicube gathered in
+    front of it. The neighbour hides the low sky, the brightest of a clear one, from
+    the wall's foot; one open fraction for the whole sky gave 1.90 and 1.87 times the
+    gathered light at 1 m and 1.33 and 1.27 at 4 m; the two bands of the sky's
+    visibility give 1.08 and 1.18 (the deep street's foot under the high sun hides the
+    sky around the sun in the upper band) and 0.94 and 1.00."""
+    from rastergen.cameras import Camera, look_at
+    from rastergen.render.raster import RasterRenderer
+    from rastergen.scene import Scene
+    from rastergen.scene.solar import daylight_at
+
+    def scene_of(albedo, sun, sky):
+        meshes = (
+            _mesh("ground", *box((-100, -100, -0.2), (100, 100, 0.0)), GROUND,
+                  Material("ground", (0.2, 0.2, 0.2, 1.0), roughness=0.9)),
+            _mesh("building", *box((-20, -3, 0), (20, 3, 9)), BUILDING,
+                  Material("building", (albedo, albedo, albedo, 1.0), roughness=0.9)),
+            _mesh("across", *box((-40, -16, 0), (40, -13, 12)), NEIGHBOUR,
+                  Material("across", (0.5, 0.45, 0.4, 1.0), roughness=0.9)),
+        )  # fmt: skip
+        return Scene(meshes, replace(sun, radiance=(1e-6,) * 3), sky)
+
+    south = np.array([0.0, -1.0, 0.0])
+    view = np.array([0.3, -1.0, 0.0]) / np.hypot(0.3, 1.0)
+    for (azimuth, elevation), tolerance in (((240.0, 12.0), 0.12), ((198.0, 53.0), 0.22)):
+        sun, sky = daylight_at(azimuth, elevation, False)
+        white, grey = scene_of(0.7, sun, sky), scene_of(0.35, sun, sky)
+        with RasterRenderer(ambient_occlusion=True, linear_rgb=True) as renderer:
+            for z in (1.0, 4.0, 8.0):
+                p = np.array([0.0, -3.0, z])
+                cam = Camera.from_fov(9, 9, 2.0, *look_at(p + 5 * view, p), 0.1, 500)
+                wall = [renderer.render(s, cam, ("rgb",)).radiance[4, 4, :3] for s in (white, grey)]
+                ambient = (wall[0] - wall[1]) / (0.7 - 0.35)
+                gathered = _hemicube(renderer, white, p + 0.05 * south, south)
+                ratio = ambient / gathered
+                assert np.all(np.abs(ratio - 1) <= tolerance), (elevation, z, ratio.round(3))
