@@ -290,8 +290,9 @@ void main() {
 #endif
     // baked ambient occlusion (rastergen.render.bake): R the open share of the
     // hemisphere, G of its sky, B and A of the sky's two bands. What occludes the rest
-    // sends light of its own: with BOUNCE, the block's around the building (the environment map's mean radiance,
-    // cosine-weighted, over the hemisphere of the normal, and of the reflection's
+    // sends light of its own: with BOUNCE, the block's around the building (the
+    // environment map's mean radiance, cosine-weighted, over the hemisphere of the
+    // normal, and of the reflection's
     // dominant direction: rastergen.render.windows.block_light; a wall across the street
     // in the sun lights a shaded one); else light bouncing between occluders of the
     // surface's own albedo (multi-bounce)
