@@ -52,7 +52,7 @@ out vec4 v_light_fine;
 #include "common/sh.glsl"
 // the sky's low band alone, then (10th) the radiance below the horizon, the same in
 // every direction (core.sky.ground_radiance; the fragment stage reads it)
-uniform vec3 u_sh_low[10];
+uniform vec3 u_sh_low[12];
 uniform vec3 u_sh_low_sun[9];  // the sky around the sun in the low band
 // the low band's irradiance / pi at the vertex's normal (rgb) and the share of it that
 // the sky around the sun gives (a): it varies slowly with the normal, and the faces it
@@ -87,7 +87,8 @@ void main() {
     vec3 lit = max(sh_eval(low, nv), vec3(0.0));
     vec3 luma = vec3(0.2126, 0.7152, 0.0722);
     float around = max(dot(sh_eval(u_sh_low_sun, nv), luma), 0.0);
-    v_low = vec4(lit * 0.318309886, clamp(around / max(dot(lit, luma), 1e-6), 0.0, 1.0));  // 1/pi
+    float share = clamp(around / max(dot(lit, luma), 1e-6), 0.0, 1.0);
+    v_low = vec4(lit * 0.318309886, share);  // lit / pi
 #endif
     gl_Position = u_proj * (u_view * vec4(in_position, 1.0));
 }
@@ -134,8 +135,16 @@ uniform float u_shadow_fine_texel;  // of the right half
 // RGBA: ambient occlusion, sky visibility, the visibility of the sky's low band (up to
 // SKY_LOW_Z) and of the sky above it (baked: rastergen.render.bake)
 uniform sampler2D u_ao;
-uniform vec3 u_sh_low[10];  // (the vertex stage's) 10th: the radiance below the horizon
+// (the vertex stage's) 10th: the radiance below the horizon, the one the SH hold; 11th
+// and 12th: its parts, the sun's light on the ground and open ground's light of the sky
+uniform vec3 u_sh_low[12];
 in vec4 v_low;
+#endif
+#if defined(GROUND_SKY)
+// the ground's AO map (R: the open share of its sky) by world x, y: how much sky the
+// ground a surface sees below its horizon itself sees
+uniform sampler2D u_ground_map;
+uniform float u_ground_z;  // the ground's height
 #endif
 #if defined(BOUNCE)
 // the mean radiance of what stands around the building, as an ambient cube (+x, -x,
@@ -147,7 +156,7 @@ vec3 cube(vec3 c[6], vec3 n) {
         + n2.z * (n.z >= 0.0 ? c[4] : c[5]);
 }
 #endif
-#if defined(GROUND_AO)
+#if defined(GROUND_AO) || defined(GROUND_SKY)
 uniform vec4 u_ground_rect;  // the ground map's world rectangle: x0, y0, x1, y1
 #endif
 in vec3 v_world;
@@ -315,8 +324,16 @@ void main() {
     float below = 0.5 * (1.0 - n.z);
     vec3 ground = u_sh_low[9];
     vec3 e_high = max(irradiance - e_low - ground * below, vec3(0.0));
+    vec3 ground_here = ground;
+#if defined(GROUND_SKY)
+    // the ground a point sees below its horizon lies about its height in front of it
+    vec2 g_at = (v_world.xy + n.xy * max(v_world.z - u_ground_z, 0.5) - u_ground_rect.xy)
+        / (u_ground_rect.zw - u_ground_rect.xy);
+    if (all(greaterThanEqual(g_at, vec2(0.0))) && all(lessThanEqual(g_at, vec2(1.0))))
+        ground_here = u_sh_low[10] + texture(u_ground_map, g_at).r * u_sh_low[11];
+#endif
     vec3 seen = e_low * open_sky.b + e_high * open_sky.a
-        + ground * max(open_sky.r - open_sky.g * (1.0 - below), 0.0);
+        + ground_here * max(open_sky.r - open_sky.g * (1.0 - below), 0.0);
 #if defined(BOUNCE)
     vec3 ambient = seen + (1.0 - open_sky.r) * cube(u_block, n);
 #if defined(WINDOW)

@@ -164,11 +164,30 @@ def clear_radiance(
     return np.where((d[..., 2] >= 0)[..., None], above, below)
 
 
-def ground_radiance(sky: Sky, sun: Sun, ground_albedo: float | tuple = GROUND_ALBEDO) -> np.ndarray:
+def ground_radiance(
+    sky: Sky, sun: Sun, ground_albedo: float | tuple = GROUND_ALBEDO, sky_open: float | None = None
+) -> np.ndarray:
     """(3,) the radiance that ``clear_radiance`` puts below the horizon, the same in
-    every direction: a ground of ``ground_albedo`` lit by the sun and the sky."""
-    lit = np.asarray(sun.radiance) * max(sun.unit()[2], 0.0) / np.pi + np.asarray(sky.zenith)
-    return np.asarray(ground_albedo, np.float64) * lit
+    every direction: a ground of ``ground_albedo`` lit by the sun and the sky (the sky
+    as its zenith's radiance; given ``sky_open``, the open share of the ground's sky,
+    as the clear sky's irradiance on open ground / pi times that share)."""
+    sun_light = np.asarray(sun.radiance) * max(sun.unit()[2], 0.0) / np.pi
+    if sky_open is None:
+        sky_light = np.asarray(sky.zenith, np.float64)
+    else:
+        sky_light = sky_open * _open_ground_light(sky, sun)
+    return np.asarray(ground_albedo, np.float64) * (sun_light + sky_light)
+
+
+def _open_ground_light(sky: Sky, sun: Sun, n: int = 48) -> np.ndarray:
+    """(3,) the irradiance / pi of an upward face under the sky (clouds included)."""
+    theta = (np.arange(n) + 0.5) / n * (np.pi / 2)
+    phi = (np.arange(4 * n) + 0.5) / (4 * n) * 2 * np.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    weight = np.sin(t) * np.cos(t) * (np.pi / 2 / n) * (2 * np.pi / (4 * n))
+    light = sky_radiance(sky, sun, d)
+    return (weight[..., None] * light).sum((0, 1)) / np.pi
 
 
 def sky_radiance(
@@ -400,6 +419,7 @@ def sh_irradiance_parts(
     around: bool = True,
     ground_albedo: float | tuple = GROUND_ALBEDO,
     low_band: bool = False,
+    ground_light: np.ndarray | None = None,
 ) -> tuple[np.ndarray, ...]:
     """``sh_irradiance`` of the whole sky and, with ``around``, of the sky around the
     sun: ((9, 3), (9, 3)), from one evaluation of the sky over the quadrature grid
@@ -412,6 +432,8 @@ def sh_irradiance_parts(
     d = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
     weight = np.sin(t) * (np.pi / n) * (np.pi / n)  # solid angle per sample
     light = sky_radiance(sky, sun, d, ground_albedo)
+    if ground_light is not None:  # another radiance below the horizon
+        light = np.where((d[..., 2] >= 0)[..., None], light, np.asarray(ground_light))
     parts = [weight]
     if around:
         parts.append(weight * around_sun(sky, sun, d) * (d[..., 2] > 0))

@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
+import cv2
 import moderngl
 import numpy as np
 
@@ -267,6 +268,28 @@ class _GpuScene:
             else None
         )
         self.ground_albedo = ground_albedo(scene.meshes)
+        # with the bake, the open share of the ground's sky around what stands on it
+        # (the ground map's texels that see any sky): what lights the ground below a
+        # wall's horizon (core.sky.ground_radiance; None: the sky's zenith)
+        self.ground_open: float | None = None
+        own_lo = self.building_bounds[0] if self.building_bounds is not None else None
+        self.ground_z = float(own_lo[2]) if own_lo is not None else 0.0  # its height
+        # and the same map's open share alone, small and with one level: what the
+        # GROUND_SKY variant looks up at the ground in front of a surface
+        self.ground_sky: moderngl.Texture | None = None
+        if ambient and plan.ground_ao is not None:
+            level = plan.textures[plan.ground_ao].levels[0][..., 0] / 255.0
+            seen = level > 0.05
+            if seen.any():
+                self.ground_open = float(level[seen].mean())
+            h, w = level.shape
+            small = cv2.resize(level.astype(np.float32), (max(w // 4, 1), max(h // 4, 1)),
+                               interpolation=cv2.INTER_AREA)  # fmt: skip
+            self.ground_sky = ctx.texture(
+                small.shape[::-1], 1, np.round(small * 255).astype(np.uint8).tobytes()
+            )
+            self.ground_sky.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            self.ground_sky.repeat_x = self.ground_sky.repeat_y = False
         self.vaos: dict[int, moderngl.VertexArray] = {}
 
     def vao(self, prog: moderngl.Program) -> moderngl.VertexArray:
@@ -288,6 +311,9 @@ class _GpuScene:
     def release(self) -> None:
         owned: list[moderngl.VertexArray | moderngl.Texture | moderngl.Buffer]
         owned = [*self.vaos.values(), *self.textures, self.vbo, self.ibo]
+        if self.ground_sky is not None:
+            owned.append(self.ground_sky)
+            self.ground_sky = None
         for obj in owned:
             obj.release()
         self.vaos.clear()
@@ -885,6 +911,7 @@ class RasterRenderer:
                 own_depth,
                 soft,
                 block is not None and (g.ao is not None or g.ground_ao),
+                g.ao is not None and gpu.ground_sky is not None,
             )
             if prog.glo not in ready:
                 ready.add(prog.glo)
@@ -927,8 +954,12 @@ class RasterRenderer:
                 assert ao is not None  # a GROUND_AO group has the scene's ground map
                 ao.use(location=6)
                 _set(prog, "u_ao", 6)
-                if g.ao is None:
+                if g.ao is None or gpu.ground_sky is not None:
                     _set(prog, "u_ground_rect", gpu.ground_rect)
+                if g.ao is not None and gpu.ground_sky is not None:  # GROUND_SKY
+                    gpu.ground_sky.use(location=7)
+                    _set(prog, "u_ground_map", 7)
+                    _set(prog, "u_ground_z", gpu.ground_z)
             gpu.draw(prog, g, draws, k)
 
     def _environment(
@@ -990,11 +1021,14 @@ class RasterRenderer:
         if gpu._sh is None or gpu._sh[0] != key:
             # whole, around, the low band, around in it; the ground below the horizon
             # is the scene's own, and its radiance the last row
-            parts = sh_irradiance_parts(
-                scene.sky, scene.sun, ground_albedo=gpu.ground_albedo, low_band=True
+            ground = ground_radiance(
+                scene.sky, scene.sun, gpu.ground_albedo, sky_open=gpu.ground_open
             )
-            ground = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo)
-            both = np.concatenate([*parts, ground[None]])
+            parts = sh_irradiance_parts(scene.sky, scene.sun, ground_light=ground, low_band=True)
+            # and the ground's light in two: the sun's on it, the sky's on open ground
+            sun_part = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo, sky_open=0.0)
+            sky_part = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo, 1.0) - sun_part
+            both = np.concatenate([*parts, ground[None], sun_part[None], sky_part[None]])
             gpu._sh = (key, both.astype(np.float32))
         return gpu._sh[1]
 
@@ -1013,11 +1047,13 @@ class RasterRenderer:
         own_depth: bool = True,
         soft: bool = False,
         bounce: bool = False,
+        ground_sky: bool = False,
     ) -> moderngl.Program:
         """The PBR variant for a group: features compiled in, not branched on (``clouds``:
         a glossy surface reflects the sky's cloud layer; ``capture``: the windows'
         environment map, linear and without the inspected building; ``bounce``: its
-        occluders send the block's light, BOUNCE)."""
+        occluders send the block's light, BOUNCE; ``ground_sky``: the ground below its
+        horizon takes the ground map's open sky, GROUND_SKY)."""
         tex, cut = g.textures, g.cut and own_depth
         defines = tuple(
             d
@@ -1034,6 +1070,7 @@ class RasterRenderer:
                 ("AO", g.ao is not None),
                 ("AO_ATLAS", g.ao is not None and g.ao_atlas),
                 ("GROUND_AO", g.ao is None and g.ground_ao),
+                ("GROUND_SKY", ground_sky),
                 ("WINDOW", g.window and self.windows == "interior" and not capture),
                 ("CAPTURE", capture),
                 ("LINEAR", self.linear_rgb or capture),
@@ -1056,10 +1093,11 @@ class RasterRenderer:
         if "u_sh_sun" in prog:
             prog["u_sh_sun"].write(sh[9:18].tobytes())
         if "u_sh_low" in prog:  # the sky's low band (AO: its visibility is baked apart)
-            # its 9 coefficients and the ground's radiance below the horizon (one array:
-            # a lone vec3 uniform beside these arrays read as zero on llvmpipe)
+            # its 9 coefficients, the ground's radiance below the horizon and its two
+            # parts (one array: a lone vec3 uniform beside these arrays read as zero on
+            # llvmpipe)
             low = uniform(prog, "u_sh_low")  # the compiler may drop an unused tail
-            low.write(np.concatenate([sh[18:27], sh[36:37]])[: low.array_length].tobytes())
+            low.write(np.concatenate([sh[18:27], sh[36:39]])[: low.array_length].tobytes())
             if "u_sh_low_sun" in prog:  # absent without the sun's shadow
                 prog["u_sh_low_sun"].write(sh[27:36].tobytes())
 

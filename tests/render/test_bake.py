@@ -311,9 +311,10 @@ def test_a_street_walls_ambient_light_is_what_a_hemicube_gathers_there():
     over their albedos apart: the reflection cancels) against a hemicube gathered in
     front of it. The neighbour hides the low sky, the brightest of a clear one, from
     the wall's foot; one open fraction for the whole sky gave 1.90 and 1.87 times the
-    gathered light at 1 m and 1.33 and 1.27 at 4 m; the two bands of the sky's
-    visibility give 1.08 and 1.18 (the deep street's foot under the high sun hides the
-    sky around the sun in the upper band) and 0.94 and 1.00."""
+    gathered light at 1 m and 1.33 and 1.27 at 4 m. The two bands of the sky's
+    visibility and the street's own open sky for the ground below the wall's horizon
+    (GROUND_SKY) give 1.06 and 1.06 at 1 m, 0.95 and 0.96 at 4 m, 1.08 and 1.05 at 8 m
+    (the bands alone: 1.08 and 1.18 at 1 m)."""
     from rastergen.cameras import Camera, look_at
     from rastergen.render.raster import RasterRenderer
     from rastergen.scene import Scene
@@ -332,7 +333,7 @@ def test_a_street_walls_ambient_light_is_what_a_hemicube_gathers_there():
 
     south = np.array([0.0, -1.0, 0.0])
     view = np.array([0.3, -1.0, 0.0]) / np.hypot(0.3, 1.0)
-    for (azimuth, elevation), tolerance in (((240.0, 12.0), 0.12), ((198.0, 53.0), 0.22)):
+    for azimuth, elevation in ((240.0, 12.0), (198.0, 53.0)):
         sun, sky = daylight_at(azimuth, elevation, False)
         white, grey = scene_of(0.7, sun, sky), scene_of(0.35, sun, sky)
         with RasterRenderer(ambient_occlusion=True, linear_rgb=True) as renderer:
@@ -343,4 +344,4 @@ def test_a_street_walls_ambient_light_is_what_a_hemicube_gathers_there():
                 ambient = (wall[0] - wall[1]) / (0.7 - 0.35)
                 gathered = _hemicube(renderer, white, p + 0.05 * south, south)
                 ratio = ambient / gathered
-                assert np.all(np.abs(ratio - 1) <= tolerance), (elevation, z, ratio.round(3))
+                assert np.all(np.abs(ratio - 1) <= 0.1), (elevation, z, ratio.round(3))

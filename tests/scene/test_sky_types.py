@@ -314,3 +314,35 @@ def test_each_survey_draws_its_own_sky_from_its_lighting_stream(tmp_path):
     # the sky draw is a child stream: the date and hour of each survey do not move
     assert [li.when for li in plain] == [li.when for li in first]
     assert all(li.sky.cloud_cover == 0.0 and li.sky.cie_type in (1, 12) for li in plain)
+
+
+def test_the_ground_below_the_horizon_sees_the_share_of_sky_its_bake_leaves_open():
+    """With the ground's open share of sky (the raster backend's bake), the ground below
+    the horizon is its albedo times the sun's light on it and that share of the sky's
+    irradiance on open ground / pi: under an overcast CIE type 1 sky (no indicatrix:
+    the same in every azimuth) the sky's part is 2 L_z times the integral of its
+    gradation phi(Z) / phi(0) cos Z sin Z over Z (a one-dimensional quadrature here),
+    0.78 of the zenith's radiance that the ground takes without a share (the brightest
+    of an overcast sky)."""
+    from rastergen.core.sky import CIE_TYPES, ground_radiance
+
+    a, b = CIE_TYPES[1][:2]
+    zenith = (0.3, 0.32, 0.35)
+    sky = Sky(zenith=zenith, horizon=(1.0, 1.0, 1.0), overcast=True, cie_type=1)
+    e = math.radians(30.0)
+    sun = Sun((0.0, -math.cos(e), math.sin(e)), (3.0, 2.0, 1.0))
+    z = (np.arange(20000) + 0.5) / 20000 * (np.pi / 2)
+    gradation = (1 + a * np.exp(b / np.cos(z))) / (1 + a * np.exp(b))
+    open_ground = 2 * np.sum(gradation * np.cos(z) * np.sin(z)) * (np.pi / 2 / len(z))
+    assert 0.7 < open_ground < 0.85
+    albedo = (0.2, 0.15, 0.1)
+    for share in (1.0, 0.6):
+        got = ground_radiance(sky, sun, albedo, sky_open=share)
+        want = np.asarray(albedo) * (
+            np.asarray(sun.radiance) * math.sin(e) / math.pi
+            + share * open_ground * np.asarray(zenith)
+        )
+        assert np.allclose(got, want, rtol=0.01), (share, got, want)
+    plain = ground_radiance(sky, sun, albedo)  # without a share: the zenith's radiance
+    want = np.asarray(albedo) * (np.asarray(sun.radiance) * math.sin(e) / math.pi + zenith)
+    assert np.allclose(plain, want)
