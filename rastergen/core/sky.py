@@ -170,7 +170,7 @@ def ground_radiance(
     """(3,) the radiance that ``clear_radiance`` puts below the horizon, the same in
     every direction: a ground of ``ground_albedo`` lit by the sun and the sky (the sky
     as its zenith's radiance; given ``sky_open``, the open share of the ground's sky,
-    as the clear sky's irradiance on open ground / pi times that share)."""
+    as the sky's irradiance on open ground / pi, clouds included, times that share)."""
     sun_light = np.asarray(sun.radiance) * max(sun.unit()[2], 0.0) / np.pi
     if sky_open is None:
         sky_light = np.asarray(sky.zenith, np.float64)
