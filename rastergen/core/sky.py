@@ -174,8 +174,10 @@ def ground_radiance(
     sun_light = np.asarray(sun.radiance) * max(sun.unit()[2], 0.0) / np.pi
     if sky_open is None:
         sky_light = np.asarray(sky.zenith, np.float64)
-    else:
+    elif sky_open > 0.0:
         sky_light = sky_open * _open_ground_light(sky, sun)
+    else:  # none of the sky
+        sky_light = np.zeros(3)
     return np.asarray(ground_albedo, np.float64) * (sun_light + sky_light)
 
 

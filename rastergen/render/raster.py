@@ -1021,13 +1021,15 @@ class RasterRenderer:
         if gpu._sh is None or gpu._sh[0] != key:
             # whole, around, the low band, around in it; the ground below the horizon
             # is the scene's own, and its radiance the last row
-            ground = ground_radiance(
-                scene.sky, scene.sun, gpu.ground_albedo, sky_open=gpu.ground_open
-            )
-            parts = sh_irradiance_parts(scene.sky, scene.sun, ground_light=ground, low_band=True)
-            # and the ground's light in two: the sun's on it, the sky's on open ground
+            # the ground's light in two (the sun's on it, the sky's on open ground), and
+            # with the bake the sky's share its mean open sky (else the zenith's light)
             sun_part = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo, sky_open=0.0)
             sky_part = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo, 1.0) - sun_part
+            if gpu.ground_open is None:
+                ground = ground_radiance(scene.sky, scene.sun, gpu.ground_albedo)
+            else:
+                ground = sun_part + gpu.ground_open * sky_part
+            parts = sh_irradiance_parts(scene.sky, scene.sun, ground_light=ground, low_band=True)
             both = np.concatenate([*parts, ground[None], sun_part[None], sky_part[None]])
             gpu._sh = (key, both.astype(np.float32))
         return gpu._sh[1]
