@@ -499,7 +499,8 @@ def spall_field(
         local = (p - np.array([c0, r0])) * scale * 16
         cv2.fillPoly(fine, [np.round(local).astype(np.int32)], 1, lineType=cv2.LINE_8, shift=4)
     if fill_below > 0:
-        _, islands, stats, _ = cv2.connectedComponentsWithStats(1 - fine, connectivity=4)
+        _, found, stats, _ = cv2.connectedComponentsWithStats(1 - fine, connectivity=4)
+        islands = np.asarray(found, np.intp)
         edge = np.unique(np.r_[islands[0], islands[-1], islands[:, 0], islands[:, -1]])
         small = stats[:, cv2.CC_STAT_AREA] < fill_below * scale**2
         small[edge] = False

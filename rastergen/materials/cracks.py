@@ -172,9 +172,10 @@ def _field(
     """(offsets (H, W, 2) float32 as ``crack_offsets``, the width factor (H, W) float32
     at each texel's foot: ``factor`` of the skeleton, linear along its segments)."""
     h, w = skel.shape
-    dist, labels = cv2.distanceTransformWithLabels(
+    dist, found = cv2.distanceTransformWithLabels(
         (~skel).astype(np.uint8), cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL
     )
+    labels = np.asarray(found, np.intp)
     sy, sx = np.nonzero(skel)
     of_label = np.zeros((int(labels.max()) + 1, 2), np.int64)
     of_label[labels[sy, sx]] = np.stack([sy, sx], -1)

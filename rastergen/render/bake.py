@@ -224,7 +224,7 @@ class _Baker:
         depth = ctx.depth_renderbuffer(size)
         fbo = ctx.framebuffer([pos, nrm], depth)
         fbo.use()
-        fbo.viewport = (0, 0, *size)
+        fbo.viewport = (0, 0, size[0], size[1])
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
         progs = self.atlas_surface if atlas else self.surface
@@ -294,7 +294,7 @@ class _Baker:
                 tex.use(location=2 + k)
             for (pos, nrm, size, _), (_, fbo) in zip(targets, accs, strict=True):
                 fbo.use()
-                fbo.viewport = (0, 0, *size)
+                fbo.viewport = (0, 0, size[0], size[1])
                 pos.use(location=0)
                 nrm.use(location=1)
                 self.quad.render(moderngl.TRIANGLES)
