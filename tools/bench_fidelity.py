@@ -21,9 +21,14 @@ view and overall:
 
 The camera model is off in both backends, so the comparison is of light transport.
 Not a test: it takes minutes (Cycles). ``--out DIR`` writes per view the raster image,
-the Cycles image and the FLIP map side by side (``<view>.png``) and ``fidelity.json``.
+the Cycles image and the FLIP map side by side (``<view>.png``), the Cycles image alone
+(``<view>.cycles.png``, lossless) and ``fidelity.json``. ``--reference DIR`` takes the
+Cycles images from such an earlier run instead of rendering them (the same config, size
+and samples, checked against its ``fidelity.json``): Cycles does not depend on the raster
+backend, so a change to the raster side is measured in minutes, not an hour.
 
     python tools/bench_fidelity.py [--width 480 --height 270] [--samples 256] [--out DIR]
+        [--reference DIR]
 """
 
 from __future__ import annotations
@@ -151,6 +156,32 @@ def _median_ms(raster, scene, cam, passes, repeat: int) -> float:
     return statistics.median(times)
 
 
+def _check_reference(args: argparse.Namespace) -> None:
+    """Exit 2 unless ``--reference`` holds Cycles images of this config, size and samples."""
+    meta = args.reference / "fidelity.json"
+    if not meta.is_file():
+        raise SystemExit(f"error: --reference {args.reference}: no fidelity.json (an --out folder)")
+    old = json.loads(meta.read_text())["args"]
+    if old.get("reference"):
+        raise SystemExit(f"error: --reference {args.reference}: its Cycles images are reused too")
+    for key in ("config", "width", "height", "samples"):
+        if old.get(key) != getattr(args, key):
+            raise SystemExit(
+                f"error: --reference {args.reference}: {key} was {old.get(key)!r}, "
+                f"this run's is {getattr(args, key)!r}"
+            )
+
+
+def _stored(folder: Path, view: str, shape: tuple[int, ...]) -> np.ndarray:
+    """The Cycles image of ``view`` an earlier run wrote (RGB uint8)."""
+    import cv2
+
+    img = cv2.imread(str(folder / f"{view}.cycles.png"), cv2.IMREAD_COLOR)
+    if img is None or img.shape != shape:
+        raise SystemExit(f"error: --reference {folder}: no {view}.cycles.png of shape {shape}")
+    return img[..., ::-1].copy()
+
+
 def _fmt(x: float | None, digits: int = 3) -> str:
     return "-" if x is None else f"{x:.{digits}f}"
 
@@ -164,6 +195,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5, help="raster frames timed per view")
     ap.add_argument("--only", nargs="*", help="view names (default: all)")
     ap.add_argument("--out", type=Path, help="write side-by-side images and fidelity.json")
+    ap.add_argument(
+        "--reference",
+        type=Path,
+        help="reuse the Cycles images of an earlier --out run (same config, size, samples)",
+    )
     ap.add_argument(
         "--no-ao", action="store_true", help="raster backend without the baked ambient occlusion"
     )
@@ -192,6 +228,8 @@ def main() -> None:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
     rows = []
+    if args.reference:
+        _check_reference(args)
     cycles = CyclesRenderer(samples=args.samples, denoise=True)
     with RasterRenderer(ambient_occlusion=ao, windows=windows) as raster, cycles as cyc:
         for v in chosen:
@@ -201,8 +239,11 @@ def main() -> None:
             cam = _camera(v, lo, hi, args.width, args.height)
             ras = raster.render(scene, cam, PASSES)
             t = time.perf_counter()
-            ref = cyc.render(scene, cam, ("rgb",))
-            cycles_s = time.perf_counter() - t
+            if args.reference:
+                ref = {"rgb": _stored(args.reference, v.name, ras["rgb"].shape)}
+            else:
+                ref = cyc.render(scene, cam, ("rgb",))
+            cycles_s = None if args.reference else time.perf_counter() - t
             masks = _masks(scene, ras, sun.unit())
             flip_by, ssim_by, fmap = _scores(ref["rgb"], ras["rgb"], masks)
             full_ms = _median_ms(raster, scene, cam, PASSES, args.repeat)
@@ -225,6 +266,7 @@ def main() -> None:
                 heat = cv2.applyColorMap(np.uint8(np.clip(fmap, 0, 1) * 255), cv2.COLORMAP_MAGMA)
                 side = np.hstack([ras["rgb"][..., ::-1], ref["rgb"][..., ::-1], heat])
                 cv2.imwrite(str(args.out / f"{v.name}.png"), side)
+                cv2.imwrite(str(args.out / f"{v.name}.cycles.png"), ref["rgb"][..., ::-1])
 
     print(
         f"\nraster vs Cycles ({args.samples} samples, denoised), {args.width}x{args.height}, "
@@ -250,6 +292,7 @@ def main() -> None:
         "ssim_mean": {m: mean("ssim", m) for m in MASKS},
         "flip_worst": max(r["flip"]["all"] for r in rows),
         "worst_view": max(rows, key=lambda r: r["flip"]["all"])["view"],
+        "cycles_from": str(args.reference) if args.reference else None,
         "raster_ms_median": statistics.median(r["raster_ms"] for r in rows),
         "raster_rgb_1080p_ms_median": statistics.median(r["raster_rgb_1080p_ms"] for r in rows),
     }
@@ -261,7 +304,12 @@ def main() -> None:
     if args.out:
         (args.out / "fidelity.json").write_text(
             json.dumps(
-                {"args": vars(args) | {"out": str(args.out)}, "views": rows, "overall": overall},
+                {
+                    "args": vars(args)
+                    | {"out": str(args.out), "reference": args.reference and str(args.reference)},
+                    "views": rows,
+                    "overall": overall,
+                },
                 indent=2,
             )
             + "\n"
