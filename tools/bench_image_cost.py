@@ -11,6 +11,7 @@ next), and prints per view the medians over all rounds and their ratio. Not a te
 
     git worktree add /tmp/before 2c6ed78
     python tools/bench_image_cost.py --reference /tmp/before [--rounds 5] [--interleave]
+        [--only VIEW ...]
 
 ``--interleave``: both trees in one process per round instead (each tree's modules
 swapped into ``sys.modules`` while it runs, each with its own renderer and GL
@@ -33,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _setup(config_path: str):
+def _setup(config_path: str, only: list[str] | None = None):
     """A renderer with the config's settings and the ten views (name, scene, 1080p
     camera) of ``tools/bench_fidelity.py``, from the rastergen importable now."""
     import bench_fidelity as bf
@@ -54,16 +55,18 @@ def _setup(config_path: str):
         kw["windows"] = config.render.windows
     views = []
     for v in bf.views():
+        if only and v.name not in only:
+            continue
         az, el, overcast = bf.SUNS[v.sun]
         sun, sky = daylight_at(az, el, overcast)
         views.append((v.name, run.scene(sun, sky), bf._camera(v, lo, hi, 1920, 1080)))
     return RasterRenderer(**kw), views
 
 
-def measure(config_path: str, frames: int) -> dict[str, float]:
+def measure(config_path: str, frames: int, only: list[str] | None = None) -> dict[str, float]:
     """ms per image pass per view, with the rastergen importable here."""
     sys.path.insert(0, str(ROOT / "tools"))
-    renderer, views = _setup(config_path)
+    renderer, views = _setup(config_path, only)
     out = {}
     with renderer as r:
         for name, scene, cam in views:
@@ -103,14 +106,16 @@ class _Tree:
         sys.modules.update(self.saved)  # type: ignore[arg-type]
 
 
-def measure_both(reference: Path, config_path: str, frames: int) -> dict[str, list[float]]:
+def measure_both(
+    reference: Path, config_path: str, frames: int, only: list[str] | None = None
+) -> dict[str, list[float]]:
     """Per view, [reference ms, this tree's ms]: both trees in this process, their
     frames alternating (the order swapped every frame), medians of ``frames`` each."""
     trees = [_Tree(reference), _Tree(ROOT)]
     setups = []
     for tree in trees:
         with tree:
-            setups.append(_setup(config_path))
+            setups.append(_setup(config_path, only))
     out: dict[str, list[float]] = {}
     try:
         for k, (name, _, _) in enumerate(setups[0][1]):
@@ -133,10 +138,10 @@ def measure_both(reference: Path, config_path: str, frames: int) -> dict[str, li
     return out
 
 
-def _run(tree: Path, config: str, frames: int) -> dict[str, float]:
+def _run(tree: Path, config: str, frames: int, only: list[str] | None) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", config]
-    cmd += ["--frames", str(frames)]
+    cmd += ["--frames", str(frames), *(["--only", *only] if only else [])]
     done = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -150,14 +155,15 @@ def main() -> None:
     ap.add_argument(
         "--interleave", action="store_true", help="both trees in one process, frames alternating"
     )
+    ap.add_argument("--only", nargs="*", help="view names (default: all ten)")
     ap.add_argument("--measure", metavar="CONFIG", help=argparse.SUPPRESS)
     ap.add_argument("--both", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.measure and args.both:  # the child process: both trees, one round
-        print(json.dumps(measure_both(args.both, args.measure, args.frames)))
+        print(json.dumps(measure_both(args.both, args.measure, args.frames, args.only)))
         return
     if args.measure:  # the child process: one tree, one round
-        print(json.dumps(measure(args.measure, args.frames)))
+        print(json.dumps(measure(args.measure, args.frames, args.only)))
         return
     if args.reference is None:
         ap.error("--reference: the rastergen tree to compare with (e.g. a git worktree)")
@@ -166,6 +172,7 @@ def main() -> None:
         if args.interleave:
             cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", args.config]
             cmd += ["--frames", str(args.frames), "--both", str(args.reference.resolve())]
+            cmd += ["--only", *args.only] if args.only else []
             env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
             done = subprocess.run(
                 cmd, cwd=ROOT, env=env, capture_output=True, text=True, check=True
@@ -176,7 +183,7 @@ def main() -> None:
             continue
         turn = [(ref_runs, args.reference.resolve()), (new_runs, ROOT)]
         for runs, tree in turn[:: 1 if i % 2 == 0 else -1]:
-            runs.append(_run(tree, args.config, args.frames))
+            runs.append(_run(tree, args.config, args.frames, args.only))
     how = "in one process, frames alternating" if args.interleave else "in turn"
     print(
         f"\nimage pass at 1920x1080, ms (median of {args.frames} frames, then of "
