@@ -115,6 +115,11 @@ GLASS_TRANSMISSION = 0.85
 CURTAIN_DEPTH = 0.1
 #: The share of the room behind it that a net curtain hides.
 NET_COVER = 0.6
+#: A mirrored ray's march through the environment map (rastergen.render.windows): its
+#: points, evenly spaced along the chord their directions from the capture point draw
+#: on the map, out to this many times the glass's distance from the capture point.
+ENV_MARCH_STEPS = 12
+ENV_MARCH_REACH = 16.0
 
 SHARED: tuple[Shared, ...] = (
     *(Shared(f"DAMAGE_{name.upper()}", i, "uint") for name, i in DAMAGE_ID.items()),
@@ -135,6 +140,8 @@ SHARED: tuple[Shared, ...] = (
     Shared("GLASS_TRANSMISSION", GLASS_TRANSMISSION, "float"),
     Shared("CURTAIN_DEPTH", CURTAIN_DEPTH, "float"),
     Shared("NET_COVER", NET_COVER, "float"),
+    Shared("ENV_MARCH_STEPS", ENV_MARCH_STEPS, "int"),
+    Shared("ENV_MARCH_REACH", ENV_MARCH_REACH, "float"),
     Shared("SPALL_ID_BITS", SPALL_ID_BITS, "uint"),
     Shared("SPALL_ZERO", SPALL_ZERO, "float"),
     Shared("SPALL_STEPS", SPALL_STEPS, "float"),

@@ -289,10 +289,21 @@ void main() {
     // sky above and the street below, not the irradiance of its normal
     vec3 dom = normalize(mix(n, r, (1.0 - alpha) * (sqrt(1.0 - alpha) + alpha)));
     vec3 env_spec = sh_eval(sky_sh, dom);
+    float spec_share = 1.0;  // of the environment's light through env_brdf
+#if defined(WINDOW)
+    // a pane is GLASS_TRANSMISSION clear glass, a mirror of the block around the
+    // building (the environment map, marched as a distance impostor) by Fresnel, whatever
+    // the dirt on the rest
+    // (the path tracer's clear Principled glass at roughness 0); the rest is its own
+    // dirty surface with its lobe. The environment map holds what occludes the sky
+    // around the building, so the mirror is not darkened by the baked sky visibility
+    // (the pane's frame and the facade rarely lie on a mirrored ray)
+    vec3 mirror = environment(v_world, r);
+    spec_share = 1.0 - GLASS_TRANSMISSION;
+#endif
 #if defined(GLOSSY)
 #if defined(WINDOW)
-    // the glass mirrors the block around the building (box-projected environment)
-    env_spec = mix(environment(v_world, r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
+    env_spec = mix(mirror, sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
 #else
     env_spec = mix(sky_radiance(r), sh_irradiance(r) / PI, rough / GLOSSY_BELOW);
 #endif
@@ -341,23 +352,24 @@ void main() {
 #else
     vec3 spec_fill = cube(u_block, dom);
 #endif
-    color += diffuse_color * ambient
-        + (env_spec * open_sky.g + (1.0 - open_sky.g) * spec_fill) * env_brdf(f0, rough, nov);
+    color += diffuse_color * ambient + spec_share
+        * (env_spec * open_sky.g + (1.0 - open_sky.g) * spec_fill) * env_brdf(f0, rough, nov);
 #else
     // the occluders send back the share (G(ao) - ao) / (1 - ao) of the light they hide
     vec3 back = (multi_bounce(open_sky.r, diffuse_color) - open_sky.r)
         / max(1.0 - open_sky.r, 1e-3);
     color += diffuse_color * (seen + max(irradiance - seen, vec3(0.0)) * back)
-        + env_spec * env_brdf(f0, rough, nov) * open_sky.g;
+        + spec_share * env_spec * env_brdf(f0, rough, nov) * open_sky.g;
 #endif
 #else
-    color += diffuse_color * irradiance + env_spec * env_brdf(f0, rough, nov);
+    color += diffuse_color * irradiance + spec_share * env_spec * env_brdf(f0, rough, nov);
 #endif
 #if defined(WINDOW)
-    // the room behind the glass, through what the glass does not reflect
+    // the clear glass: what it mirrors, and the room behind it through what it does not
+    float fr = f_schlick(nov, vec3(0.04)).r;
+    color += GLASS_TRANSMISSION * fr * mirror;
     vec3 pane_n = normalize(v_normal);
     if (v_room.z > 0.0 && dot(pane_n, v) > 0.0 && abs(pane_n.z) < 0.5) {
-        float fr = f_schlick(nov, vec3(0.04)).r;
         color += (1.0 - fr) * GLASS_TRANSMISSION
             * interior(v_room, v_room_cell, pane_n, -v, v_pane, (sh_irradiance(pane_n)
                 + u_sun_radiance * max(dot(pane_n, u_sun_dir), 0.0) * sun_seen) / PI);
@@ -365,8 +377,11 @@ void main() {
 #endif
 #if defined(LINEAR)
 #if defined(CAPTURE)
-    // alpha 0 on the ground: the occluders' light (BOUNCE) is what stands on it
-    out_color = vec4(color, ((u_ground_classes >> v_scene) & 1u) == 1u ? 0.0 : 1.0);
+    // alpha: the distance from the capture point (the windows' mirrored rays march
+    // through it), negative on the ground (the occluders' light, BOUNCE, is what stands
+    // on it)
+    float away = length(v_world - u_eye);
+    out_color = vec4(color, ((u_ground_classes >> v_scene) & 1u) == 1u ? -away : away);
 #else
     out_color = vec4(color, 1.0);  // linear radiance for the camera model (float target)
 #endif

@@ -62,7 +62,14 @@ from rastergen.render.upload import (
     plan_upload,
     vertex_format,
 )
-from rastergen.render.windows import ENV_SIZE, atlas, block_light, face_cameras, street_box
+from rastergen.render.windows import (
+    ENV_SIZE,
+    ENV_SKY,
+    atlas,
+    block_light,
+    capture_point,
+    face_cameras,
+)
 from rastergen.scene import Scene
 
 _SRGB8_ALPHA8 = 0x8C43
@@ -259,11 +266,11 @@ class _GpuScene:
             else None
         )
         # the environment map (the windows' reflections, the occluders' light): where
-        # it is captured and the street space
+        # it is captured
         self.windows = any(g.window for g in plan.groups)
         self.ambient = ambient
-        self.street = (
-            street_box(scene.meshes, self.building_bounds)
+        self.env_centre = (
+            capture_point(self.building_bounds)
             if (self.windows or ambient) and self.building_bounds is not None
             else None
         )
@@ -832,7 +839,7 @@ class RasterRenderer:
         ctx = self.ctx
         shadow = self._shadow_map(gpu, scene)
         env, block = None, None
-        if gpu.street is not None and (self._interiors(gpu) or gpu.ambient):
+        if gpu.env_centre is not None and (self._interiors(gpu) or gpu.ambient):
             env, block = self._environment(gpu, scene, shadow)
             env = env if self._interiors(gpu) else None
         clip_depth_zero_to_one(True)  # reversed z, as in the label pass
@@ -876,7 +883,7 @@ class RasterRenderer:
         return np.frombuffer(fbo.read(components=3), np.uint8).reshape(h, w, 3)
 
     def _interiors(self, gpu: _GpuScene) -> bool:
-        return self.windows == "interior" and gpu.street is not None
+        return self.windows == "interior" and gpu.env_centre is not None
 
     def _draw_image(
         self,
@@ -931,16 +938,15 @@ class RasterRenderer:
                 if block is not None and "u_block" in prog:
                     uniform(prog, "u_block").write(block.tobytes())
                 if env is not None and "u_env" in prog:
-                    assert gpu.street is not None  # an environment map has its box
-                    centre, lo, hi = gpu.street
+                    assert gpu.env_centre is not None  # an environment map's capture point
                     _set(prog, "u_env", 8)
-                    _set(prog, "u_env_centre", tuple(centre))
-                    _set(prog, "u_env_lo", tuple(lo))
-                    _set(prog, "u_env_hi", tuple(hi))
+                    _set(prog, "u_env_distance", 10)
+                    _set(prog, "u_env_centre", tuple(gpu.env_centre))
             if shadow is not None:
                 shadow.texture.use(location=3)
             if env is not None and g.window:
-                env.use(location=8)
+                env[0].use(location=8)
+                env[1].use(location=10)
             self._set_material(prog, g)
             if g.cut and own_depth:
                 assert g.damage is not None  # only a damaged mesh is cut
@@ -964,24 +970,25 @@ class RasterRenderer:
 
     def _environment(
         self, gpu: _GpuScene, scene: Scene, shadow: _Shadow | None
-    ) -> tuple[moderngl.Texture, np.ndarray | None]:
+    ) -> tuple[tuple[moderngl.Texture, moderngl.Texture], np.ndarray | None]:
         """The environment map of ``gpu`` under ``scene``'s light
         (``rastergen.render.windows``): six faces of the block without the inspected
-        building, linear radiance, rendered once per scene and light; and the mean
+        building, as two textures, linear radiance and the distance from the capture
+        point, rendered once per scene and light; and the mean
         light of what stands in them, an ambient cube (``block_light``; None: nothing)."""
         key = (gpu.uid, scene.sun, scene.sky, scene.exposure)
         if self._env is not None and self._env[0] == key:
             return self._env[1], self._env[2]
         self._release_env()
-        assert gpu.street is not None  # only a scene with a building
+        assert gpu.env_centre is not None  # only a scene with a building
         ctx, n = self.ctx, ENV_SIZE
         colour = ctx.texture((n, n), 4, dtype="f4")
         depth = float_depth_texture(ctx, (n, n))
         fbo = ctx.framebuffer([colour], depth)
-        faces: list[np.ndarray] = []
+        faces: list[np.ndarray] = []  # radiance and distance
         standing: list[np.ndarray] = []
         try:
-            for cam in face_cameras(gpu.street[0], n):
+            for cam in face_cameras(gpu.env_centre, n):
                 fbo.use()
                 fbo.viewport = (0, 0, n, n)
                 ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
@@ -995,25 +1002,31 @@ class RasterRenderer:
                 fbo.depth_mask = True
                 finish_without_gil()
                 raw = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32)
-                face = raw.reshape(n, n, 4)
-                faces.append(face[..., :3].copy())
-                # alpha 0: the ground (CAPTURE); depth 0: nothing drawn (the sky)
+                face = raw.reshape(n, n, 4).copy()
+                # alpha: the distance from the capture point, negative on the ground
+                # (CAPTURE); depth 0: nothing drawn (the sky, ENV_SKY away)
                 drawn = np.frombuffer(depth.read(), np.float32).reshape(n, n) > 0
-                standing.append(drawn & (face[..., 3] > 0.5))
+                standing.append(drawn & (face[..., 3] > 0.0))
+                face[..., 3] = np.where(drawn, np.abs(face[..., 3]), ENV_SKY)
+                faces.append(face)
         finally:
             for obj in (fbo, depth, colour):
                 obj.release()
-        block = block_light(faces, standing, face_cameras(gpu.street[0], n))
+        block = block_light([f[..., :3] for f in faces], standing, face_cameras(gpu.env_centre, n))
         image = atlas(faces)
-        tex = ctx.texture((3 * n, 2 * n), 3, image.tobytes(), dtype="f4")
+        tex = ctx.texture((3 * n, 2 * n), 3, np.ascontiguousarray(image[..., :3]), dtype="f4")
+        away = ctx.texture((3 * n, 2 * n), 1, np.ascontiguousarray(image[..., 3]), dtype="f4")
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        tex.repeat_x = tex.repeat_y = False
-        self._env = (key, tex, block)
-        return tex, block
+        away.filter = (moderngl.NEAREST, moderngl.NEAREST)  # the march's many lookups
+        for t in (tex, away):
+            t.repeat_x = t.repeat_y = False
+        self._env = (key, (tex, away), block)
+        return (tex, away), block
 
     def _release_env(self) -> None:
         if self._env is not None:
-            self._env[1].release()
+            for tex in self._env[1]:
+                tex.release()
         self._env = None
 
     def _sh(self, gpu: _GpuScene, scene: Scene) -> np.ndarray:

@@ -19,11 +19,17 @@ A window pane (``SceneMesh.room``) is drawn by the ``WINDOW`` variant of ``pbr.g
 * **Reflections** from an environment map of the block: the scene without the inspected
   building, rendered once per scene and sun from the building's centre into six
   90-degree faces (``ENV_FACES``, ``ENV_SIZE`` square each, linear radiance) with the
-  same programs as the image (sun, shadows, sky). A reflected ray is intersected with
-  the street space around the building (``street_box``: out to the nearest neighbour
-  facade on each side, the ground below; box projection, Lagarde and Zanuttini 2012),
-  and the direction from the capture point to that hit reads the map, so the facade
-  across the street appears where it stands rather than at infinity.
+  same programs as the image (sun, shadows, sky), each texel also holding how far from
+  the capture point the surface it shows lies (``ENV_SKY`` where it shows the sky). A
+  mirrored ray is followed from the glass through that map as through a distance
+  impostor (Szirmay-Kalos et al. 2005): ``ENV_MARCH_STEPS`` points along it, evenly
+  spaced along the chord their directions from the capture point draw on the map (out
+  to ``ENV_MARCH_REACH`` times the glass's distance from the capture point), are looked
+  up until one lies beyond the surface the map shows in its direction; two secant steps
+  find the crossing, whose texel is what the glass mirrors. A ray that crosses nothing
+  sees what the map shows along it where that lies farther, else the sky (upward) or
+  the map's far ground (downward). So the facade across the street sits where it stands,
+  and a ray that passes over its roof sees the sky behind it, as a traced ray does.
 
 Labels never see any of this: the label pass draws a pane as a pane. The Cycles backend
 gets the same rooms as real surfaces behind clear glass (``cell_meshes``,
@@ -40,12 +46,11 @@ import numpy as np
 from rastergen.cameras.pinhole import Camera
 from rastergen.constants import CURTAIN_DEPTH, NET_COVER
 from rastergen.core.scene import Material, SceneMesh
-from rastergen.labels import SceneClass
 
 #: side of one face of the environment map, texels
 ENV_SIZE = 128
-#: per face: the camera's forward axis and its image's down axis (window.glsl's
-#: ENV_FORWARD and ENV_DOWN); right = down x forward. Laid out 3 x 2, face k at column
+#: per face: the camera's forward axis and its image's down axis (window.glsl's env_at
+#: writes them out per axis); right = down x forward. Laid out 3 x 2, face k at column
 #: k % 3, row k // 3.
 ENV_FACES = (
     ((1, 0, 0), (0, 0, -1)),
@@ -55,8 +60,9 @@ ENV_FACES = (
     ((0, 0, 1), (0, 1, 0)),
     ((0, 0, -1), (0, -1, 0)),
 )
-#: how far the street space reaches from a facade without a neighbour across it, metres
-OPEN_REACH = 30.0
+#: the distance an environment map's texel holds where it shows the sky, metres (beyond
+#: any march: no mirrored ray crosses it)
+ENV_SKY = 1.0e4
 
 
 def face_cameras(centre: np.ndarray, size: int = ENV_SIZE) -> list[Camera]:
@@ -116,43 +122,21 @@ def block_light(
 
 
 def atlas(faces: list[np.ndarray]) -> np.ndarray:
-    """The six (N, N, 3) face images (image order, row 0 at the top) as one (2 N, 3 N, 3)
+    """The six (N, N, C) face images (image order, row 0 at the top) as one (2 N, 3 N, C)
     float32 image, face k at column k % 3, row k // 3; uploaded as it is, its row 0 is
     the texture's v = 0, as window.glsl reads it."""
-    n = faces[0].shape[0]
-    out = np.zeros((2 * n, 3 * n, 3), np.float32)
+    n, channels = faces[0].shape[0], faces[0].shape[2]
+    out = np.zeros((2 * n, 3 * n, channels), np.float32)
     for k, face in enumerate(faces):
         r, c = divmod(k, 3)
         out[r * n : (r + 1) * n, c * n : (c + 1) * n] = face
     return out
 
 
-def street_box(
-    meshes: tuple[SceneMesh, ...], building: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(capture point, proxy box low corner, high corner) around the ``building`` bounds
-    (2, 3): on each side out to the nearest neighbour facade that faces it (a
-    neighbour's bounds beyond that side, overlapping the building along it), or
-    ``OPEN_REACH`` without one; from the ground to the tallest of them."""
-    lo, hi = building[0].astype(float), building[1].astype(float)
-    box_lo = np.array([lo[0] - OPEN_REACH, lo[1] - OPEN_REACH, min(0.0, lo[2])])
-    box_hi = np.array([hi[0] + OPEN_REACH, hi[1] + OPEN_REACH, hi[2]])
-    for m in meshes:
-        if m.scene_class != SceneClass.NEIGHBOUR:
-            continue
-        b0, b1 = m.bounds()
-        box_hi[2] = max(box_hi[2], float(b1[2]))
-        for axis in (0, 1):
-            other = 1 - axis
-            if b1[other] <= lo[other] or b0[other] >= hi[other]:
-                continue  # not across from this building along that side
-            if b0[axis] >= hi[axis]:
-                box_hi[axis] = min(box_hi[axis], float(b0[axis]))
-            elif b1[axis] <= lo[axis]:
-                box_lo[axis] = max(box_lo[axis], float(b1[axis]))
-    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2])
-    box_hi[2] = max(box_hi[2], centre[2] + 1.0)
-    return centre, box_lo, box_hi
+def capture_point(building: np.ndarray) -> np.ndarray:
+    """Where the environment map is captured: the centre of the ``building`` bounds
+    (2, 3), the point every facade's windows are nearest to on the whole."""
+    return (building[0].astype(float) + building[1].astype(float)) / 2.0
 
 
 # -- the rooms as geometry, for the Cycles backend ---------------------------------------

@@ -1,6 +1,7 @@
 // Windows (the WINDOW variant of pbr.glsl; rastergen.render.windows is the Python side):
 // the room behind each pane by interior mapping (van Dongen 2008), and the block around
-// the building reflected in the glass from a box-projected environment map.
+// the building mirrored in the glass from an environment map marched as a distance
+// impostor.
 //
 // Interior mapping: a pane fragment knows its point (x, y) in the wall panel it sits in
 // (metres along the facade and up: SceneMesh.room) and the panel's width and height. The
@@ -14,52 +15,116 @@
 // and every run, and the label pass never sees any of it (a pane keeps its labels).
 //
 // Environment: the block without the inspected building, rendered once per scene and sun
-// into six 90-degree faces (ENV_FORWARD, ENV_DOWN: each face's camera looks along
-// forward with image rows along down) laid out 3 x 2 in one texture. A reflected ray is
-// intersected with a proxy box of the street space around the building (Lagarde and
-// Zanuttini 2012, box projection) and the direction from the capture point to that hit
-// looks the map up, so the facades across the street sit where they stand.
+// into six 90-degree faces (rastergen.render.windows.ENV_FACES: each face's camera looks
+// along forward with image rows along down) laid out 3 x 2 in one texture: linear radiance
+// and, in alpha, the distance from the capture point of the surface each texel shows
+// (the sky: ENV_SKY, far beyond any march). A mirrored ray is marched through it
+// (Szirmay-Kalos et al. 2005, distance impostors): a point on the ray lies in front of
+// the block while it is nearer the capture point than what the map shows in its
+// direction; the first of ENV_MARCH_STEPS points (evenly spaced along the chord their
+// directions draw on the map, out to ENV_MARCH_REACH times the glass's distance from the
+// capture point) that lies beyond brackets the hit, and two secant steps refine it. So
+// the facades across the street sit where they stand, and a ray over a roof sees the
+// sky beyond it. What the capture point cannot see (the far side of a thin wall that
+// the ray crosses near its top) the march can miss.
 
-// the share of the daylight on the facade that lights a room's surfaces, and a curtain
-// or blind just behind the glass (GLASS_TRANSMISSION, CURTAIN_DEPTH and NET_COVER are
-// #defines the loader generates from rastergen.constants)
-const float ROOM_LIGHT = 0.10;
+// the share of the daylight on the facade that lights a room's surfaces (set against
+// the path tracer's rooms behind thin clear glass: tests/render/test_cycles.py), and a
+// curtain or blind just behind the glass (GLASS_TRANSMISSION, CURTAIN_DEPTH and
+// NET_COVER are #defines the loader generates from rastergen.constants)
+const float ROOM_LIGHT = 0.05;
 const float CURTAIN_LIGHT = 0.35;
 
-uniform sampler2D u_env;      // six faces of linear radiance, 3 x 2, each ENV_SIZE square
+// six faces, 3 x 2, each ENV_SIZE square: linear radiance (u_env), and the distance
+// (metres) from the capture point of what each texel shows (u_env_distance)
+uniform sampler2D u_env;
+uniform sampler2D u_env_distance;
 uniform vec3 u_env_centre;    // the capture point
-uniform vec3 u_env_lo;        // the proxy box of the street space
-uniform vec3 u_env_hi;
 
-const vec3 ENV_FORWARD[6] = vec3[6](
-    vec3(1.0, 0.0, 0.0), vec3(-1.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0),
-    vec3(0.0, -1.0, 0.0), vec3(0.0, 0.0, 1.0), vec3(0.0, 0.0, -1.0));
-const vec3 ENV_DOWN[6] = vec3[6](
-    vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, -1.0),
-    vec3(0.0, 0.0, -1.0), vec3(0.0, 1.0, 0.0), vec3(0.0, -1.0, 0.0));
-
-vec3 env_face(vec3 d) {
+// the atlas coordinates of direction d: the face of its largest component
+// (rastergen.render.windows.ENV_FACES, written out per axis: on llvmpipe a constant
+// array indexed at run time costs more than the arithmetic), and d's point on it
+vec2 env_at(vec3 d) {
     vec3 a = abs(d);
-    int k = a.x >= a.y && a.x >= a.z ? (d.x > 0.0 ? 0 : 1)
-        : (a.y >= a.z ? (d.y > 0.0 ? 2 : 3) : (d.z > 0.0 ? 4 : 5));
-    vec3 fwd = ENV_FORWARD[k], down = ENV_DOWN[k];
-    vec3 right = cross(down, fwd);
-    vec2 f = vec2(dot(d, right), dot(d, down)) / dot(d, fwd);
+    vec2 f, cell;
+    if (a.x >= a.y && a.x >= a.z) {  // faces 0, 1: right -y or +y, down -z
+        f = vec2(-sign(d.x) * d.y, -d.z) / a.x;
+        cell = vec2(d.x > 0.0 ? 0.0 : 1.0, 0.0);
+    } else if (a.y >= a.z) {  // faces 2, 3: right +x or -x, down -z
+        f = vec2(sign(d.y) * d.x, -d.z) / a.y;
+        cell = d.y > 0.0 ? vec2(2.0, 0.0) : vec2(0.0, 1.0);
+    } else {  // faces 4, 5: right +x, down +y or -y
+        f = vec2(d.x, sign(d.z) * d.y) / a.z;
+        cell = vec2(d.z > 0.0 ? 1.0 : 2.0, 1.0);
+    }
     float n = float(textureSize(u_env, 0).y) * 0.5;
     // window coordinates within the face, kept half a texel off its edges (no bleeding
     // from the next face of the atlas)
     vec2 pix = clamp((f * 0.5 + 0.5) * n, vec2(0.5), vec2(n - 0.5));
-    vec2 cell = vec2(float(k - (k / 3) * 3), float(k / 3));
-    return textureLod(u_env, (cell * n + pix) / vec2(3.0 * n, 2.0 * n), 0.0).rgb;
+    return (cell * n + pix) / vec2(3.0 * n, 2.0 * n);
 }
 
-// radiance reflected along r from the point p (box projection)
+vec3 env_face(vec3 d) { return textureLod(u_env, env_at(d), 0.0).rgb; }
+
+// how far beyond what the map shows in its direction the point c + x lies (< 0: in front)
+float env_beyond(vec3 x) {
+    return length(x) - textureLod(u_env_distance, env_at(x), 0.0).r;
+}
+
+// radiance mirrored along the unit ray r from the point p
 vec3 environment(vec3 p, vec3 r) {
-    vec3 safe = mix(vec3(1e-6), vec3(-1e-6), lessThan(r, vec3(0.0)));
-    vec3 dir = mix(safe, r, greaterThan(abs(r), vec3(1e-6)));
-    vec3 t3 = (mix(u_env_lo, u_env_hi, step(0.0, dir)) - p) / dir;
-    float t = max(min(min(t3.x, t3.y), t3.z), 0.0);
-    return env_face(normalize(p + t * dir - u_env_centre));
+    vec3 q = p - u_env_centre;
+    float near = max(length(q), 0.5);
+    // the point whose direction from the capture point is the chord's share s of the
+    // way from q's to r's lies t = |q| s / (1 - s) along the ray: even steps in s visit
+    // the map's texels along the chord evenly (Szirmay-Kalos et al.'s linear search)
+    float s_far = ENV_MARCH_REACH / (1.0 + ENV_MARCH_REACH);
+    float t0 = 0.0, f0 = env_beyond(q);
+    float t1 = 0.0, f1 = f0;
+    for (int i = 1; i <= ENV_MARCH_STEPS; ++i) {
+        float s = s_far * float(i) / float(ENV_MARCH_STEPS);
+        t1 = near * s / (1.0 - s);
+        vec3 x1 = q + t1 * r;
+        f1 = env_beyond(x1);
+        if (f1 > 0.0) break;
+        // what the map shows jumped away between the two points (they passed a
+        // silhouette): the ray may have gone through the near surface between them,
+        // its points behind it hidden from the capture point by little; one more point,
+        // just beyond that surface's distance (a sphere around the capture point)
+        float d0 = length(q + t0 * r) - f0, d1 = length(x1) - f1;
+        if (d1 > 1.3 * d0) {
+            float b = dot(q, r), reach = 1.02 * d0 + 0.3;
+            float tx = -b + sqrt(max(b * b - dot(q, q) + reach * reach, 0.0));
+            float fx = env_beyond(q + tx * r);
+            if (tx > t0 && tx < t1 && fx > 0.0) {
+                t1 = tx;
+                f1 = fx;
+                break;
+            }
+        }
+        t0 = t1;
+        f0 = f1;
+    }
+    if (f1 <= 0.0) {
+        // nothing crossed within reach: what the map shows along r if it lies farther
+        // (its parallax is small there), else the sky above (the ray passed over what
+        // stands nearer) and the map's far ground below
+        float far = textureLod(u_env_distance, env_at(r), 0.0).r;
+        return r.z > 0.0 && far < t1 ? sky_radiance(r) : env_face(r);
+    }
+    if (f0 > 0.0) return env_face(q + t1 * r);  // behind something at once
+    for (int j = 0; j < 2; ++j) {  // secant steps: the crossing stays bracketed
+        float t = t0 + (t1 - t0) * f0 / (f0 - f1);
+        float f = env_beyond(q + t * r);
+        if (f > 0.0) {
+            t1 = t;
+            f1 = f;
+        } else {
+            t0 = t;
+            f0 = f;
+        }
+    }
+    return env_face(q + (t0 + (t1 - t0) * f0 / (f0 - f1)) * r);
 }
 
 // integer hash (Wellons' lowbias32): the same bits on every GL

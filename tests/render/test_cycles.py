@@ -238,7 +238,8 @@ def test_the_backends_show_the_same_room_behind_a_sunlit_window(cycles):
     """Cycles gets the raster backend's rooms as real surfaces behind clear glass
     (rastergen.render.windows): through a sunlit south window both show the same room,
     the labels agree on the pane, and its mean display-linear value agrees within 30 %
-    (measured: within about 10 %; Cycles adds the sun's patch on the floor)."""
+    (measured: 0.0548 raster, 0.0555 Cycles; ROOM_LIGHT is set by it. Cycles adds the
+    sun's patch on the floor, the raster rooms the sun's share of the facade's light)."""
     from rastergen.core.colour import srgb_to_linear
     from rastergen.core.sky import Sun
     from rastergen.geometry import build_building

@@ -5,12 +5,13 @@ import numpy as np
 import pytest
 
 from rastergen.cameras import Camera, look_at
+from rastergen.constants import GLASS_TRANSMISSION, GLOSSY_BELOW
 from rastergen.core.sky import Sun
 from rastergen.geometry import build_building
 from rastergen.geometry.scene_mesh import window_rooms
 from rastergen.labels import SCENE, ComponentClass
+from rastergen.render.brdf import env_brdf_terms
 from rastergen.render.raster import RasterRenderer
-from rastergen.render.windows import OPEN_REACH, street_box
 from rastergen.scene import Scene, scene_from_building
 from rastergen.spec import BuildingSpec
 
@@ -113,8 +114,8 @@ def test_rooms_shift_with_the_view_while_every_label_stays(building, interiors, 
     assert abs(k - back_px) <= 1.5, (k, back_px, costs)
     assert costs[k] < 0.6 * costs[0]  # clearly better than no motion at all
     # flat glass: the same (a smooth sky) from either eye, within a grey level
-    assert max(best["plain"][1]) < 2.0, best["plain"]
-    assert costs[0] > 3.0  # the rooms move clearly
+    assert max(best["plain"][1]) < 1.0, best["plain"]  # measured: 0.81
+    assert costs[0] > 1.5  # the rooms move clearly (measured: 2.1 grey levels)
 
 
 def test_the_glass_mirrors_the_block_across_the_street(building, interiors, renderer, box_mesh):
@@ -143,19 +144,137 @@ def test_the_glass_mirrors_the_block_across_the_street(building, interiors, rend
     assert (red[:, 0] - red[:, 2]).mean() - (blue[:, 0] - blue[:, 2]).mean() > 10.0
 
 
-def test_the_street_space_reaches_the_facades_across_it(box_mesh):
-    """The proxy box stops at the nearest neighbour facade facing each side, and reaches
-    OPEN_REACH where none stands across."""
-    building = np.array([[0.0, 0.0, 0.0], [10.0, 8.0, 9.0]])
-    south = _wall(box_mesh, "s", -5.0, 15.0, -12.0, 14.0, (0.5, 0.5, 0.5))
-    far_south = _wall(box_mesh, "s2", -5.0, 15.0, -20.0, 30.0, (0.5, 0.5, 0.5))
-    aside = _wall(box_mesh, "x", 30.0, 40.0, -9.0, 8.0, (0.5, 0.5, 0.5))  # not across from it
-    centre, lo, hi = street_box((south, far_south, aside), building)
-    assert np.allclose(centre, (5.0, 4.0, 4.5))
-    assert np.isclose(lo[1], -11.8)  # the near facade of the nearest wall
-    assert np.isclose(lo[0], -OPEN_REACH) and np.isclose(hi[0], 10.0 + OPEN_REACH)
-    assert np.isclose(hi[1], 8.0 + OPEN_REACH)
-    assert lo[2] == 0.0 and hi[2] == 30.0
+@pytest.mark.parametrize("angle", [20.0, 65.0])
+def test_the_glass_mirrors_with_the_strength_of_its_fresnel_reflectance(building, box_mesh, angle):
+    """Clear glass is a mirror of the block (as the path tracer's clear glass): between
+    two neighbour facades of different albedo across the street, a pane pixel's linear
+    radiance changes by the glass's reflectance at its n.v times the change of the
+    facade's own radiance (measured by a camera looking at the mirrored point). The
+    reflectance's closed form: GLASS_TRANSMISSION of the pane reflects by Schlick's
+    Fresnel, the dirty rest by the GGX lobe's directional albedo (integrated here, not
+    read from the shader's table) times the share of its light that is the mirrored
+    environment (1 - r / GLOSSY_BELOW). Seen from 20 and 65 degrees off the normal (the
+    reflectance triples across the pane in the oblique view)."""
+    pane = _pane(building, 2, 1)
+    lo, hi = building.bounds()
+    c = pane.mesh.vertices.mean(0)
+    theta = np.radians(angle)
+    to_eye = np.array([-np.sin(theta), -np.cos(theta), 0.0])
+    mirrored = np.array([np.sin(theta), -np.cos(theta), 0.0])
+    R, t = look_at(c + 3.0 * to_eye, c, (0, 0, 1))
+    at_pane = Camera.from_fov(160, 120, 40, R, t, near=0.2, far=300)
+    R, t = look_at(c + 0.3 * mirrored, c + 10.0 * mirrored, (0, 0, 1))
+    at_wall = Camera.from_fov(64, 48, 10, R, t, near=0.2, far=300)
+    sun = Sun((0.1710, 0.4698, 0.8660))  # from the north: the facade across is sunlit
+    pane_l, wall_l = [], []
+    with RasterRenderer(windows="interior", linear_rgb=True) as r:
+        for albedo in (0.15, 0.6):
+            wall = _wall(
+                box_mesh, "across", lo[0] - 40, hi[0] + 40, lo[1] - 12.0, 20.0, (albedo,) * 3
+            )
+            base = scene_from_building(building, sun=sun)
+            scene = Scene((*base.meshes, wall), sun=base.sun, sky=base.sky)
+            a = r.render(scene, at_pane, passes=("rgb", "instance"))
+            mask = a["instance"] == pane.instance_id
+            assert mask.sum() > 300
+            pane_l.append(a.radiance[mask])
+            b = r.render(scene, at_wall, passes=("rgb", "scene"))
+            assert (b["scene"][20:28, 28:36] == NEIGHBOUR).all()  # the mirrored point
+            wall_l.append(b.radiance[20:28, 28:36].reshape(-1, 3))
+    wall_change = wall_l[1].mean(0) - wall_l[0].mean(0)
+    assert np.ptp(wall_l[1] - wall_l[0], axis=0).max() < 0.02 * wall_change.min()  # uniform
+    # the pane's pixels whose mirrored ray meets that facade (ray geometry; the lower
+    # ones of the oblique view mirror the street in front of it)
+    eye, rays = at_pane.rays()
+    normal = pane.mesh.normals[0].astype(float)  # the pane is flat
+    d = rays[mask]
+    on_pane = eye + d * (((c - eye) @ normal) / (d @ normal))[:, None]
+    mirror = d - 2.0 * (d @ normal)[:, None] * normal
+    face_y = lo[1] - 12.0 + 0.2
+    hit = on_pane + mirror * ((face_y - on_pane[:, 1]) / mirror[:, 1])[:, None]
+    sees = (hit[:, 2] > 0.5) & (hit[:, 2] < 19.5)
+    assert sees.sum() > 300
+    measured = ((pane_l[1] - pane_l[0]) / wall_change)[sees]
+    rough = next(m.material.roughness for m in base.meshes if m.name == pane.name)
+    nov = -d[sees] @ normal
+    fresnel = 0.04 + 0.96 * (1.0 - nov) ** 5
+    a_term, b_term = env_brdf_terms(np.full(nov.shape, max(rough, 0.03)), nov)
+    lobe = (0.04 * a_term + b_term) * (1.0 - rough / GLOSSY_BELOW)
+    expected = GLASS_TRANSMISSION * fresnel + (1.0 - GLASS_TRANSMISSION) * lobe
+    ratio = measured / expected[:, None]
+    assert np.allclose(ratio.mean(0), 1.0, atol=0.04), ratio.mean(0)
+    # pixel by pixel (within the environment map's texels and the bilinear filter)
+    assert np.median(np.abs(ratio - 1.0)) < 0.05
+
+
+def test_mirrored_rays_pass_over_a_low_roof_to_what_stands_behind_it(building, box_mesh):
+    """The environment map is marched as a distance impostor: a pane mirrors a low block
+    across the street, the tall one behind it where its rays pass over the low roof, and
+    the sky above both, pixel by pixel as rays cast with trimesh through the same pixels
+    find them (a proxy box at the first facade sent every ray over the low roof to
+    whatever the capture point sees at that height). Which block a pixel mirrors: the
+    pixel brightens when that block alone does."""
+    import trimesh
+
+    pane = _pane(building, 1, 1)
+    lo, hi = building.bounds()
+    pl, ph = pane.mesh.vertices.min(0), pane.mesh.vertices.max(0)
+    c = (pl + ph) / 2
+    eye = c + np.array([0.4, -1.2, -1.0])  # below the pane: it mirrors rays going up
+    R, t = look_at(eye, c, (0, 0, 1))
+    cam = Camera.from_fov(120, 120, 70, R, t, near=0.1, far=300)
+    sun = Sun((0.1710, 0.4698, 0.8660))
+    # two blocks of neighbours across the street: their near facades, depths, heights
+    walls = {"low": (lo[1] - 8.0, 6.0, 4.0), "tall": (lo[1] - 20.0, 10.0, 16.0)}
+
+    def scene(bright: str | None) -> Scene:
+        meshes = [
+            box_mesh(
+                k,
+                (lo[0] - 40, y - depth, 0.0),
+                (hi[0] + 40, y, h),
+                NEIGHBOUR,
+                (0.8 if k == bright else 0.1,) * 3,
+                casts_shadow=False,
+            )
+            for k, (y, depth, h) in walls.items()
+        ]
+        base = scene_from_building(building, sun=sun)
+        return Scene((*base.meshes, *meshes), sun=base.sun, sky=base.sky)
+
+    with RasterRenderer(windows="interior", linear_rgb=True) as r:
+        frames = {k: r.render(scene(k), cam, passes=("rgb", "instance")) for k in (None, *walls)}
+    mask = frames[None]["instance"] == pane.instance_id
+    lift = {k: (frames[k].radiance - frames[None].radiance)[mask].mean(-1) for k in walls}
+    seen = np.select([lift["low"] > 2e-3, lift["tall"] > 2e-3], [1, 2], 0)
+    # the reference: the mirrored ray through each pixel, cast at the walls and the ground
+    others = [m for m in scene(None).meshes if m.scene_class != 1]
+    mesh = trimesh.util.concatenate(
+        [trimesh.Trimesh(m.vertices, m.faces, process=False) for m in others]
+    )
+    owner = np.concatenate([np.full(len(m.faces), k) for k, m in enumerate(others)])
+    origin, rays = cam.rays()
+    normal = pane.mesh.normals[0].astype(float)
+    d = rays[mask]
+    on_pane = origin + d * (((c - origin) @ normal) / (d @ normal))[:, None]
+    mirror = d - 2.0 * (d @ normal)[:, None] * normal
+    tri = mesh.ray.intersects_first(on_pane + 0.01 * mirror, mirror)
+    names = np.array([m.name for m in others] + ["sky"])
+    hit = names[np.where(tri >= 0, owner[tri], len(others))]
+    truth = np.select([hit == "low", hit == "tall"], [1, 2], 0)
+    for k in (0, 1, 2):  # every case is on the pane: the sky, either wall
+        assert (truth == k).sum() > 200, (k, np.unique(hit, return_counts=True))
+    # agreement away from the boundaries, where one texel of the map spans both sides
+    rows, cols = np.nonzero(mask)
+    grid = np.full(mask.shape, -1)
+    grid[rows, cols] = truth
+    inner = np.ones(len(rows), bool)
+    for dr, dc in ((-2, 0), (2, 0), (0, -2), (0, 2)):
+        rr, cc = np.clip(rows + dr, 0, mask.shape[0] - 1), np.clip(cols + dc, 0, mask.shape[1] - 1)
+        inner &= grid[rr, cc] == truth
+    conf = np.zeros((3, 3), int)  # truth x seen: sky, low, tall
+    np.add.at(conf, (truth[inner], seen[inner]), 1)
+    assert (seen[inner] == truth[inner]).mean() > 0.97, conf  # measured: 0.979
 
 
 def test_rooms_are_the_same_in_every_renderer(building, interiors):

@@ -157,19 +157,36 @@ def _material(spec: dict, folder: str, k: dict[str, float]):
     if spec.get("alpha", 1.0) < 1.0:  # a net curtain: part of the room shows through
         bsdf.inputs["Alpha"].default_value = spec["alpha"]
     if spec.get("glass", 0.0) > 0.0:
-        # a pane with its room behind (rastergen.render.windows): clear glass lets that
-        # share of the light through, the rest is the pane's own dark, dirty surface
-        clear = nodes.new("ShaderNodeBsdfPrincipled")
-        clear.inputs["Base Color"].default_value = (1.0, 1.0, 1.0, 1.0)
-        clear.inputs["Roughness"].default_value = 0.0
-        clear.inputs["IOR"].default_value = 1.5
-        clear.inputs["Transmission Weight"].default_value = 1.0
+        # a pane with its room behind (rastergen.render.windows): that share of it is
+        # clear glass, the rest the pane's own dark, dirty surface. A pane is a thin slab:
+        # light passes it unbent (two faces, no refraction, no total internal reflection
+        # inside the room) and its front mirrors by Fresnel's reflectance of glass (IOR
+        # 1.5) with a sharp lobe; a single refracting face (a Principled BSDF's
+        # transmission) would bend the room behind and trap the daylight in it
+        # straight through (index 1: no bending), and a surface of its own: the label
+        # AOVs stop at the pane (through a transparent BSDF they would reach the room)
+        clear_through = nodes.new("ShaderNodeBsdfRefraction")
+        clear_through.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        clear_through.inputs["Roughness"].default_value = 0.0
+        clear_through.inputs["IOR"].default_value = 1.0
+        mirror = nodes.new("ShaderNodeBsdfGlossy")
+        mirror.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        mirror.inputs["Roughness"].default_value = 0.0
+        fresnel = nodes.new("ShaderNodeFresnel")
+        fresnel.inputs["IOR"].default_value = 1.5
+        geo = nodes.new("ShaderNodeNewGeometry")
+        front = _math(nodes, links, "SUBTRACT", 1.0, geo.outputs["Backfacing"])
+        reflect = _math(nodes, links, "MULTIPLY", fresnel.outputs["Fac"], front)
+        clear = nodes.new("ShaderNodeMixShader")
+        links.new(reflect, clear.inputs["Fac"])
+        links.new(clear_through.outputs["BSDF"], clear.inputs[1])
+        links.new(mirror.outputs["BSDF"], clear.inputs[2])
         surface = nodes["Material Output"].inputs["Surface"]
         own = surface.links[0].from_socket
         mix = nodes.new("ShaderNodeMixShader")
         mix.inputs["Fac"].default_value = spec["glass"]
         links.new(own, mix.inputs[1])
-        links.new(clear.outputs["BSDF"], mix.inputs[2])
+        links.new(clear.outputs["Shader"], mix.inputs[2])
         # the sun's shadow rays pass the glass (attenuated by what it lets through), as
         # thin panes do: the rooms get the sunlight that falls through the window
         through = nodes.new("ShaderNodeBsdfTransparent")
