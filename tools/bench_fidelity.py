@@ -34,6 +34,7 @@ backend, so a change to the raster side is measured in minutes, not an hour.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import statistics
 import time
@@ -230,7 +231,12 @@ def main() -> None:
     rows = []
     if args.reference:
         _check_reference(args)
-    cycles = CyclesRenderer(samples=args.samples, denoise=True)
+    # Cycles is started only to render (a --reference run needs no Blender)
+    cycles = (
+        contextlib.nullcontext()
+        if args.reference
+        else CyclesRenderer(samples=args.samples, denoise=True)
+    )
     with RasterRenderer(ambient_occlusion=ao, windows=windows) as raster, cycles as cyc:
         for v in chosen:
             az, el, overcast = SUNS[v.sun]

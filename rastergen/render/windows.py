@@ -48,7 +48,7 @@ from rastergen.constants import CURTAIN_DEPTH, NET_COVER
 from rastergen.core.scene import Material, SceneMesh
 
 #: side of one face of the environment map, texels
-ENV_SIZE = 128
+ENV_SIZE = 256
 #: per face: the camera's forward axis and its image's down axis (window.glsl's env_at
 #: writes them out per axis); right = down x forward. Laid out 3 x 2, face k at column
 #: k % 3, row k // 3.

@@ -274,7 +274,7 @@ def test_mirrored_rays_pass_over_a_low_roof_to_what_stands_behind_it(building, b
         inner &= grid[rr, cc] == truth
     conf = np.zeros((3, 3), int)  # truth x seen: sky, low, tall
     np.add.at(conf, (truth[inner], seen[inner]), 1)
-    assert (seen[inner] == truth[inner]).mean() > 0.97, conf  # measured: 0.979
+    assert (seen[inner] == truth[inner]).mean() > 0.97, conf  # measured: 0.995
 
 
 def test_rooms_are_the_same_in_every_renderer(building, interiors):
