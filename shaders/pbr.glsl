@@ -291,13 +291,12 @@ void main() {
     vec3 env_spec = sh_eval(sky_sh, dom);
     float spec_share = 1.0;  // of the environment's light through env_brdf
 #if defined(WINDOW)
-    // a pane is GLASS_TRANSMISSION clear glass, a mirror of the block around the
-    // building (the environment map, marched as a distance impostor) by Fresnel, whatever
-    // the dirt on the rest
-    // (the path tracer's clear Principled glass at roughness 0); the rest is its own
-    // dirty surface with its lobe. The environment map holds what occludes the sky
-    // around the building, so the mirror is not darkened by the baked sky visibility
-    // (the pane's frame and the facade rarely lie on a mirrored ray)
+    // a pane is GLASS_TRANSMISSION clear glass, a sharp mirror by Fresnel of the block
+    // around the building (the environment map, marched as a distance impostor), as the
+    // path tracer's thin clear glass; the rest is its own dirty surface with its lobe.
+    // The environment map holds what occludes the sky around the building, so the mirror
+    // is not darkened by the baked sky visibility (the pane's frame and the facade
+    // rarely lie on a mirrored ray)
     vec3 mirror = environment(v_world, r);
     spec_share = 1.0 - GLASS_TRANSMISSION;
 #endif

@@ -1017,7 +1017,8 @@ class RasterRenderer:
         tex = ctx.texture((3 * n, 2 * n), 3, np.ascontiguousarray(image[..., :3]), dtype="f4")
         away = ctx.texture((3 * n, 2 * n), 1, np.ascontiguousarray(image[..., 3]), dtype="f4")
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        away.filter = (moderngl.NEAREST, moderngl.NEAREST)  # the march's many lookups
+        # unfiltered: the two sides of a silhouette never blend into a distance between
+        away.filter = (moderngl.NEAREST, moderngl.NEAREST)
         for t in (tex, away):
             t.repeat_x = t.repeat_y = False
         self._env = (key, (tex, away), block)
