@@ -987,8 +987,9 @@ class RasterRenderer:
         fbo = ctx.framebuffer([colour], depth)
         faces: list[np.ndarray] = []  # radiance and distance
         standing: list[np.ndarray] = []
+        cams = face_cameras(gpu.env_centre, n)
         try:
-            for cam in face_cameras(gpu.env_centre, n):
+            for cam in cams:
                 fbo.use()
                 fbo.viewport = (0, 0, n, n)
                 ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
@@ -1012,7 +1013,7 @@ class RasterRenderer:
         finally:
             for obj in (fbo, depth, colour):
                 obj.release()
-        block = block_light([f[..., :3] for f in faces], standing, face_cameras(gpu.env_centre, n))
+        block = block_light([f[..., :3] for f in faces], standing, cams)
         image = atlas(faces)
         tex = ctx.texture((3 * n, 2 * n), 3, np.ascontiguousarray(image[..., :3]), dtype="f4")
         away = ctx.texture((3 * n, 2 * n), 1, np.ascontiguousarray(image[..., 3]), dtype="f4")

@@ -16,8 +16,8 @@
 //
 // Environment: the block without the inspected building, rendered once per scene and sun
 // into six 90-degree faces (rastergen.render.windows.ENV_FACES: each face's camera looks
-// along forward with image rows along down) laid out 3 x 2 in one texture: linear radiance
-// and, in alpha, the distance from the capture point of the surface each texel shows
+// along forward with image rows along down) laid out 3 x 2: linear radiance, and in a
+// texture beside it the distance from the capture point of the surface each texel shows
 // (the sky: ENV_SKY, far beyond any march). A mirrored ray is marched through it
 // (Szirmay-Kalos et al. 2005, distance impostors): a point on the ray lies in front of
 // the block while it is nearer the capture point than what the map shows in its
@@ -66,10 +66,11 @@ vec2 env_at(vec3 d) {
 
 vec3 env_face(vec3 d) { return textureLod(u_env, env_at(d), 0.0).rgb; }
 
+// how far from the capture point lies what the map shows in direction x
+float env_distance(vec3 x) { return textureLod(u_env_distance, env_at(x), 0.0).r; }
+
 // how far beyond what the map shows in its direction the point c + x lies (< 0: in front)
-float env_beyond(vec3 x) {
-    return length(x) - textureLod(u_env_distance, env_at(x), 0.0).r;
-}
+float env_beyond(vec3 x) { return length(x) - env_distance(x); }
 
 // radiance mirrored along the unit ray r from the point p
 vec3 environment(vec3 p, vec3 r) {
@@ -79,19 +80,20 @@ vec3 environment(vec3 p, vec3 r) {
     // way from q's to r's lies t = |q| s / (1 - s) along the ray: even steps in s visit
     // the map's texels along the chord evenly (Szirmay-Kalos et al.'s linear search)
     float s_far = ENV_MARCH_REACH / (1.0 + ENV_MARCH_REACH);
-    float t0 = 0.0, f0 = env_beyond(q);
+    float d0 = env_distance(q);  // what the map shows at the march's last point
+    float t0 = 0.0, f0 = length(q) - d0;
     float t1 = 0.0, f1 = f0;
     for (int i = 1; i <= ENV_MARCH_STEPS; ++i) {
         float s = s_far * float(i) / float(ENV_MARCH_STEPS);
         t1 = near * s / (1.0 - s);
         vec3 x1 = q + t1 * r;
-        f1 = env_beyond(x1);
+        float d1 = env_distance(x1);
+        f1 = length(x1) - d1;
         if (f1 > 0.0) break;
         // what the map shows jumped away between the two points (they passed a
         // silhouette): the ray may have gone through the near surface between them,
         // its points behind it hidden from the capture point by little; one more point,
         // just beyond that surface's distance (a sphere around the capture point)
-        float d0 = length(q + t0 * r) - f0, d1 = length(x1) - f1;
         if (d1 > 1.3 * d0) {
             float b = dot(q, r), reach = 1.02 * d0 + 0.3;
             float tx = -b + sqrt(max(b * b - dot(q, q) + reach * reach, 0.0));
@@ -104,13 +106,15 @@ vec3 environment(vec3 p, vec3 r) {
         }
         t0 = t1;
         f0 = f1;
+        d0 = d1;
     }
     if (f1 <= 0.0) {
         // nothing crossed within reach: what the map shows along r if it lies farther
         // (its parallax is small there), else the sky above (the ray passed over what
         // stands nearer) and the map's far ground below
-        float far = textureLod(u_env_distance, env_at(r), 0.0).r;
-        return r.z > 0.0 && far < t1 ? sky_radiance(r) : env_face(r);
+        vec2 at = env_at(r);
+        float far = textureLod(u_env_distance, at, 0.0).r;
+        return r.z > 0.0 && far < t1 ? sky_radiance(r) : textureLod(u_env, at, 0.0).rgb;
     }
     if (f0 > 0.0) return env_face(q + t1 * r);  // behind something at once
     for (int j = 0; j < 2; ++j) {  // secant steps: the crossing stays bracketed

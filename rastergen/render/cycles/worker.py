@@ -162,9 +162,9 @@ def _material(spec: dict, folder: str, k: dict[str, float]):
         # light passes it unbent (two faces, no refraction, no total internal reflection
         # inside the room) and its front mirrors by Fresnel's reflectance of glass (IOR
         # 1.5) with a sharp lobe; a single refracting face (a Principled BSDF's
-        # transmission) would bend the room behind and trap the daylight in it
-        # straight through (index 1: no bending), and a surface of its own: the label
-        # AOVs stop at the pane (through a transparent BSDF they would reach the room)
+        # transmission) would bend the room behind and trap the daylight in it. Straight
+        # through is a refraction of index 1 rather than a transparent BSDF: a surface of
+        # its own, so the label AOVs stop at the pane instead of reaching the room
         clear_through = nodes.new("ShaderNodeBsdfRefraction")
         clear_through.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
         clear_through.inputs["Roughness"].default_value = 0.0
