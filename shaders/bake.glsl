@@ -40,7 +40,7 @@ void main() {
 #if defined(FRAGMENT_SHADER)
 #if defined(CUT)  // a cut mesh: its spall and rebar texels are holes
 #include "common/cut.glsl"
-uniform sampler2D u_damage;
+uniform usampler2D u_damage;  // the damage labels: the base map's alpha (common/cut.glsl)
 #endif
 in vec3 v_world;
 in vec3 v_normal;

@@ -45,7 +45,7 @@ void main() {
 #if defined(CRACK)
 #include "common/crack.glsl"
 #endif
-uniform sampler2D u_damage;  // base map: damage class per texel in its alpha
+uniform usampler2D u_damage;  // the damage labels: the base map's alpha (common/cut.glsl)
 uniform bool u_has_damage;
 uniform bool u_inside;        // inside a spall: spall unless rebar (SceneMesh.inside_spall)
 #if defined(ONLY_SCENE)

@@ -101,7 +101,7 @@ void main() {
 #include "common/tonemap.glsl"
 #if defined(CUT)
 #include "common/cut.glsl"
-uniform sampler2D u_damage;  // base map: damage class in its alpha
+uniform usampler2D u_damage;  // the damage labels: the base map's alpha (common/cut.glsl)
 #endif
 #if defined(CRACK)
 #include "common/crack.glsl"

@@ -16,7 +16,7 @@ void main() {
 in vec2 v_uv;
 #if defined(CUT)  // a cut mesh (a discard costs other meshes the early depth test)
 #include "common/cut.glsl"
-uniform sampler2D u_damage;  // base map: damage class in its alpha
+uniform usampler2D u_damage;  // the damage labels: the base map's alpha (common/cut.glsl)
 void main() {
     if (cut_here(u_damage, v_uv)) discard;
 }

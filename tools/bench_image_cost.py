@@ -17,6 +17,10 @@ next), and prints per view the medians over all rounds and their ratio. Not a te
 swapped into ``sys.modules`` while it runs, each with its own renderer and GL
 context), their frames alternating view by view and frame by frame, so that whatever
 makes one process slower than the next slows both trees alike.
+
+``--clock cpu``: each frame's CPU time (every thread of the process: llvmpipe's
+rasterizer threads and the caller) instead of its wall time: the work a frame costs,
+without the waits of a thread that another process held off the cores.
 """
 
 from __future__ import annotations
@@ -63,6 +67,10 @@ def _setup(config_path: str, only: list[str] | None = None):
     return RasterRenderer(**kw), views
 
 
+_CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+_clock = _CLOCKS["wall"]
+
+
 def measure(config_path: str, frames: int, only: list[str] | None = None) -> dict[str, float]:
     """ms per image pass per view, with the rastergen importable here."""
     sys.path.insert(0, str(ROOT / "tools"))
@@ -73,9 +81,9 @@ def measure(config_path: str, frames: int, only: list[str] | None = None) -> dic
             r.render(scene, cam, ("rgb",))
             times = []
             for _ in range(frames):
-                t = time.perf_counter()
+                t = _clock()
                 r.render(scene, cam, ("rgb",))
-                times.append((time.perf_counter() - t) * 1e3)
+                times.append((_clock() - t) * 1e3)
             out[name] = statistics.median(times)
     return out
 
@@ -126,10 +134,10 @@ def measure_both(
                     renderer, views = setups[t]
                     _, scene, cam = views[k]
                     with trees[t]:
-                        start = time.perf_counter()
+                        start = _clock()
                         renderer.render(scene, cam, ("rgb",))
                         if i:
-                            times[t].append((time.perf_counter() - start) * 1e3)
+                            times[t].append((_clock() - start) * 1e3)
             out[name] = [statistics.median(times[0]), statistics.median(times[1])]
     finally:
         for tree, (renderer, _) in zip(trees, setups, strict=True):
@@ -138,10 +146,12 @@ def measure_both(
     return out
 
 
-def _run(tree: Path, config: str, frames: int, only: list[str] | None) -> dict[str, float]:
+def _run(
+    tree: Path, config: str, frames: int, only: list[str] | None, clock: str = "wall"
+) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=str(tree))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", config]
-    cmd += ["--frames", str(frames), *(["--only", *only] if only else [])]
+    cmd += ["--frames", str(frames), "--clock", clock, *(["--only", *only] if only else [])]
     done = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -156,9 +166,12 @@ def main() -> None:
         "--interleave", action="store_true", help="both trees in one process, frames alternating"
     )
     ap.add_argument("--only", nargs="*", help="view names (default: all ten)")
+    ap.add_argument("--clock", choices=sorted(_CLOCKS), default="wall", help="wall or CPU time")
     ap.add_argument("--measure", metavar="CONFIG", help=argparse.SUPPRESS)
     ap.add_argument("--both", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    global _clock
+    _clock = _CLOCKS[args.clock]
     if args.measure and args.both:  # the child process: both trees, one round
         print(json.dumps(measure_both(args.both, args.measure, args.frames, args.only)))
         return
@@ -172,6 +185,7 @@ def main() -> None:
         if args.interleave:
             cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", args.config]
             cmd += ["--frames", str(args.frames), "--both", str(args.reference.resolve())]
+            cmd += ["--clock", args.clock]
             cmd += ["--only", *args.only] if args.only else []
             env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
             done = subprocess.run(
@@ -183,10 +197,10 @@ def main() -> None:
             continue
         turn = [(ref_runs, args.reference.resolve()), (new_runs, ROOT)]
         for runs, tree in turn[:: 1 if i % 2 == 0 else -1]:
-            runs.append(_run(tree, args.config, args.frames, args.only))
+            runs.append(_run(tree, args.config, args.frames, args.only, args.clock))
     how = "in one process, frames alternating" if args.interleave else "in turn"
     print(
-        f"\nimage pass at 1920x1080, ms (median of {args.frames} frames, then of "
+        f"\nimage pass at 1920x1080, {args.clock} ms (median of {args.frames} frames, then of "
         f"{args.rounds} rounds {how}); reference: {args.reference}\n"
     )
     print("| view | reference | this tree | ratio |")

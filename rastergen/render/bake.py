@@ -56,7 +56,7 @@ import numpy as np
 import xatlas
 
 from rastergen.labels import SCENE
-from rastergen.render.context import clip_depth_zero_to_one, create_context
+from rastergen.render.context import clip_depth_zero_to_one, create_context, damage_texture
 from rastergen.render.shaders import load_program, uniform
 from rastergen.render.upload import TextureData, UploadPlan, mip_chain, vertex_format
 
@@ -192,12 +192,9 @@ class _Baker:
         return self.vaos[prog.glo]
 
     def damage_texture(self, index: int) -> moderngl.Texture:
-        """The damage labels (the base map's alpha) of texture ``index``, nearest."""
+        """The damage labels (the base map's alpha) of texture ``index``, R8UI."""
         if index not in self.damage:
-            a = np.ascontiguousarray(self.plan.textures[index].levels[0])
-            tex = self.ctx.texture((a.shape[1], a.shape[0]), 4, a, alignment=1)
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self.damage[index] = tex
+            self.damage[index] = damage_texture(self.ctx, self.plan.textures[index].levels[0])
         return self.damage[index]
 
     def _draw(self, progs: tuple[moderngl.Program, moderngl.Program], group_ids, holes=True):

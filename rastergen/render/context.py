@@ -125,6 +125,19 @@ def float_depth_texture(ctx: moderngl.Context, size: tuple[int, int]) -> moderng
     return tex
 
 
+def damage_texture(ctx: moderngl.Context, base_level0: np.ndarray) -> moderngl.Texture:
+    """The damage labels of a base map (its alpha: ``rastergen.render.upload.damage_alpha``)
+    as their own one-level R8UI texture, fetched texel by texel (``shaders/common/cut.glsl``):
+    an integer fetch of one channel, where the base map's RGBA8 texel was converted to
+    four floats and back (on llvmpipe half the cost of the cut test, which every
+    fragment of a cut mesh runs in the label, depth and shadow passes)."""
+    alpha = np.ascontiguousarray(base_level0[..., 3])
+    tex = ctx.texture((alpha.shape[1], alpha.shape[0]), 1, alpha, alignment=1, dtype="u1")
+    tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    tex.repeat_x = tex.repeat_y = False
+    return tex
+
+
 def upload_levels(
     tex: moderngl.Texture,
     levels: tuple[np.ndarray, ...],

@@ -46,6 +46,7 @@ from rastergen.render.context import (
     HeapTrimmer,
     clip_depth_zero_to_one,
     create_context,
+    damage_texture,
     finish_without_gil,
     float_depth_texture,
     upload_compressed_levels,
@@ -219,7 +220,16 @@ class _GpuScene:
         self.meshes = scene.meshes
         self._sh: tuple | None = None
         self.textures = [_texture(ctx, t, anisotropy, compression) for t in plan.textures]
-        self.texture_bytes = plan.texture_bytes  # resident bytes (with mipmaps)
+        # the damage labels of each damaged base map, their own R8UI texture
+        # (context.damage_texture: the cut test's fetches)
+        self.damage = {
+            i: damage_texture(ctx, plan.textures[i].levels[0])
+            for i in sorted({g.damage for g in plan.groups if g.damage is not None})
+        }
+        # resident bytes (with mipmaps)
+        self.texture_bytes = plan.texture_bytes + sum(
+            t.width * t.height for t in self.damage.values()
+        )
 
         def get(i: int | None) -> moderngl.Texture | None:
             return self.textures[i] if i is not None else None
@@ -234,7 +244,7 @@ class _GpuScene:
                 {k: self.textures[i] for k, i in (("base", g.base), ("surface", g.surface))
                  if i is not None},
                 g.normals,
-                get(g.damage),
+                self.damage[g.damage] if g.damage is not None else None,
                 get(g.crack),
                 g.casts_shadow,
                 g.cut,
@@ -317,7 +327,7 @@ class _GpuScene:
 
     def release(self) -> None:
         owned: list[moderngl.VertexArray | moderngl.Texture | moderngl.Buffer]
-        owned = [*self.vaos.values(), *self.textures, self.vbo, self.ibo]
+        owned = [*self.vaos.values(), *self.textures, *self.damage.values(), self.vbo, self.ibo]
         if self.ground_sky is not None:
             owned.append(self.ground_sky)
             self.ground_sky = None
@@ -325,6 +335,7 @@ class _GpuScene:
             obj.release()
         self.vaos.clear()
         self.textures.clear()
+        self.damage.clear()
 
 
 class _Targets:

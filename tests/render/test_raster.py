@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import cv2
+import moderngl
 import numpy as np
 import pytest
 import trimesh
@@ -19,6 +20,25 @@ from rastergen.scene import Material, Scene, SceneMesh, Sun, scene_from_building
 pytestmark = pytest.mark.gl
 GOLDEN = Path(__file__).parent / "golden"
 W, H = 64, 48
+
+
+def test_the_damage_labels_reach_the_gl_as_an_integer_texture_of_the_base_alpha(renderer):
+    """The cut test and the damage label read ``context.damage_texture``: the base map's
+    alpha alone, every byte as it is (an odd width: rows one byte aligned), integer and
+    nearest, whatever the colour channels hold."""
+    from rastergen.render.context import damage_texture
+
+    rng = np.random.default_rng(5)
+    base = rng.integers(0, 256, (9, 13, 4), dtype=np.uint8)
+    with renderer.ctx:
+        tex = damage_texture(renderer.ctx, base)
+        try:
+            assert (tex.components, tex.dtype, tex.size) == (1, "u1", (13, 9))
+            assert tex.filter == (moderngl.NEAREST, moderngl.NEAREST)
+            got = np.frombuffer(tex.read(alignment=1), np.uint8).reshape(9, 13)
+        finally:
+            tex.release()
+    assert np.array_equal(got, base[..., 3])
 
 
 @pytest.fixture(scope="module")
