@@ -450,7 +450,10 @@ def plan_upload(
             page = pages[p.page]
             textures = {k: v for k, v in page.items() if k in ("base", "surface")}
             damage = textures["base"] if page_damage[p.page] else None
-            crack = page.get("crack")
+            # the page's crack field only for a mesh with cracks: the others (a face's
+            # relief, panes and frames beside a cracked wall) would run the CRACK
+            # variant's fetches for nothing (their in_crack is 0: no crack anywhere)
+            crack = page.get("crack") if m.crack_map is not None else None
             uvs = p.remap(m.uvs, tex.items[textures["base"]].size)
             normals = page_normals[p.page]
             rects = {k: MapRect(page[k], p.x, p.y, p.width, p.height) for k in page}
