@@ -66,14 +66,15 @@ from rastergen.render.upload import (
 from rastergen.render.windows import (
     ENV_SIZE,
     ENV_SKY,
-    atlas,
     block_light,
     capture_point,
+    cube_faces,
     face_cameras,
 )
 from rastergen.scene import Scene
 
 _SRGB8_ALPHA8 = 0x8C43
+_GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 _BUILDING = SCENE.by_name("building").id
 # reversed z (``Camera.gl_projection(reversed_z=True)``) into float depth: near is 1,
 # far and "nothing drawn" 0, so nearer is greater
@@ -489,6 +490,8 @@ class RasterRenderer:
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
         self._ctx: moderngl.Context | None = create_context()  # None once closed
+        # the windows' environment cube maps filter across their faces' edges
+        self._ctx.enable_direct(_GL_TEXTURE_CUBE_MAP_SEAMLESS)
         # both cascades side by side in one texture (_Shadow): twice as wide as a map
         widest = int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]) // 2
         if not 16 <= int(shadow_map_size) <= widest:
@@ -981,7 +984,7 @@ class RasterRenderer:
 
     def _environment(
         self, gpu: _GpuScene, scene: Scene, shadow: _Shadow | None
-    ) -> tuple[tuple[moderngl.Texture, moderngl.Texture], np.ndarray | None]:
+    ) -> tuple[tuple[moderngl.TextureCube, moderngl.TextureCube], np.ndarray | None]:
         """The environment map of ``gpu`` under ``scene``'s light
         (``rastergen.render.windows``): six faces of the block without the inspected
         building, as two textures, linear radiance and the distance from the capture
@@ -1025,14 +1028,16 @@ class RasterRenderer:
             for obj in (fbo, depth, colour):
                 obj.release()
         block = block_light([f[..., :3] for f in faces], standing, cams)
-        image = atlas(faces)
-        tex = ctx.texture((3 * n, 2 * n), 3, np.ascontiguousarray(image[..., :3]), dtype="f4")
-        away = ctx.texture((3 * n, 2 * n), 1, np.ascontiguousarray(image[..., 3]), dtype="f4")
+        # as cube maps (seamless: enabled with the context), the GL's faces of the same
+        # axes; their lookups pick the face and texel themselves (window.glsl)
+        tex = ctx.texture_cube((n, n), 3, dtype="f4")
+        away = ctx.texture_cube((n, n), 1, dtype="f4")
+        for k, face in enumerate(cube_faces(faces)):
+            tex.write(k, np.ascontiguousarray(face[..., :3]))
+            away.write(k, np.ascontiguousarray(face[..., 3]))
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         # unfiltered: the two sides of a silhouette never blend into a distance between
         away.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        for t in (tex, away):
-            t.repeat_x = t.repeat_y = False
         self._env = (key, (tex, away), block)
         return (tex, away), block
 

@@ -49,9 +49,9 @@ from rastergen.core.scene import Material, SceneMesh
 
 #: side of one face of the environment map, texels
 ENV_SIZE = 256
-#: per face: the camera's forward axis and its image's down axis (window.glsl's env_at
-#: writes them out per axis); right = down x forward. Laid out 3 x 2, face k at column
-#: k % 3, row k // 3.
+#: per face: the camera's forward axis and its image's down axis; right = down x
+#: forward. The faces go to the GL as the cube map faces of the same axes, in the same
+#: order (+x, -x, +y, -y, +z, -z: ``cube_faces``).
 ENV_FACES = (
     ((1, 0, 0), (0, 0, -1)),
     ((-1, 0, 0), (0, 0, -1)),
@@ -121,15 +121,38 @@ def block_light(
     return out.astype(np.float32)
 
 
-def atlas(faces: list[np.ndarray]) -> np.ndarray:
-    """The six (N, N, C) face images (image order, row 0 at the top) as one (2 N, 3 N, C)
-    float32 image, face k at column k % 3, row k // 3; uploaded as it is, its row 0 is
-    the texture's v = 0, as window.glsl reads it."""
-    n, channels = faces[0].shape[0], faces[0].shape[2]
-    out = np.zeros((2 * n, 3 * n, channels), np.float32)
-    for k, face in enumerate(faces):
-        r, c = divmod(k, 3)
-        out[r * n : (r + 1) * n, c * n : (c + 1) * n] = face
+def _cube_directions(n: int) -> list[np.ndarray]:
+    """Per GL cube map face (+x, -x, +y, -y, +z, -z), the (N, N, 3) direction through
+    each texel's centre, [row from t = 0, column from s = 0]: the GL's own face
+    conventions (the OpenGL 4.5 specification, table 8.19), major axis at 1."""
+    c = (np.arange(n) + 0.5) / n * 2.0 - 1.0
+    sc, tc = np.meshgrid(c, c)  # [row j, column i]: tc by the row, sc by the column
+    one = np.ones_like(sc)
+    axes = (
+        (one, -tc, -sc),
+        (-one, -tc, sc),
+        (sc, one, tc),
+        (sc, -one, -tc),
+        (sc, -tc, one),
+        (-sc, -tc, -one),
+    )
+    return [np.stack(a, -1) for a in axes]
+
+
+def cube_faces(faces: list[np.ndarray]) -> list[np.ndarray]:
+    """The six (N, N, C) images of ``face_cameras`` (``ENV_FACES`` order, image row 0 at
+    the top) as the GL's cube map faces of the same axes, each as the GL takes its data
+    (row 0 at t = 0): every texel is the one that the face camera shows in the direction
+    the GL looks it up in (both grids have their texel centres at the same directions),
+    so a ``samplerCube`` lookup along d sees what the map's camera saw along d."""
+    n = faces[0].shape[0]
+    out = []
+    for (forward, down), d, face in zip(ENV_FACES, _cube_directions(n), faces, strict=True):
+        fw, dn = np.asarray(forward, float), np.asarray(down, float)
+        z = d @ fw
+        x = np.rint((d @ np.cross(dn, fw)) / z * (n / 2) + n / 2 - 0.5).astype(np.intp)
+        y = np.rint((d @ dn) / z * (n / 2) + n / 2 - 0.5).astype(np.intp)
+        out.append(np.ascontiguousarray(face[y, x], np.float32))
     return out
 
 

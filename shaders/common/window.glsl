@@ -16,9 +16,9 @@
 //
 // Environment: the block without the inspected building, rendered once per scene and sun
 // into six 90-degree faces (rastergen.render.windows.ENV_FACES: each face's camera looks
-// along forward with image rows along down) laid out 3 x 2: linear radiance, and in a
-// texture beside it the distance from the capture point of the surface each texel shows
-// (the sky: ENV_SKY, far beyond any march). A mirrored ray is marched through it
+// along forward with image rows along down), uploaded as cube maps: linear radiance,
+// and in a cube map beside it the distance from the capture point of the surface each
+// texel shows (the sky: ENV_SKY, far beyond any march). A mirrored ray is marched through it
 // (Szirmay-Kalos et al. 2005, distance impostors): a point on the ray lies in front of
 // the block while it is nearer the capture point than what the map shows in its
 // direction; the first of ENV_MARCH_STEPS points (evenly spaced along the chord their
@@ -35,39 +35,19 @@
 const float ROOM_LIGHT = 0.05;
 const float CURTAIN_LIGHT = 0.35;
 
-// six faces, 3 x 2, each ENV_SIZE square: linear radiance (u_env), and the distance
-// (metres) from the capture point of what each texel shows (u_env_distance)
-uniform sampler2D u_env;
-uniform sampler2D u_env_distance;
+// six faces, ENV_SIZE square each, as cube maps (rastergen.render.windows.cube_faces:
+// a lookup along d sees what the capture saw along d; seamless): linear radiance
+// (u_env), and the distance (metres) from the capture point of what each texel shows
+// (u_env_distance). The GL's cube lookup selects the face and its texel itself: on
+// llvmpipe cheaper than the face arithmetic written out in GLSL
+uniform samplerCube u_env;
+uniform samplerCube u_env_distance;
 uniform vec3 u_env_centre;    // the capture point
 
-// the atlas coordinates of direction d: the face of its largest component
-// (rastergen.render.windows.ENV_FACES, written out per axis: on llvmpipe a constant
-// array indexed at run time costs more than the arithmetic), and d's point on it
-vec2 env_at(vec3 d) {
-    vec3 a = abs(d);
-    vec2 f, cell;
-    if (a.x >= a.y && a.x >= a.z) {  // faces 0, 1: right -y or +y, down -z
-        f = vec2(-sign(d.x) * d.y, -d.z) / a.x;
-        cell = vec2(d.x > 0.0 ? 0.0 : 1.0, 0.0);
-    } else if (a.y >= a.z) {  // faces 2, 3: right +x or -x, down -z
-        f = vec2(sign(d.y) * d.x, -d.z) / a.y;
-        cell = d.y > 0.0 ? vec2(2.0, 0.0) : vec2(0.0, 1.0);
-    } else {  // faces 4, 5: right +x, down +y or -y
-        f = vec2(d.x, sign(d.z) * d.y) / a.z;
-        cell = vec2(d.z > 0.0 ? 1.0 : 2.0, 1.0);
-    }
-    float n = float(textureSize(u_env, 0).y) * 0.5;
-    // window coordinates within the face, kept half a texel off its edges (no bleeding
-    // from the next face of the atlas)
-    vec2 pix = clamp((f * 0.5 + 0.5) * n, vec2(0.5), vec2(n - 0.5));
-    return (cell * n + pix) / vec2(3.0 * n, 2.0 * n);
-}
-
-vec3 env_face(vec3 d) { return textureLod(u_env, env_at(d), 0.0).rgb; }
+vec3 env_face(vec3 d) { return textureLod(u_env, d, 0.0).rgb; }
 
 // how far from the capture point lies what the map shows in direction x
-float env_distance(vec3 x) { return textureLod(u_env_distance, env_at(x), 0.0).r; }
+float env_distance(vec3 x) { return textureLod(u_env_distance, x, 0.0).r; }
 
 // how far beyond what the map shows in its direction the point c + x lies (< 0: in front)
 float env_beyond(vec3 x) { return length(x) - env_distance(x); }
@@ -112,9 +92,7 @@ vec3 environment(vec3 p, vec3 r) {
         // nothing crossed within reach: what the map shows along r if it lies farther
         // (its parallax is small there), else the sky above (the ray passed over what
         // stands nearer) and the map's far ground below
-        vec2 at = env_at(r);
-        float far = textureLod(u_env_distance, at, 0.0).r;
-        return r.z > 0.0 && far < t1 ? sky_radiance(r) : textureLod(u_env, at, 0.0).rgb;
+        return r.z > 0.0 && env_distance(r) < t1 ? sky_radiance(r) : env_face(r);
     }
     if (f0 > 0.0) return env_face(q + t1 * r);  // behind something at once
     for (int j = 0; j < 2; ++j) {  // secant steps: the crossing stays bracketed

@@ -305,3 +305,65 @@ def test_panes_into_one_grid_cell_share_its_room(building):
     half = building.spec.column.width_y / 2
     depth = building.spec.y_lines[1] - half  # the glass stands on the facade's grid line
     assert by_name["window_pane/south/s1/b0"].depth == pytest.approx(depth, abs=0.01)
+
+
+def test_a_cube_lookup_sees_what_the_face_camera_saw_along_that_direction(interiors):
+    """``cube_faces`` puts each face camera's image into the GL's cube map conventions:
+    the GL's lookup along a direction (its own face selection, texel for texel) returns
+    the texel that the camera facing that way projects the direction to."""
+    import moderngl
+
+    from rastergen.render.windows import cube_faces, face_cameras
+
+    n = 8
+    cams = face_cameras(np.zeros(3), n)
+    rows, cols = np.mgrid[0:n, 0:n].astype(np.float32)
+    faces = [np.stack([np.full((n, n), k, np.float32), rows, cols], -1) for k in range(6)]
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    # the face of the largest axis, and the pixel its camera projects d to (the world
+    # point d from the capture point at the origin)
+    axis = np.argmax(np.abs(d), axis=1)
+    face = 2 * axis + (d[np.arange(len(d)), axis] < 0)
+    xy = np.stack([cams[k].project(p[None])[0, :2] for k, p in zip(face, d, strict=True)])
+    second = np.sort(np.abs(d), axis=1)[:, 1]
+    clear = (np.abs(d).max(1) - second > 0.02) & (np.abs(xy - np.rint(xy)) < 0.45).all(1)
+    d, face, xy = d[clear], face[clear], np.rint(xy[clear])
+    ctx = interiors.ctx
+    with ctx:
+        cube = ctx.texture_cube((n, n), 3, dtype="f4")
+        for k, data in enumerate(cube_faces(faces)):
+            cube.write(k, data)
+        cube.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        dirs = ctx.texture((len(d), 1), 3, d.astype(np.float32).tobytes(), dtype="f4")
+        out = ctx.texture((len(d), 1), 4, dtype="f4")
+        fbo = ctx.framebuffer([out])
+        prog = ctx.program(
+            vertex_shader="""#version 330 core
+                in vec2 in_ndc;
+                void main() { gl_Position = vec4(in_ndc, 0.0, 1.0); }""",
+            fragment_shader="""#version 330 core
+                uniform samplerCube u_cube;
+                uniform sampler2D u_dirs;
+                out vec4 out_texel;
+                void main() {
+                    vec3 d = texelFetch(u_dirs, ivec2(gl_FragCoord.xy), 0).xyz;
+                    out_texel = vec4(textureLod(u_cube, d, 0.0).rgb, 1.0);
+                }""",
+        )
+        quad = ctx.buffer(np.array([-1, -1, 3, -1, -1, 3], np.float32).tobytes())
+        vao = ctx.vertex_array(prog, [(quad, "2f", "in_ndc")])
+        cube.use(location=0)
+        dirs.use(location=1)
+        prog["u_cube"].value, prog["u_dirs"].value = 0, 1
+        fbo.use()
+        fbo.viewport = (0, 0, len(d), 1)
+        vao.render(moderngl.TRIANGLES)
+        got = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(-1, 4)
+        for obj in (vao, quad, prog, fbo, out, dirs, cube):
+            obj.release()
+    assert len(d) > 3000
+    assert np.array_equal(got[:, 0], face)  # the face
+    assert np.array_equal(got[:, 1], xy[:, 1])  # the camera image's row
+    assert np.array_equal(got[:, 2], xy[:, 0])  # and column
