@@ -124,6 +124,7 @@ uniform vec4 u_base_color;  // linear RGBA factor
 uniform float u_roughness;
 uniform float u_metallic;
 uniform sampler2D u_base_map;    // sRGB texture: sampled as linear
+uniform float u_anisotropy;      // the most trilinear taps along a footprint's long axis
 // RG: tangent-space normal x, y (glTF convention; z rebuilt), B: roughness, A: metallic
 uniform sampler2D u_surface_map;
 uniform vec3 u_eye;
@@ -167,6 +168,31 @@ in vec4 v_light;
 in vec4 v_light_fine;
 flat in vec2 v_crack;
 out vec4 out_color;
+
+// The base map filtered anisotropically: up to u_anisotropy trilinear taps spaced along
+// the long axis of the pixel's footprint in the map, each at the mip level of the
+// footprint's length over the taps (the level of the short axis where they suffice), as
+// GL's anisotropic filter is specified; one tap, GL's trilinear filter, where the
+// footprint is round. llvmpipe's own anisotropic filter (an elliptical weighted average
+// over nearest texels of one level) costs its ellipse's box on every pixel, the round
+// ones too: on walls seen square-on, most of a frame, this costs one trilinear tap, and
+// a block of pixels that all need one tap skips the loop's second
+// (docs/benchmarks.md)
+#if defined(BASE_MAP)
+vec4 base_map(vec2 uv) {
+    vec2 size = vec2(textureSize(u_base_map, 0));
+    vec2 dx = dFdx(uv), dy = dFdy(uv);
+    float lx = dot(dx * size, dx * size), ly = dot(dy * size, dy * size);
+    float major = sqrt(max(lx, ly)), minor = sqrt(min(lx, ly));
+    float taps = clamp(floor(major / max(minor, 1e-6) + 0.5), 1.0, u_anisotropy);
+    float lod = log2(max(major / taps, 1e-6));
+    vec2 step = (lx > ly ? dx : dy) / taps;
+    vec4 sum = textureLod(u_base_map, uv - 0.5 * (taps - 1.0) * step, lod);
+    for (float i = 1.0; i < taps; i += 1.0)
+        sum += textureLod(u_base_map, uv + (i - 0.5 * (taps - 1.0)) * step, lod);
+    return sum / taps;
+}
+#endif
 
 // Jimenez et al. 2016: the occlusion a surface of this albedo sees once light bounces
 // between it and its occluders (a fit to path-traced references)
@@ -221,7 +247,7 @@ void main() {
 #endif
     vec4 base = u_base_color;
 #if defined(BASE_MAP)
-    base *= texture(u_base_map, v_uv);
+    base *= base_map(v_uv);
 #endif
     float rough = u_roughness, metal = u_metallic;
 #if defined(SURFACE_MAP)

@@ -136,14 +136,12 @@ class _Shadow(NamedTuple):
     texel: float
 
 
-def _texture(
-    ctx: moderngl.Context, data: TextureData, anisotropy: float, variant: str = "none"
-) -> moderngl.Texture:
+def _texture(ctx: moderngl.Context, data: TextureData, variant: str = "none") -> moderngl.Texture:
     """A GL texture of ``data`` with its mip levels uploaded as they are: no mipmap
     generation on the GL. The crack offsets are fetched texel by texel (nearest, one
-    level); the base map is sRGB with anisotropic filtering where it shows (colour);
-    the surface map (normal, roughness, metal) trilinear: on llvmpipe every anisotropic
-    map costs about 10 % of a frame."""
+    level); the base map is sRGB, trilinear, and filtered anisotropically by the shader
+    (pbr.glsl's ``base_map``: where it shows, colour); the surface map (normal,
+    roughness, metal) trilinear."""
     level0 = data.levels[0]
     w, h = data.size
     comps = 1 if level0.ndim == 2 else level0.shape[2]
@@ -175,7 +173,6 @@ def _texture(
     else:
         upload_levels(tex, data.levels[1:], comps, srgb, internal)
     tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-    tex.anisotropy = anisotropy if srgb else 1.0
     return tex
 
 
@@ -211,7 +208,6 @@ class _GpuScene:
         ctx: moderngl.Context,
         scene: Scene,
         plan: UploadPlan,
-        anisotropy: float,
         compression: str = "none",
         ambient: bool = False,
     ) -> None:
@@ -220,7 +216,7 @@ class _GpuScene:
         # meshes tuple and changes its sun or sky reuses this upload
         self.meshes = scene.meshes
         self._sh: tuple | None = None
-        self.textures = [_texture(ctx, t, anisotropy, compression) for t in plan.textures]
+        self.textures = [_texture(ctx, t, compression) for t in plan.textures]
         # the damage labels of each damaged base map, their own R8UI texture
         # (context.damage_texture: the cut test's fetches)
         self.damage = {
@@ -641,7 +637,6 @@ class RasterRenderer:
                 self.ctx,
                 scene,
                 plan,
-                self.anisotropy,
                 self.surface_compression,
                 self.ambient_occlusion,
             )
@@ -1120,6 +1115,7 @@ class RasterRenderer:
             _set(prog, name, value)
         _set(prog, "u_exposure", float(scene.exposure))
         _set(prog, "u_eye", tuple(cam.center))
+        _set(prog, "u_anisotropy", float(self.anisotropy))
         sh = self._sh(gpu, scene)
         if "u_sh" in prog:
             prog["u_sh"].write(sh[:9].tobytes())

@@ -408,6 +408,37 @@ def test_textures_decode_srgb_and_filter_with_mipmaps(renderer):
     assert np.abs(diff.mean(axis=0)).max() <= 4 and diff.std(axis=0).max() <= 3
 
 
+def test_anisotropic_filtering_resolves_stripes_at_a_grazing_view_and_keeps_their_mean():
+    """The shader's anisotropic filter (pbr.glsl's ``base_map``): horizontal stripes 4
+    texels apart on a wall seen at a grazing angle, where the footprint is long along
+    the wall and short across the stripes. Trilinear filtering (``anisotropy=1``) picks
+    the level of the long axis and blurs them grey; 8 taps keep their contrast. Both
+    keep the mean: the linear radiance of a grey wall of the stripes' mean albedo."""
+    from rastergen.render.raster import RasterRenderer
+
+    yy = np.mgrid[0:1024, 0:1024][0]
+    stripes = np.repeat((((yy // 2) % 2) * 255).astype(np.uint8)[..., None], 3, axis=2)
+    R, t = look_at((-2.5, -0.25, 1.5), (2.0, 0.0, 1.5))
+    cam = Camera.from_fov(160, 120, 40.0, R, t, near=0.05, far=100.0)
+    striped = Material("s", (1, 1, 1, 1), base_color_map=stripes)
+    grey = Material("g", (0.5, 0.5, 0.5, 1))
+    contrast, mean = {}, {}
+    for taps in (1.0, 8.0):
+        with RasterRenderer(anisotropy=taps, linear_rgb=True) as r:
+            f = r.render(Scene((_textured_wall(striped, 0.004),)), cam, ["rgb", "instance"])
+            g = r.render(Scene((_textured_wall(grey, 0.004),)), cam, ["rgb"])
+        assert f.radiance is not None and g.radiance is not None
+        on = f["instance"] == 1
+        lum = f.radiance[..., 1].astype(float)
+        # each column's spread across the stripes over its mean (1 where resolved)
+        cols = [lum[on[:, c], c] for c in range(on.shape[1]) if on[:, c].sum() > 20]
+        assert len(cols) > 60
+        contrast[taps] = float(np.median([c.std() / c.mean() for c in cols]))
+        mean[taps] = float(lum[on].mean() / g.radiance[..., 1][on].mean())
+    assert contrast[8.0] > 0.6 and contrast[1.0] < 0.2, contrast
+    assert mean[1.0] == pytest.approx(1.0, abs=0.02) and mean[8.0] == pytest.approx(1.0, abs=0.02)
+
+
 def test_msaa_smooths_rgb_and_leaves_labels_exact(scene, small_building, renderer):
     from rastergen.render.raster import RasterRenderer
 
