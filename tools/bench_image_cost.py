@@ -18,6 +18,11 @@ swapped into ``sys.modules`` while it runs, each with its own renderer and GL
 context), their frames alternating view by view and frame by frame, so that whatever
 makes one process slower than the next slows both trees alike.
 
+``--images`` (with ``--interleave``): also how far the two trees' frames lie apart,
+per view: mean FLIP between them (``flip-evaluator``), the share of pixels more than
+8 levels apart and the mean level of each (a speed-up that should not change the
+image, checked in the same run).
+
 ``--clock cpu``: each frame's CPU time (every thread of the process: llvmpipe's
 rasterizer threads and the caller) instead of its wall time: the work a frame costs,
 without the waits of a thread that another process held off the cores.
@@ -34,6 +39,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -114,11 +121,26 @@ class _Tree:
         sys.modules.update(self.saved)  # type: ignore[arg-type]
 
 
+def _apart(a: np.ndarray, b: np.ndarray) -> list[float]:
+    """[mean FLIP, share of pixels more than 8 levels apart, mean level of a, of b]."""
+    import flip_evaluator as flip
+
+    fa, fb = a.astype(np.float32) / 255.0, b.astype(np.float32) / 255.0
+    fmap, _, _ = flip.evaluate(fa, fb, "LDR", applyMagma=False)
+    far = np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > 8
+    return [float(np.mean(fmap)), float(far.mean()), float(a.mean()), float(b.mean())]
+
+
 def measure_both(
-    reference: Path, config_path: str, frames: int, only: list[str] | None = None
+    reference: Path,
+    config_path: str,
+    frames: int,
+    only: list[str] | None = None,
+    images: bool = False,
 ) -> dict[str, list[float]]:
     """Per view, [reference ms, this tree's ms]: both trees in this process, their
-    frames alternating (the order swapped every frame), medians of ``frames`` each."""
+    frames alternating (the order swapped every frame), medians of ``frames`` each;
+    ``images``: then ``_apart`` of the two trees' last frames."""
     trees = [_Tree(reference), _Tree(ROOT)]
     setups = []
     for tree in trees:
@@ -128,6 +150,7 @@ def measure_both(
     try:
         for k, (name, _, _) in enumerate(setups[0][1]):
             times: list[list[float]] = [[], []]
+            last: list[np.ndarray] = [np.zeros(0), np.zeros(0)]
             for i in range(frames + 1):  # the first of each is a warm-up
                 order = (0, 1) if i % 2 == 0 else (1, 0)
                 for t in order:
@@ -135,10 +158,12 @@ def measure_both(
                     _, scene, cam = views[k]
                     with trees[t]:
                         start = _clock()
-                        renderer.render(scene, cam, ("rgb",))
+                        last[t] = renderer.render(scene, cam, ("rgb",))["rgb"]
                         if i:
                             times[t].append((_clock() - start) * 1e3)
             out[name] = [statistics.median(times[0]), statistics.median(times[1])]
+            if images:
+                out[name] += _apart(*last)
     finally:
         for tree, (renderer, _) in zip(trees, setups, strict=True):
             with tree:
@@ -167,25 +192,32 @@ def main() -> None:
     )
     ap.add_argument("--only", nargs="*", help="view names (default: all ten)")
     ap.add_argument("--clock", choices=sorted(_CLOCKS), default="wall", help="wall or CPU time")
+    ap.add_argument(
+        "--images", action="store_true", help="with --interleave: how far the frames lie apart"
+    )
     ap.add_argument("--measure", metavar="CONFIG", help=argparse.SUPPRESS)
     ap.add_argument("--both", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     global _clock
     _clock = _CLOCKS[args.clock]
     if args.measure and args.both:  # the child process: both trees, one round
-        print(json.dumps(measure_both(args.both, args.measure, args.frames, args.only)))
+        both = measure_both(args.both, args.measure, args.frames, args.only, args.images)
+        print(json.dumps(both))
         return
     if args.measure:  # the child process: one tree, one round
         print(json.dumps(measure(args.measure, args.frames, args.only)))
         return
     if args.reference is None:
         ap.error("--reference: the rastergen tree to compare with (e.g. a git worktree)")
+    if args.images and not args.interleave:
+        ap.error("--images: needs --interleave (both trees in one process)")
     ref_runs, new_runs = [], []
+    apart: dict[str, list[float]] = {}
     for i in range(args.rounds):
         if args.interleave:
             cmd = [sys.executable, str(Path(__file__).resolve()), "--measure", args.config]
             cmd += ["--frames", str(args.frames), "--both", str(args.reference.resolve())]
-            cmd += ["--clock", args.clock]
+            cmd += ["--clock", args.clock, *(["--images"] if args.images else [])]
             cmd += ["--only", *args.only] if args.only else []
             env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
             done = subprocess.run(
@@ -194,6 +226,7 @@ def main() -> None:
             both = json.loads(done.stdout.strip().splitlines()[-1])
             ref_runs.append({v: t[0] for v, t in both.items()})
             new_runs.append({v: t[1] for v, t in both.items()})
+            apart = {v: t[2:] for v, t in both.items() if len(t) > 2}
             continue
         turn = [(ref_runs, args.reference.resolve()), (new_runs, ROOT)]
         for runs, tree in turn[:: 1 if i % 2 == 0 else -1]:
@@ -217,6 +250,12 @@ def main() -> None:
         statistics.median(n[v] / r[v] for v in r) for r, n in zip(ref_runs, new_runs, strict=True)
     ]
     print("\nmedian ratio per round: " + ", ".join(f"{x:.2f}x" for x in per_round))
+    if apart:  # the last round's frames
+        print("\nthe two trees' frames apart (the last round's):\n")
+        print("| view | FLIP | pixels > 8 levels apart | mean level, reference | this tree |")
+        print("|---|---|---|---|---|")
+        for view, (f, far, a, b) in apart.items():
+            print(f"| {view} | {f:.4f} | {100 * far:.2f} % | {a:.1f} | {b:.1f} |")
 
 
 if __name__ == "__main__":
