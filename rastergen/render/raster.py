@@ -433,7 +433,11 @@ class RasterRenderer:
         windows: str = "plain",
         cull: bool = True,
     ):
-        """``texture_pages``: pack the meshes' maps into shared pages and draw them in a
+        """``anisotropy``: the most trilinear taps the shader takes along the long axis
+        of a pixel's footprint in a colour map (1: trilinear alone; pbr.glsl's
+        ``base_map``).
+
+        ``texture_pages``: pack the meshes' maps into shared pages and draw them in a
         few calls (``rastergen.render.pages``); off, every material keeps its own
         textures and draws apart (the reference the pages are tested against).
 
@@ -485,6 +489,11 @@ class RasterRenderer:
         self.depth_ties = depth_ties
         if msaa not in (1, 2, 4, 8):
             raise RenderError(f"msaa: {msaa}; allowed: 1, 2, 4, 8")
+        if not 1.0 <= float(anisotropy) <= 16.0:
+            raise RenderError(
+                f"anisotropy: {anisotropy}; allowed: 1 (trilinear) to 16 taps along a "
+                "footprint's long axis"
+            )
         self._ctx: moderngl.Context | None = create_context()  # None once closed
         # the windows' environment cube maps filter across their faces' edges
         self._ctx.enable_direct(_GL_TEXTURE_CUBE_MAP_SEAMLESS)
@@ -499,7 +508,7 @@ class RasterRenderer:
             )
         self._trimmer = HeapTrimmer()  # flat resident memory over long render loops
         self.msaa = min(msaa, max(1, self.ctx.max_samples))
-        self.anisotropy = min(anisotropy, self.ctx.max_anisotropy)
+        self.anisotropy = float(anisotropy)  # the shader's taps (pbr.glsl's base_map)
         self.shadow_map_size = shadow_map_size
         self.texture_pages = texture_pages
         self.cull = bool(cull)

@@ -18,15 +18,15 @@
 // into six 90-degree faces (rastergen.render.windows.ENV_FACES: each face's camera looks
 // along forward with image rows along down), uploaded as cube maps: linear radiance,
 // and in a cube map beside it the distance from the capture point of the surface each
-// texel shows (the sky: ENV_SKY, far beyond any march). A mirrored ray is marched through it
-// (Szirmay-Kalos et al. 2005, distance impostors): a point on the ray lies in front of
-// the block while it is nearer the capture point than what the map shows in its
-// direction; the first of ENV_MARCH_STEPS points (evenly spaced along the chord their
-// directions draw on the map, out to ENV_MARCH_REACH times the glass's distance from the
-// capture point) that lies beyond brackets the hit, and two secant steps refine it. So
-// the facades across the street sit where they stand, and a ray over a roof sees the
-// sky beyond it. What the capture point cannot see (the far side of a thin wall that
-// the ray crosses near its top) the march can miss.
+// texel shows (the sky: ENV_SKY, far beyond any march). A mirrored ray is marched
+// through it (Szirmay-Kalos et al. 2005, distance impostors): a point on the ray lies
+// in front of the block while it is nearer the capture point than what the map shows
+// in its direction; the first of ENV_MARCH_STEPS points (evenly spaced along the chord
+// their directions draw on the map, out to ENV_MARCH_REACH times the glass's distance
+// from the capture point) that lies beyond brackets the hit, and two secant steps
+// refine it. So the facades across the street sit where they stand, and a ray over a
+// roof sees the sky beyond it. What the capture point cannot see (the far side of a
+// thin wall that the ray crosses near its top) the march can miss.
 
 // the share of the daylight on the facade that lights a room's surfaces (set against
 // the path tracer's rooms behind thin clear glass: tests/render/test_cycles.py), and a

@@ -339,6 +339,11 @@ def test_bad_requests_are_clear_errors(renderer, scene, small_building):
     away = Camera.from_fov(64, 48, 40, R, t, near=0.5, far=100.0)
     with pytest.raises(RenderError, match="sees no scene geometry"):
         renderer.render(scene, away)
+    from rastergen.render.raster import RasterRenderer
+
+    for bad in (0.5, 32.0):
+        with pytest.raises(RenderError, match=r"anisotropy: .*allowed: 1 \(trilinear\) to 16"):
+            RasterRenderer(anisotropy=bad)
 
 
 def test_frame_reports_the_backend_and_its_passes(renderer, scene, small_building):
