@@ -991,7 +991,7 @@ class RasterRenderer:
     ) -> tuple[tuple[moderngl.TextureCube, moderngl.TextureCube], np.ndarray | None]:
         """The environment map of ``gpu`` under ``scene``'s light
         (``rastergen.render.windows``): six faces of the block without the inspected
-        building, as two textures, linear radiance and the distance from the capture
+        building, as two cube maps, linear radiance and the distance from the capture
         point, rendered once per scene and light; and the mean
         light of what stands in them, an ambient cube (``block_light``; None: nothing)."""
         key = (gpu.uid, scene.sun, scene.sky, scene.exposure)

@@ -81,3 +81,19 @@ def test_the_testbed_renders_the_same_bits_cold_and_warm(tmp_path):
             assert_labels_equal(a, b)
             assert np.array_equal(a["rgb"], b["rgb"])
     assert any((f["damage"] == 1).any() for f in frames[0])  # cracks in view
+
+
+def test_only_a_page_mesh_with_cracks_draws_the_crack_field(tiny):
+    """The cracked wall and its relief share a page (one base texture, whose crack field
+    the wall's cracks are on); the relief has no cracks, so its draw group gets no crack
+    field and skips the CRACK variant's fetches."""
+    made = tiny()
+    plan, meshes = made.plan, made.meshes
+    wall, relief = meshes[0], meshes[1]
+    assert wall.crack_map is not None and relief.crack_map is None
+    page = [g for g in plan.groups if g.page and g.damage is not None]
+    cut = [g for g in page if g.cut]
+    inside = [g for g in page if g.inside]
+    assert len(cut) == 1 and len(inside) == 1
+    assert cut[0].base == inside[0].base  # the same page
+    assert cut[0].crack is not None and inside[0].crack is None
