@@ -201,7 +201,14 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     t0 = time.perf_counter()
     result = generate(
-        config, Path(args.config), Path(args.out), args.resume, args.force, cache=_cache(args)
+        config,
+        Path(args.config),
+        Path(args.out),
+        args.resume,
+        args.force,
+        cache=_cache(args),
+        write_threads=args.write_threads,
+        write_queue=args.write_queue,
     )
     dt = time.perf_counter() - t0
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.timing.items())
@@ -429,6 +436,16 @@ def _positive(text: str) -> float:
     return v
 
 
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 1")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rastergen",
@@ -514,6 +531,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--backend", choices=["raster", "cycles"], help="override render.backend of the config"
+    )
+    p.add_argument(
+        "--write-threads",
+        type=_count,
+        default=2,
+        help="threads encoding and writing frames while the next render (default 2)",
+    )
+    p.add_argument(
+        "--write-queue",
+        type=_count,
+        default=4,
+        help="frames at most waiting to be written; rendering waits beyond (default 4)",
     )
     _cache_options(p)
     p.set_defaults(func=cmd_generate)

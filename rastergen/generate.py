@@ -18,7 +18,6 @@ import json
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,6 +37,7 @@ from rastergen.dataset.folder import (
     write_meta,
     write_text,
 )
+from rastergen.dataset.queue import WriteQueue
 from rastergen.errors import ConfigError
 from rastergen.pipeline import BuildingRun, Timing, stage, survey_seeds
 from rastergen.render import renderer_for
@@ -132,12 +132,17 @@ def generate(
     progress: bool = True,
     cache: SceneCache | None = None,
     on_progress: Callable[[int, int], None] | None = None,
+    write_threads: int = 2,
+    write_queue: int = 4,
 ) -> GenerateResult:
     """Make (or complete) the dataset of ``config`` in ``out``; with ``cache``, each
     building's prepared scene comes from (or goes to) the prepared-scene store;
-    ``on_progress(done, total)`` is called after each frame written."""
+    ``on_progress(done, total)`` is called after each frame written. Frames are written
+    on ``write_threads`` threads while the next ones render, at most ``write_queue``
+    frames waiting (``rastergen.dataset.queue``); neither changes a file."""
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
+    writes: WriteQueue[str] = WriteQueue(write_threads, write_queue)  # checked before any file
     resolved = config.model_dump(mode="json")
     digest = config_hash(resolved)
     done = open_dataset(out, digest, resume, force)
@@ -163,7 +168,7 @@ def generate(
     passes = render_passes(config)
     manifest = open(out / "manifest.jsonl", "a", encoding="utf-8")  # noqa: SIM115
     try:
-        with renderer_for(config.render) as renderer, ThreadPoolExecutor(1) as io:
+        with renderer_for(config.render) as renderer, writes:
             for run in runs:
                 mine = [j for j in jobs if j.building == run.k]
                 todo = [j for j in mine if j.frame not in done]
@@ -178,7 +183,13 @@ def generate(
                 first = run.survey_scene(todo[0].survey)  # analysis ... scene, timed apart
                 with timing.stage("upload"):  # textures and mipmaps: the first frame's cost
                     renderer.prepare(first)
-                pending: list[Future[str]] = []
+
+                def written(lines: list[str]) -> None:  # in frame order: the manifest's
+                    for line in lines:
+                        manifest.write(line)
+                        manifest.flush()
+                        bar.tick()
+
                 with timing.stage("frame loop"):  # rendering and writing (they overlap)
                     for job in todo:
                         with timing.stage("render"):
@@ -187,17 +198,10 @@ def generate(
                         modelled = timing if config.render.camera_model else None
                         with stage(modelled, "camera model"):  # timed when on
                             frame, shot = _camera_model(frame, scene.exposure, job, run)
-                        pending.append(io.submit(_finish, frame, out, job, run, timing, shot))
+                        # blocks while write_queue frames wait to be written (memory)
+                        written(writes.submit(_finish, frame, out, job, run, timing, shot))
                         made += 1
-                        # in frame order, and at most two frames in flight (memory)
-                        while pending and (pending[0].done() or len(pending) > 2):
-                            manifest.write(pending.pop(0).result())
-                            manifest.flush()
-                            bar.tick()
-                    for f in pending:  # in frame order: the manifest stays in job order
-                        manifest.write(f.result())
-                        manifest.flush()
-                        bar.tick()
+                    written(writes.drain())
                     os.fsync(manifest.fileno())
                 if opts.contact_sheet:
                     with timing.stage("write"):

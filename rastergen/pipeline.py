@@ -27,6 +27,7 @@ Every command of the CLI, the dataset generator and the benchmarks call these.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -79,12 +80,15 @@ __all__ = [
 # -- timing -----------------------------------------------------------------------------
 @dataclass
 class Timing:
-    """Seconds per stage, summed over every time a stage runs (``stage``)."""
+    """Seconds per stage, summed over every time a stage runs (``stage``); writer
+    threads add to it beside the main thread."""
 
     seconds: dict[str, float] = field(default_factory=dict)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def add(self, stage: str, dt: float) -> None:
-        self.seconds[stage] = self.seconds.get(stage, 0.0) + dt
+        with self._lock:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + dt
 
     @contextmanager
     def stage(self, name: str) -> Iterator[None]:

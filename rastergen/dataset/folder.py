@@ -101,16 +101,16 @@ def write_frame_files(
             files[name] = rel(p)
     if "instance" in a:
         p = out / "labels" / "instance" / f"{fid}.png"
-        write_png(p, a["instance"].astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP)
+        write_png(p, a["instance"].astype(np.uint16), "instance")
         files["instance"] = rel(p)
     if "damage" in a:
         for name, value in MASKS.items():
             p = out / "labels" / name / f"{fid}.png"
-            write_png(p, (a["damage"] == value).astype(np.uint8))
+            write_png(p, (a["damage"] == value).astype(np.uint8), "mask")
             files[name] = rel(p)
     if "depth" in a:
         p = out / "depth" / f"{fid}.png"
-        write_png(p, depth_to_mm(a["depth"]), cv2.IMWRITE_PNG_FILTER_UP)
+        write_png(p, depth_to_mm(a["depth"]), "depth")
         files["depth_mm"] = rel(p)
         if options.depth_float:
             p = out / "depth" / f"{fid}.npy"

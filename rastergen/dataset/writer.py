@@ -16,9 +16,11 @@ Files for a frame with stem ``S`` (only for the passes rendered):
 ``preview/S_<pass>.png``       colourised previews (label palettes, depth in turbo)
 =============================  ==========================================================
 
-PNGs use zlib level 1 with a fixed filter per kind (SUB for RGB, NONE for 8-bit
-labels, UP for 16-bit images), about twice as fast as libpng's adaptive choice for
-the same size (``shared/reference/raster-notes.md``).
+PNGs come from ``rastergen.dataset.png`` (NumPy filters, ISA-L deflate), one fixed
+filter per output kind (``PNG_FILTER``), chosen by ``tools/bench_writer.py`` on
+quickstart frames at 1080p: NONE for the 0/1 masks, UP for everything else (the
+smallest files, at the same speed). The RGB image takes about 9 ms of one core,
+an 8-bit label image 0.5 ms, depth 2 ms (libpng at zlib level 1: 40, 5 and 11 ms).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from rastergen.dataset.png import Filter, encode_png
 from rastergen.errors import RastergenError
 from rastergen.labels import COMPONENT, COMPONENT_CLASS, DAMAGE, DAMAGE_STATE, SCENE
 from rastergen.render.frame import Frame
@@ -55,15 +58,21 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     os.replace(tmp, path)
 
 
-def write_png(path: Path, image: np.ndarray, filt: int = cv2.IMWRITE_PNG_FILTER_NONE) -> None:
-    """zlib level 1 with a fixed filter (see the module docstring), atomically."""
-    params = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_FILTER, filt]
+PNG_FILTER: dict[str, Filter] = {
+    "rgb": "up",
+    "label": "up",
+    "mask": "none",
+    "instance": "up",
+    "depth": "up",
+    "preview": "up",
+}
 
-    def write(tmp: Path) -> None:
-        if not cv2.imwrite(str(tmp), image, params):
-            raise RastergenError(f"could not write {path}")
 
-    atomic_write(path, write)
+def write_png(path: Path, image: np.ndarray, kind: str = "label") -> None:
+    """``image`` (RGB order for colour) as a PNG with the filter of output ``kind``
+    (``PNG_FILTER``), atomically."""
+    data = encode_png(image, PNG_FILTER[kind])
+    atomic_write(path, lambda tmp: tmp.write_bytes(data))
 
 
 def write_jpeg(path: Path, image: np.ndarray, quality: int) -> None:
@@ -83,7 +92,7 @@ def write_rgb(stem: Path, rgb: np.ndarray, jpeg_quality: int | None = None) -> P
     ``<stem>.jpg``; returns the path written."""
     if jpeg_quality is None:
         path = stem.with_name(stem.name + ".png")
-        write_png(path, rgb[..., ::-1], cv2.IMWRITE_PNG_FILTER_SUB)
+        write_png(path, rgb, "rgb")
     else:
         path = stem.with_name(stem.name + ".jpg")
         write_jpeg(path, np.ascontiguousarray(rgb[..., ::-1]), jpeg_quality)
@@ -145,21 +154,18 @@ def write_frame(
         if name == "rgb":
             out.append(write_rgb(folder / f"{stem}_rgb", arr, jpeg_quality))
         elif name in INDEX_LABELS:
-            write_png(emit(f"{stem}_{name}.png"), arr, cv2.IMWRITE_PNG_FILTER_NONE)
+            write_png(emit(f"{stem}_{name}.png"), arr)
         elif name == "instance":
-            write_png(
-                emit(f"{stem}_instance.png"), arr.astype(np.uint16), cv2.IMWRITE_PNG_FILTER_UP
-            )
+            write_png(emit(f"{stem}_instance.png"), arr.astype(np.uint16), "instance")
         elif name == "depth":
-            write_png(emit(f"{stem}_depth_mm.png"), depth_to_mm(arr), cv2.IMWRITE_PNG_FILTER_UP)
+            write_png(emit(f"{stem}_depth_mm.png"), depth_to_mm(arr), "depth")
             np.save(emit(f"{stem}_depth.npy"), arr.astype(np.float32))
         elif name == "normals":
             np.save(emit(f"{stem}_normals.npy"), arr.astype(np.float32))
         if previews and name != "rgb":
             (folder / "preview").mkdir(exist_ok=True)
-            write_png(
-                emit(f"preview/{stem}_{name}.png"), colourise(name, arr), cv2.IMWRITE_PNG_FILTER_SUB
-            )
+            bgr = colourise(name, arr)
+            write_png(emit(f"preview/{stem}_{name}.png"), bgr[..., ::-1], "preview")
     camera = {**frame.camera.to_json(), "backend": frame.backend, **(shot or {})}
     emit(f"{stem}_camera.json").write_text(json.dumps(camera, indent=2) + "\n")
     return out

@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -149,6 +150,45 @@ def test_a_killed_run_resumes_to_the_same_files(tmp_path):
     assert got.keys() == want.keys()
     for name in want:
         assert got[name] == want[name], name  # labels, images, manifest: bit-identical
+
+
+def test_a_writer_slower_than_the_renderer_blocks_it_and_changes_no_file(tmp_path, monkeypatch):
+    import rastergen.generate as gen
+    from rastergen.render.raster import RasterRenderer
+
+    cfg = _config(tmp_path, views=8)
+    ref = tmp_path / "ref"
+    assert main(["generate", str(cfg), "--out", str(ref), "--write-threads", "1"]) == 0
+    counts = {"rendered": 0, "written": 0, "most_waiting": 0}
+    lock = threading.Lock()
+    render, write = RasterRenderer.render, gen.write_frame_files
+
+    def counted_render(self, *args, **kw):
+        with lock:  # frames rendered and not yet written: held in memory
+            counts["most_waiting"] = max(
+                counts["most_waiting"], counts["rendered"] - counts["written"]
+            )
+            counts["rendered"] += 1
+        return render(self, *args, **kw)
+
+    def slow_write(*args, **kw):
+        time.sleep(0.15)  # a disk far slower than the renderer
+        files = write(*args, **kw)
+        with lock:
+            counts["written"] += 1
+        return files
+
+    monkeypatch.setattr(RasterRenderer, "render", counted_render)
+    monkeypatch.setattr(gen, "write_frame_files", slow_write)
+    out = tmp_path / "slow"
+    args = ["generate", str(cfg), "--out", str(out), "--write-threads", "2", "--write-queue", "3"]
+    assert main(args) == 0
+    assert counts["rendered"] == counts["written"] == 8
+    assert counts["most_waiting"] == 3  # the renderer waited at the queue's depth
+    got, want = _files(out), _files(ref)
+    assert got.keys() == want.keys()
+    for name in want:  # threads and queue change no byte, the manifest's order included
+        assert got[name] == want[name], name
 
 
 def test_waypoints_exported_from_a_survey_fly_the_same_poses(tmp_path):
