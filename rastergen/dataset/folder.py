@@ -12,6 +12,9 @@ Layout of a dataset folder::
     labels/<set>/<frame>.png   index PNGs: component_class, component, damage_state,
                                damage, scene (8-bit), instance (16-bit); crack, spall,
                                rebar (0/1 masks)
+    labels/packed/<frame>.png  with dataset.pack_labels instead of the 8-bit sets: RGBA,
+                               one set per channel (``PACKED``); ``read_labels`` reads
+                               either layout
     depth/<frame>.png          16-bit millimetres (0 = none, 65535 = 65.535 m or farther)
     depth/<frame>.npy          float32 metres (dataset.depth_float)
     normals/<frame>.npy        float32 world normals (dataset.normals)
@@ -39,13 +42,16 @@ import yaml
 from rastergen import __version__
 from rastergen.dataset.writer import atomic_write, colourise, depth_to_mm, write_png, write_rgb
 from rastergen.errors import ConfigError
-from rastergen.labels import DAMAGE, LABEL_SETS
+from rastergen.labels import DAMAGE, LABEL_SETS, PAPER_COMPONENT_LUT
 from rastergen.render.frame import Frame
 from rastergen.spec import RunConfig
 from rastergen.spec.dataset import DatasetOptions
 
 INDEX_SETS = ("component_class", "component", "damage_state", "damage", "scene")
 MASKS = {name: DAMAGE.by_name(name).id for name in ("crack", "spall", "rebar")}
+#: the channels (R, G, B, A) of ``labels/packed/<frame>.png`` (``dataset.pack_labels``);
+#: ``component`` and the masks follow from them (``read_labels``)
+PACKED = ("component_class", "damage_state", "damage", "scene")
 _LAYOUT = ("images", "labels", "depth", "normals", "previews", "buildings")
 _FILES = (
     "dataset.json",
@@ -94,16 +100,21 @@ def write_frame_files(
 
     if "rgb" in a:
         files["rgb"] = rel(write_rgb(out / "images" / fid, a["rgb"], jpeg_quality))
-    for name in INDEX_SETS:
-        if name in a:
-            p = out / "labels" / name / f"{fid}.png"
-            write_png(p, a[name])
-            files[name] = rel(p)
+    if options.pack_labels and all(n in a for n in PACKED):
+        p = out / "labels" / "packed" / f"{fid}.png"
+        write_png(p, np.stack([a[n] for n in PACKED], -1), "label")
+        files["packed"] = rel(p)
+    else:
+        for name in INDEX_SETS:
+            if name in a:
+                p = out / "labels" / name / f"{fid}.png"
+                write_png(p, a[name])
+                files[name] = rel(p)
     if "instance" in a:
         p = out / "labels" / "instance" / f"{fid}.png"
         write_png(p, a["instance"].astype(np.uint16), "instance")
         files["instance"] = rel(p)
-    if "damage" in a:
+    if "damage" in a and "packed" not in files:
         for name, value in MASKS.items():
             p = out / "labels" / name / f"{fid}.png"
             write_png(p, (a["damage"] == value).astype(np.uint8), "mask")
@@ -127,6 +138,32 @@ def write_frame_files(
         )
         files["preview"] = rel(p)
     return files
+
+
+def read_labels(out: Path, entry: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Every label set of the frame of manifest line ``entry`` in the dataset ``out``, as
+    arrays: the index sets, ``instance`` (uint16) and the 0/1 masks, whether the
+    dataset packs its labels or not."""
+    files, labels = entry["files"], {}
+
+    def read(key: str) -> np.ndarray:
+        img = cv2.imread(str(out / files[key]), cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise ConfigError([f"{files[key]}: missing or not an image"])
+        return img
+
+    if "packed" in files:
+        bgra = read("packed")  # OpenCV gives the channels as B, G, R, A
+        for name, c in zip(PACKED, (2, 1, 0, 3), strict=True):
+            labels[name] = np.ascontiguousarray(bgra[..., c])
+        labels["component"] = np.take(PAPER_COMPONENT_LUT, labels["component_class"])
+    for name in (*INDEX_SETS, "instance", *MASKS):
+        if name in files:
+            labels[name] = read(name)
+    if "damage" in labels:
+        for name, value in MASKS.items():
+            labels.setdefault(name, (labels["damage"] == value).astype(np.uint8))
+    return labels
 
 
 def preview(frame: Frame, height: int = 180) -> np.ndarray:

@@ -187,7 +187,11 @@ MANIFEST_SCHEMA = {
         },
         "files": {
             "type": "object",
-            "required": ["rgb", "component", "damage_state", "damage", "instance", "depth_mm"],
+            "anyOf": [  # the label sets one file each, or packed (dataset.pack_labels)
+                {"required": ["rgb", "component", "damage_state", "damage", "instance"]},
+                {"required": ["rgb", "packed", "instance"]},
+            ],
+            "required": ["depth_mm"],
             "additionalProperties": {"type": "string"},
         },
     },

@@ -60,6 +60,11 @@ class DatasetOptions(SpecModel):
     depth_float: bool = Field(False, description="also write float32 depth (.npy)")
     normals: bool = Field(False, description="also write world normals (.npy)")
     previews: bool = Field(True, description="a colourised preview per frame")
+    pack_labels: bool = Field(
+        False,
+        description="the 8-bit label sets in one RGBA PNG per frame (labels/packed: "
+        "component_class, damage_state, damage, scene) instead of eight files",
+    )
     contact_sheet: bool = Field(True, description="a contact sheet per building")
     split: SplitSpec = SplitSpec()
 

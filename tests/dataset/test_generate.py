@@ -191,6 +191,32 @@ def test_a_writer_slower_than_the_renderer_blocks_it_and_changes_no_file(tmp_pat
         assert got[name] == want[name], name
 
 
+def test_packed_labels_hold_the_same_labels_in_one_file(tmp_path):
+    import jsonschema
+    from PIL import Image
+
+    from rastergen.dataset.folder import PACKED, read_labels, read_manifest
+
+    one, packed = tmp_path / "one", tmp_path / "packed"
+    assert main(["generate", str(_config(tmp_path)), "--out", str(one)]) == 0
+    cfg = _config(tmp_path, "packed.yaml", pack_labels=True)
+    assert main(["generate", str(cfg), "--out", str(packed)]) == 0
+    for a, b in zip(read_manifest(one).values(), read_manifest(packed).values(), strict=True):
+        jsonschema.validate(b, MANIFEST_SCHEMA)
+        assert {"component", "crack", "damage_state"}.isdisjoint(b["files"])
+        assert b["files"]["packed"] == f"labels/packed/{b['frame']}.png"
+        want, got = read_labels(one, a), read_labels(packed, b)
+        assert want.keys() == got.keys() and len(want) == 9
+        for name in want:
+            assert got[name].dtype == want[name].dtype, name
+            assert np.array_equal(got[name], want[name]), name
+        # as documented: R, G, B, A = PACKED, read here by Pillow (RGBA order)
+        rgba = np.asarray(Image.open(packed / b["files"]["packed"]))
+        for c, name in enumerate(PACKED):
+            assert np.array_equal(rgba[..., c], want[name]), name
+        assert len(np.unique(want["scene"])) > 1 and len(np.unique(want["component_class"])) > 1
+
+
 def test_waypoints_exported_from_a_survey_fly_the_same_poses(tmp_path):
     from rastergen.cameras.waypoints import read_waypoints_csv
 
