@@ -1,6 +1,9 @@
 """Benchmark: rastergen's raster backend against pyrender on the same geometry and camera.
 
-Per image size, median wall time per frame (after warm-up), read back to numpy:
+Two scenes of the preset: ``plain`` (undamaged, per-class materials) and ``damaged``
+(damaged at its peak drifts, every texture map; pyrender gets the same meshes, UVs,
+base colour, normal and metallic-roughness maps and the same cameras). Per scene and
+image size, median wall time per frame (after warm-up), read back to numpy:
   * rastergen: RGB (PBR, shadow map, sky) + every label pass + depth + normals;
   * rastergen, RGB only;
   * pyrender 0.1.45 (EGL): RGB + depth, plus its segmentation pass (8-bit colour ids),
@@ -8,7 +11,7 @@ Per image size, median wall time per frame (after warm-up), read back to numpy:
 Each renderer runs in its own process (two EGL stacks in one process would fight over
 the current context), one after the other, in this one command. Not a test.
 
-    python tools/bench_render.py [--frames 20] [--preset corner-1]
+    python tools/bench_render.py [--frames 20] [--preset corner-1] [--scene damaged]
     python tools/bench_render.py --sky-compare 7:0.5   # today's sky against a cloudy one
 
 ``--sky-compare TYPE:COVER`` times rastergen alone under the default sky (CIE type 12, no
@@ -25,8 +28,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 SIZES = ((1920, 1080), (640, 360))
+KINDS = ("plain", "damaged")
 
 
 def _with_sky(scene, sky: str):
@@ -41,23 +47,38 @@ def _with_sky(scene, sky: str):
     return Scene(scene.meshes, scene.sun, cloudy, scene.exposure)
 
 
-def setup_scene(preset: str, width: int, height: int):
+def _cameras(bounds, width: int, height: int) -> list:
     from rastergen.cameras.from_spec import camera_from_options
-    from rastergen.geometry import build_building
-    from rastergen.scene import scene_from_building
-    from rastergen.spec import load_config
     from rastergen.spec.render import RenderOptions
 
-    spec = load_config(ROOT / "configs" / "buildings" / f"{preset}.yaml").building_spec()
-    building = build_building(spec)
-    scene = scene_from_building(building)
     cams = []
     for az in range(-80, 80, 10):  # a short orbit: every frame a new pose
         opts = RenderOptions.model_validate(
             {"width": width, "height": height, "camera": {"orbit": {"azimuth_deg": az}}}
         )
-        cams.append(camera_from_options(opts, building.bounds()))
-    return scene, cams
+        cams.append(camera_from_options(opts, bounds))
+    return cams
+
+
+def setup_scene(preset: str, width: int, height: int, kind: str = "plain"):
+    """The preset's scene and an orbit of cameras: ``plain``, the undamaged building on
+    a ground plane with per-class materials; ``damaged``, the building damaged at its
+    peak drifts with every texture (base colour, normal, metallic-roughness, damage
+    labels, crack fields, reliefs, baked AO), on a ground plane (prepared-scene cache)."""
+    from rastergen import pipeline
+    from rastergen.geometry import build_building
+    from rastergen.scene import scene_from_building
+    from rastergen.spec import load_config
+
+    path = ROOT / "configs" / "buildings" / f"{preset}.yaml"
+    config = load_config(path)
+    if kind == "plain":
+        building = build_building(config.building_spec())
+        return scene_from_building(building), _cameras(building.bounds(), width, height)
+    from rastergen.store.cache import SceneCache
+
+    run = pipeline.BuildingRun(config, base_dir=path.parent, cache=SceneCache(), in_city=False)
+    return run.scene(), _cameras(run.building.bounds(), width, height)
 
 
 def _median_ms(render, cams, frames: int) -> float:
@@ -71,67 +92,115 @@ def _median_ms(render, cams, frames: int) -> float:
     return statistics.median(times)
 
 
-def run_rastergen(preset: str, frames: int, sky: str = "default") -> dict:
+def run_rastergen(preset: str, frames: int, sky: str = "default", kinds=KINDS) -> dict:
     from rastergen.render.raster import RasterRenderer
 
     out = {}
     with RasterRenderer() as r:
-        for w, h in SIZES:
-            scene, cams = setup_scene(preset, w, h)
-            scene = _with_sky(scene, sky)
-            out[f"{w}x{h} full"] = _median_ms(lambda c, s=scene: r.render(s, c), cams, frames)
-            out[f"{w}x{h} rgb"] = _median_ms(
-                lambda c, s=scene: r.render(s, c, ["rgb"]), cams, frames
-            )
-        out["triangles"] = int(sum(len(m.faces) for m in scene.meshes))
+        for kind in kinds:
+            for w, h in SIZES:
+                scene, cams = setup_scene(preset, w, h, kind)
+                scene = _with_sky(scene, sky)
+                r.prepare(scene)
+                out[f"{kind} {w}x{h} full"] = _median_ms(
+                    lambda c, s=scene: r.render(s, c), cams, frames
+                )
+                out[f"{kind} {w}x{h} rgb"] = _median_ms(
+                    lambda c, s=scene: r.render(s, c, ["rgb"]), cams, frames
+                )
+            out[f"{kind} triangles"] = int(sum(len(m.faces) for m in scene.meshes))
+            out[f"{kind} meshes"] = len(scene.meshes)
     return out
 
 
-def run_pyrender(preset: str, frames: int) -> dict:
+def _pyrender_material(m, textures: dict):
+    """The pyrender material of scene mesh ``m``: its factors, and its base colour,
+    normal and metallic-roughness maps as textures (one texture per distinct map)."""
+    import pyrender
+
+    mat = m.material
+
+    def tex(image, channels: str):
+        if image is None:
+            return None
+        key = id(image)
+        if key not in textures:
+            img = np.ascontiguousarray(image[..., : len(channels)])
+            textures[key] = pyrender.Texture(source=img, source_channels=channels)
+        return textures[key]
+
+    return pyrender.MetallicRoughnessMaterial(
+        baseColorFactor=mat.base_color if mat.base_color_map is None else (1.0, 1.0, 1.0, 1.0),
+        roughnessFactor=mat.roughness if mat.metallic_roughness_map is None else 1.0,
+        metallicFactor=mat.metallic if mat.metallic_roughness_map is None else 1.0,
+        baseColorTexture=tex(mat.base_color_map, "RGB"),
+        normalTexture=tex(mat.normal_map, "RGB"),
+        metallicRoughnessTexture=tex(mat.metallic_roughness_map, "RGB"),
+    )
+
+
+def run_pyrender(preset: str, frames: int, kinds=KINDS) -> dict:
     import os
 
     os.environ["PYOPENGL_PLATFORM"] = "egl"
-    import numpy as np
 
     setattr(np, "infty", np.inf)  # noqa: B010 - pyrender 0.1.45 uses the alias numpy 2 removed
     import pyrender
-    import trimesh
 
     out = {}
-    for w, h in SIZES:
-        scene_rg, cams = setup_scene(preset, w, h)
-        scene = pyrender.Scene(ambient_light=(0.3, 0.3, 0.3), bg_color=(0.5, 0.6, 0.8, 1.0))
-        seg = {}
-        for m in scene_rg.meshes:
-            tm = trimesh.Trimesh(m.vertices, m.faces, vertex_normals=m.normals, process=False)
-            mat = pyrender.MetallicRoughnessMaterial(
-                baseColorFactor=m.material.base_color,
-                roughnessFactor=m.material.roughness,
-                metallicFactor=m.material.metallic,
+    for kind in kinds:
+        for w, h in SIZES:
+            scene_rg, cams = setup_scene(preset, w, h, kind)
+            scene = pyrender.Scene(ambient_light=(0.3, 0.3, 0.3), bg_color=(0.5, 0.6, 0.8, 1.0))
+            seg, textures = {}, {}
+            for m in scene_rg.meshes:  # the same meshes, one pyrender mesh each
+                prim = pyrender.Primitive(
+                    positions=m.vertices,
+                    normals=m.normals,
+                    texcoord_0=m.uvs,
+                    indices=m.faces,
+                    material=_pyrender_material(m, textures),
+                )
+                node = scene.add(pyrender.Mesh([prim]))
+                seg[node] = ((m.instance_id * 37) % 256, (m.instance_id * 91) % 256, 1)
+            light = scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0))
+            z = -scene_rg.sun.unit()  # the light travels from the sun, towards the ground
+            x = np.cross([0.0, 0.0, 1.0], z) if abs(z[2]) < 0.99 else np.array([1.0, 0, 0])
+            x /= np.linalg.norm(x)
+            pose = np.eye(4)
+            pose[:3, :3] = np.stack([x, np.cross(-z, x), -z], 1)  # pyrender: light along -z
+            scene.set_pose(light, pose)
+            renderer = pyrender.OffscreenRenderer(w, h)
+            cam0 = cams[0]
+            K = cam0.K
+            pcam = pyrender.IntrinsicsCamera(
+                K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam0.near, cam0.far
             )
-            node = scene.add(pyrender.Mesh.from_trimesh(tm, material=mat))
-            seg[node] = ((m.instance_id * 37) % 256, (m.instance_id * 91) % 256, m.component_class)
-        scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0))
-        renderer = pyrender.OffscreenRenderer(w, h)
-        cam0 = cams[0]
-        K = cam0.K
-        pcam = pyrender.IntrinsicsCamera(K[0, 0], K[1, 1], K[0, 2], K[1, 2], cam0.near, cam0.far)
-        cam_node = scene.add(pcam)
-        cv_to_gl = np.diag([1.0, -1.0, -1.0, 1.0])
+            cam_node = scene.add(pcam)
+            cv_to_gl = np.diag([1.0, -1.0, -1.0, 1.0])
 
-        def render(
-            cam, full, scene=scene, renderer=renderer, cam_node=cam_node, seg=seg, cv_to_gl=cv_to_gl
-        ):
-            pose = np.linalg.inv(cam.view_matrix()) @ cv_to_gl
-            scene.set_pose(cam_node, pose)
-            rgb, depth = renderer.render(scene)
-            if full:
-                renderer.render(scene, pyrender.RenderFlags.SEG, seg)
-            return rgb, depth
+            def render(
+                cam,
+                mode,
+                scene=scene,
+                renderer=renderer,
+                cam_node=cam_node,
+                seg=seg,
+                cv_to_gl=cv_to_gl,
+            ):
+                scene.set_pose(cam_node, np.linalg.inv(cam.view_matrix()) @ cv_to_gl)
+                flags = pyrender.RenderFlags.SHADOWS_DIRECTIONAL if mode == "shadows" else 0
+                rgb, depth = renderer.render(scene, flags)
+                if mode == "full":
+                    renderer.render(scene, pyrender.RenderFlags.SEG, seg)
+                return rgb, depth
 
-        out[f"{w}x{h} full"] = _median_ms(lambda c, f=render: f(c, True), cams, frames)
-        out[f"{w}x{h} rgb"] = _median_ms(lambda c, f=render: f(c, False), cams, frames)
-        renderer.delete()
+            for mode in ("full", "rgb", "shadows"):
+                out[f"{kind} {w}x{h} {mode}"] = _median_ms(
+                    lambda c, f=render, mode=mode: f(c, mode), cams, frames
+                )
+            out[f"{kind} textures"] = len(textures)
+            renderer.delete()
     return out
 
 
@@ -204,56 +273,54 @@ def main() -> None:
     parser.add_argument(
         "--worker", choices=["rastergen", "pyrender", "sky-pair"], help=argparse.SUPPRESS
     )
+    parser.add_argument("--scene", choices=[*KINDS, "both"], default="both")
     args = parser.parse_args()
+    kinds = KINDS if args.scene == "both" else (args.scene,)
     if args.worker:
         if args.worker == "rastergen":
-            print(json.dumps(run_rastergen(args.preset, args.frames, args.sky)))
+            print(json.dumps(run_rastergen(args.preset, args.frames, args.sky, kinds)))
         elif args.worker == "sky-pair":
             print(json.dumps(run_sky_pair(args.preset, args.frames, args.sky)))
         else:
-            print(json.dumps(run_pyrender(args.preset, args.frames)))
+            print(json.dumps(run_pyrender(args.preset, args.frames, kinds)))
         return
     if args.sky_compare:
         _sky_compare(args)
         return
+    kinds = KINDS if args.scene == "both" else (args.scene,)
     results = {}
     for worker in ("rastergen", "pyrender"):
-        proc = subprocess.run(
-            [
-                sys.executable,
-                __file__,
-                "--worker",
-                worker,
-                "--frames",
-                str(args.frames),
-                "--preset",
-                args.preset,
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
+        cmd = [sys.executable, __file__, "--worker", worker, "--frames", str(args.frames)]
+        cmd += ["--preset", args.preset, "--scene", args.scene]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=True)
         results[worker] = json.loads(proc.stdout.strip().splitlines()[-1])
     rg, pr = results["rastergen"], results["pyrender"]
-    print(
-        f"preset {args.preset}, {rg['triangles']} triangles, median of {args.frames} frames, "
-        "ms per frame read back to numpy\n"
+    print(f"preset {args.preset}, median of {args.frames} frames, ms per frame read back to numpy")
+    rows = (
+        ("full", "full", "RGB + all labels + depth (+seg)"),
+        ("rgb", "rgb", "RGB (+depth)"),
+        ("rgb", "shadows", "RGB (pyrender with sun shadows)"),
     )
-    head = f"{'size':<11}{'output':<34}{'rastergen':>10}{'pyrender':>10}{'speed-up':>10}"
-    print(head)
-    print("-" * len(head))
-    for w, h in SIZES:
-        for key, label in (("full", "RGB + all labels + depth (+seg)"), ("rgb", "RGB (+depth)")):
-            a, b = rg[f"{w}x{h} {key}"], pr[f"{w}x{h} {key}"]
-            print(f"{f'{w}x{h}':<11}{label:<34}{a:>10.1f}{b:>10.1f}{b / a:>9.1f}x")
-    full360 = rg["640x360 full"]
+    for kind in kinds:
+        print(
+            f"\n{kind}: {rg[f'{kind} triangles']} triangles in {rg[f'{kind} meshes']} meshes, "
+            f"{pr[f'{kind} textures']} distinct texture maps"
+        )
+        head = f"{'size':<11}{'output':<34}{'rastergen':>10}{'pyrender':>10}{'speed-up':>10}"
+        print(head)
+        print("-" * len(head))
+        for w, h in SIZES:
+            for ours, theirs, label in rows:
+                a, b = rg[f"{kind} {w}x{h} {ours}"], pr[f"{kind} {w}x{h} {theirs}"]
+                print(f"{f'{w}x{h}':<11}{label:<34}{a:>10.1f}{b:>10.1f}{b / a:>9.1f}x")
     print(
-        f"\n640x360 full output: {1000 / full360:.1f} frames/s; targets: 1080p full <= 150 ms, "
-        "640x360 >= 25 frames/s, >= 5x pyrender"
+        "\ntargets (damaged, every pass): 1080p <= 150 ms, 640x360 <= 30 ms, >= 5x pyrender "
+        "at 1080p"
     )
     print(
-        "pyrender 'full' = RGB + depth + its segmentation pass; rastergen 'full' = RGB, "
-        "component class, paper component, instance, damage state, damage, depth, normals"
+        "pyrender 'full' = RGB + depth + its segmentation pass, no shadows; rastergen "
+        "'full' = RGB with sun shadows, component class, paper component, instance, damage "
+        "state, damage, depth, normals"
     )
 
 
