@@ -112,12 +112,12 @@ def write_frame_files(
                 files[name] = rel(p)
     if "instance" in a:
         p = out / "labels" / "instance" / f"{fid}.png"
-        write_png(p, a["instance"].astype(np.uint16), "instance")
+        write_png(p, a["instance"].astype(np.uint16, copy=False), "instance")
         files["instance"] = rel(p)
     if "damage" in a and "packed" not in files:
         for name, value in MASKS.items():
             p = out / "labels" / name / f"{fid}.png"
-            write_png(p, (a["damage"] == value).astype(np.uint8), "mask")
+            write_png(p, (a["damage"] == value).view(np.uint8), "mask")
             files[name] = rel(p)
     if "depth" in a:
         p = out / "depth" / f"{fid}.png"
@@ -176,7 +176,8 @@ def preview(frame: Frame, height: int = 180) -> np.ndarray:
     cols = np.linspace(0, w - 1, size[0]).round().astype(int)
     tiles = []
     if "rgb" in a:
-        tiles.append(cv2.resize(a["rgb"][..., ::-1], size, interpolation=cv2.INTER_AREA))
+        # resized, then BGR (a reversed-stride view of the full image costs 14 ms to copy)
+        tiles.append(cv2.resize(a["rgb"], size, interpolation=cv2.INTER_AREA)[..., ::-1])
     names = ("component", "damage_state", "damage", "depth")
     tiles += [colourise(n, a[n][np.ix_(rows, cols)]) for n in names if n in a]
     return np.concatenate(tiles, 1)

@@ -95,14 +95,17 @@ def write_rgb(stem: Path, rgb: np.ndarray, jpeg_quality: int | None = None) -> P
         write_png(path, rgb, "rgb")
     else:
         path = stem.with_name(stem.name + ".jpg")
-        write_jpeg(path, np.ascontiguousarray(rgb[..., ::-1]), jpeg_quality)
+        write_jpeg(path, cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), jpeg_quality)
     return path
 
 
 def depth_to_mm(depth: np.ndarray) -> np.ndarray:
     """(H, W) float32 metres -> uint16 millimetres; 0 stays 0, far values saturate."""
-    mm = np.rint(depth.astype(np.float64) * 1000.0)
-    return np.clip(mm, 0, DEPTH_SATURATED_MM).astype(np.uint16)
+    mm = depth.astype(np.float64)  # in place from here: four passes, one buffer
+    mm *= 1000.0
+    np.rint(mm, out=mm)
+    np.clip(mm, 0, DEPTH_SATURATED_MM, out=mm)
+    return mm.astype(np.uint16)
 
 
 def colourise(name: str, array: np.ndarray) -> np.ndarray:
