@@ -22,15 +22,17 @@ from rastergen.labels import DAMAGE
 DAMAGE_ID: dict[str, int] = {lab.name: lab.id for lab in DAMAGE.labels}
 
 #: The label pass's render targets, in the order of ``shaders/label.glsl``'s output
-#: locations (target k is colour attachment k); GLSL names them ``LOC_<NAME>``.
+#: locations (target k is colour attachment k); GLSL names them ``LOC_<NAME>``. Normals
+#: come last: a frame without them draws into the targets before them only (the GL
+#: drops the output that has no attachment), and writes 16 bytes a pixel less.
 LABEL_TARGETS: tuple[str, ...] = (
     "component_class",
     "instance",
     "damage_state",
     "damage",
     "depth",
-    "normals",
     "scene",
+    "normals",
 )
 
 #: Materials smoother than this reflect the sky itself (the PBR shader's GLOSSY variant,

@@ -162,7 +162,7 @@ def writer_table(data: list[dict[str, np.ndarray]]) -> None:
     fr = [Frame(cam, dict(f), "raster") for f in data]
     ours = folder.write_png
     print(f"{'whole frames written (every file)':<40}{'ms/frame':>9}{'MB/frame':>10}")
-    for name, write in (("libpng (before issue 18)", _libpng_write), ("rastergen", ours)):
+    for name, write in (("libpng z1 encoder (before)", _libpng_write), ("rastergen", ours)):
         folder.write_png = write  # type: ignore[assignment]
         try:
             for threads in (1, 2):

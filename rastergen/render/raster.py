@@ -361,6 +361,9 @@ class _Targets:
         for t in self.labels.values():
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.label_fbo = ctx.framebuffer(list(self.labels.values()), self.depth)
+        # every target but the normals, the last (a frame that does not keep them)
+        assert LABEL_TARGETS[-1] == "normals"
+        self.no_normals_fbo = ctx.framebuffer(list(self.labels.values())[:-1], self.depth)
         # the depth target alone (label.glsl's DEPTH_ONLY variant)
         self.depth_fbo = ctx.framebuffer([self.labels["depth"]], self.depth)
         # the depth buffer alone: an image's depth pre-pass, nothing read back
@@ -368,6 +371,7 @@ class _Targets:
         self.color = ctx.texture(size, 4, dtype=colour)
         self.owned: list[moderngl.Framebuffer | moderngl.Texture | moderngl.Renderbuffer] = [
             self.label_fbo,
+            self.no_normals_fbo,
             self.depth_fbo,
             self.z_fbo,
             *self.labels.values(),
@@ -708,7 +712,15 @@ class RasterRenderer:
         # alone: the depth buffer alone, its samples counted (``_render``)
         depth_only = set(passes) - {"rgb"} <= {"depth"}
         image_only = not set(passes) - {"rgb"}
-        fbo = tg.z_fbo if image_only else tg.depth_fbo if depth_only else tg.label_fbo
+        fbo = (
+            tg.z_fbo
+            if image_only
+            else tg.depth_fbo
+            if depth_only
+            else tg.label_fbo
+            if "normals" in passes
+            else tg.no_normals_fbo
+        )
         fbo.use()
         fbo.viewport = (0, 0, *tg.size)
         ctx.disable(moderngl.BLEND)

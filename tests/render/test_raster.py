@@ -591,3 +591,10 @@ def test_every_label_reaches_its_own_target(renderer):
     assert (frame["depth"][~on] == 0).all()
     normals = frame["normals"][on]
     np.testing.assert_allclose(normals, np.broadcast_to([0.0, -1.0, 0.0], normals.shape), atol=1e-6)
+    # without normals (a dataset that does not keep them) the pass draws into the
+    # other targets only: every other label the same
+    passes = [p for p in frame.arrays if p != "normals"]
+    fewer = renderer.render(Scene((box,)), cam, passes)
+    assert "normals" not in fewer
+    for name in passes:
+        assert np.array_equal(fewer[name], frame[name]), name
