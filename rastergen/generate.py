@@ -235,7 +235,7 @@ def _camera_model(
 def _finish(
     frame: Frame, out: Path, job: FrameJob, run: BuildingRun, timing: Timing, shot: dict[str, Any]
 ) -> str:
-    """Write one frame's files (on the writer thread); returns its manifest line."""
+    """Write one frame's files (on a writer thread); returns its manifest line."""
     config = run.config
     assert config.dataset is not None
     t = time.perf_counter()

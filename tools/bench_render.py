@@ -5,9 +5,11 @@ Two scenes of the preset: ``plain`` (undamaged, per-class materials) and ``damag
 base colour, normal and metallic-roughness maps and the same cameras). Per scene and
 image size, median wall time per frame (after warm-up), read back to numpy:
   * rastergen: RGB (PBR, shadow map, sky) + every label pass + depth + normals;
+  * rastergen, every pass but normals (what ``rastergen generate`` renders by default);
   * rastergen, RGB only;
   * pyrender 0.1.45 (EGL): RGB + depth, plus its segmentation pass (8-bit colour ids),
-    the closest equivalent of rastergen's full output.
+    the closest equivalent of rastergen's full output; RGB + depth alone; and RGB with
+    its directional light's shadows (rastergen's RGB always has the sun's).
 Each renderer runs in its own process (two EGL stacks in one process would fight over
 the current context), one after the other, in this one command. Not a test.
 
@@ -93,6 +95,7 @@ def _median_ms(render, cams, frames: int) -> float:
 
 
 def run_rastergen(preset: str, frames: int, sky: str = "default", kinds=KINDS) -> dict:
+    from rastergen.render.frame import PASSES
     from rastergen.render.raster import RasterRenderer
 
     out = {}
@@ -107,6 +110,10 @@ def run_rastergen(preset: str, frames: int, sky: str = "default", kinds=KINDS) -
                 )
                 out[f"{kind} {w}x{h} rgb"] = _median_ms(
                     lambda c, s=scene: r.render(s, c, ["rgb"]), cams, frames
+                )
+                kept = [p for p in PASSES if p != "normals"]  # what a dataset keeps
+                out[f"{kind} {w}x{h} dataset"] = _median_ms(
+                    lambda c, s=scene, kept=kept: r.render(s, c, kept), cams, frames
                 )
             out[f"{kind} triangles"] = int(sum(len(m.faces) for m in scene.meshes))
             out[f"{kind} meshes"] = len(scene.meshes)
@@ -298,6 +305,7 @@ def main() -> None:
     print(f"preset {args.preset}, median of {args.frames} frames, ms per frame read back to numpy")
     rows = (
         ("full", "full", "RGB + all labels + depth (+seg)"),
+        ("dataset", "full", "the same, no normals (a dataset's)"),
         ("rgb", "rgb", "RGB (+depth)"),
         ("rgb", "shadows", "RGB (pyrender with sun shadows)"),
     )

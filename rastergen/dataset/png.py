@@ -1,17 +1,18 @@
 """A PNG encoder for the dataset's images: NumPy filters and ISA-L deflate.
 
 libpng with zlib level 1 (OpenCV's ``imwrite``) spent most of a 1080p frame's writing
-time in zlib's deflate: 40-47 ms for the RGB image, 5 ms per 8-bit label image, 11
+time in zlib's deflate: 40-58 ms for the RGB image, 4 ms per 8-bit label image, 11-13
 ms for the 16-bit depth (``tools/bench_writer.py``). Here each scanline is filtered
 with one fixed PNG filter in NumPy (whole-image array operations, which release the
 GIL) and the filtered bytes are deflated by ISA-L (``isal``, Intel's storage
 acceleration library, zlib-format output at level 1), in one IDAT chunk. The file is a
 standard PNG (8-bit grey, RGB or RGBA, 16-bit grey; no interlace) that every reader
 decodes to the same pixels; it is 4-10x faster to make than libpng's at the same level
-and no larger (RGB with UP: 0.88x the bytes of libpng's SUB).
+and no larger (RGB with UP: 0.85x the bytes of libpng's SUB).
 
-The bytes depend only on the pixels, the filter and the ISA-L version, so the same
-frame gives the same file on a machine.
+The bytes depend only on the pixels, the filter and ISA-L, so the same frame gives the
+same file in every process on a machine (ISA-L picks its code path by the CPU: another
+CPU may write other, equally valid bytes; the decoded pixels are the same).
 """
 
 from __future__ import annotations

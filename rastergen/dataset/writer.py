@@ -20,7 +20,8 @@ PNGs come from ``rastergen.dataset.png`` (NumPy filters, ISA-L deflate), one fix
 filter per output kind (``PNG_FILTER``), chosen by ``tools/bench_writer.py`` on
 quickstart frames at 1080p: NONE for the 0/1 masks, UP for everything else (the
 smallest files, at the same speed). The RGB image takes about 9 ms of one core,
-an 8-bit label image 0.5 ms, depth 2 ms (libpng at zlib level 1: 40, 5 and 11 ms).
+an 8-bit label image 0.5 ms, depth 2-3 ms (libpng at zlib level 1: 40-58, 4 and
+11-13 ms).
 """
 
 from __future__ import annotations
