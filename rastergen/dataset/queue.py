@@ -24,15 +24,21 @@ from rastergen.errors import RastergenError
 T = TypeVar("T")
 
 
+class QueueSizeError(RastergenError):
+    """Bad writer sizes (``--write-threads``, ``--write-queue``): exit status 2."""
+
+    exit_code = 2
+
+
 class WriteQueue(Generic[T]):
     """``threads`` writer threads, at most ``depth`` jobs in flight, results in order."""
 
     def __init__(self, threads: int = 2, depth: int = 4) -> None:
         if threads < 1:
-            raise RastergenError(f"writer threads: {threads}; allowed: 1 or more")
+            raise QueueSizeError(f"write_threads: {threads}; allowed: 1 or more")
         if depth < threads:
-            raise RastergenError(
-                f"writer queue depth: {depth}; allowed: at least the {threads} writer threads"
+            raise QueueSizeError(
+                f"write_queue: {depth} frames; allowed: at least write_threads ({threads})"
             )
         self.threads, self.depth = threads, depth
         self._pool = ThreadPoolExecutor(threads, thread_name_prefix="rastergen-writer")

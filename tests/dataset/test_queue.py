@@ -73,8 +73,26 @@ def test_a_failing_write_raises_in_the_producer():
 
 @pytest.mark.parametrize(
     ("threads", "depth", "message"),
-    [(0, 4, "writer threads: 0"), (3, 2, "queue depth: 2; allowed: at least the 3")],
+    [
+        (0, 4, "write_threads: 0"),
+        (3, 2, r"write_queue: 2 frames; allowed: at least write_threads \(3\)"),
+    ],
 )
 def test_bad_sizes_are_refused_by_name(threads, depth, message):
     with pytest.raises(RastergenError, match=message):
         WriteQueue(threads, depth)
+
+
+def test_bad_sizes_on_the_command_line_exit_2_before_anything_is_written(tmp_path, capsys):
+    from rastergen.cli import main
+
+    config = tmp_path / "c.yaml"
+    config.write_text(
+        "building: {stories: 1, bays_x: 1, bays_y: 1}\n"
+        "dataset: {damaged: false, surveys: [{plan: {kind: ground, views: 1}}]}\n"
+    )
+    out = tmp_path / "ds"
+    args = ["generate", str(config), "--out", str(out), "--write-threads", "3"]
+    assert main([*args, "--write-queue", "2"]) == 2
+    assert "write_queue: 2 frames; allowed: at least write_threads (3)" in capsys.readouterr().err
+    assert not out.exists()
