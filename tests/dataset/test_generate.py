@@ -172,7 +172,7 @@ def test_a_writer_slower_than_the_renderer_blocks_it_and_changes_no_file(tmp_pat
         return render(self, *args, **kw)
 
     def slow_write(*args, **kw):
-        time.sleep(0.15)  # a disk far slower than the renderer
+        time.sleep(0.4)  # a disk far slower than the renderer
         files = write(*args, **kw)
         with lock:
             counts["written"] += 1
