@@ -436,16 +436,6 @@ def _positive(text: str) -> float:
     return v
 
 
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 1")
-    return v
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rastergen",
@@ -534,13 +524,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--write-threads",
-        type=_count,
+        type=_workers,
         default=2,
         help="threads encoding and writing frames while the next render (default 2)",
     )
     p.add_argument(
         "--write-queue",
-        type=_count,
+        type=_workers,
         default=4,
         help="frames at most waiting to be written; rendering waits beyond (default 4)",
     )
