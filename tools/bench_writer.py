@@ -55,11 +55,27 @@ def libpng(level: int, filt: str, strategy: str = "default") -> tuple[str, Encod
     return f"libpng z{level} {filt} {strategy}", encode
 
 
-def isal(filt: str) -> tuple[str, Encode]:
-    """rastergen's PNG (``rastergen.dataset.png``: NumPy filter, ISA-L deflate)."""
+def ours(filt: str) -> tuple[str, Encode]:
+    """rastergen's PNG (``rastergen.dataset.png``: NumPy filter, zlib-ng deflate)."""
     from rastergen.dataset.png import encode_png
 
     return f"rastergen {filt.upper()}", lambda im: encode_png(im, filt)  # type: ignore[arg-type]
+
+
+def isal(filt: str) -> list[tuple[str, Encode]]:
+    """The same filter deflated by ISA-L at level 1 (``isal``, installed by hand), the
+    deflate rastergen used first and dropped: its bytes were not always reproducible."""
+    try:
+        from isal import isal_zlib
+    except ImportError:
+        return []
+    from rastergen.dataset import png
+
+    def encode(im: np.ndarray) -> bytes:
+        data = isal_zlib.compress(png.filtered(im, filt).data, 1)  # type: ignore[arg-type]
+        return png.container(im, data)
+
+    return [(f"ISA-L z1 {filt.upper()} (dropped)", encode)]
 
 
 def jpeg(quality: int) -> tuple[str, Encode]:
@@ -69,6 +85,10 @@ def jpeg(quality: int) -> tuple[str, Encode]:
 
 # per output kind: the setting before issue 18 first, then the candidates
 OURS = ("none", "sub", "up")
+WRITER_KIND = {"rgb": "rgb", "label 8-bit": "label", "mask 0/1": "mask"} | {
+    "instance 16-bit": "instance",
+    "depth 16-bit": "depth",
+}  # this table's kinds -> rastergen.dataset.writer.PNG_FILTER's
 KINDS: dict[str, list[tuple[str, Encode]]] = {
     "rgb": [
         *(libpng(1, "SUB"), libpng(1, "SUB", "rle"), libpng(1, "UP"), libpng(1, "PAETH")),
@@ -121,11 +141,15 @@ def images(frame: dict[str, np.ndarray], kind: str) -> list[np.ndarray]:
 
 
 def encode_table(data: list[dict[str, np.ndarray]], repeat: int) -> None:
+    from rastergen.dataset.writer import PNG_FILTER
+
     print(f"{'kind':<17}{'setting':<26}{'ms/image':>9}{'KB/image':>10}{'time':>7}{'size':>7}")
     for kind, settings in KINDS.items():
         imgs = [im for f in data for im in images(f, kind)]
         base = None
-        for name, encode in settings + [isal(f) for f in OURS]:
+        for name, encode in (
+            settings + [ours(f) for f in OURS] + isal(PNG_FILTER[WRITER_KIND[kind]])
+        ):
             times = []
             for _ in range(repeat):
                 for im in imgs:

@@ -1,18 +1,20 @@
-"""A PNG encoder for the dataset's images: NumPy filters and ISA-L deflate.
+"""A PNG encoder for the dataset's images: NumPy filters and zlib-ng's deflate.
 
 libpng with zlib level 1 (OpenCV's ``imwrite``) spent most of a 1080p frame's writing
 time in zlib's deflate: 40-58 ms for the RGB image, 4 ms per 8-bit label image, 11-13
 ms for the 16-bit depth (``tools/bench_writer.py``). Here each scanline is filtered
 with one fixed PNG filter in NumPy (whole-image array operations, which release the
-GIL) and the filtered bytes are deflated by ISA-L (``isal``, Intel's storage
-acceleration library, zlib-format output at level 1), in one IDAT chunk. The file is a
-standard PNG (8-bit grey, RGB or RGBA, 16-bit grey; no interlace) that every reader
-decodes to the same pixels; it is 4-10x faster to make than libpng's at the same level
-and no larger (RGB with UP: 0.85x the bytes of libpng's SUB).
+GIL) and the filtered bytes are deflated by zlib-ng (``zlib-ng``, the maintained zlib
+fork with SIMD match finding; zlib-format output at level 2, which releases the GIL
+too), in one IDAT chunk. The file is a standard PNG (8-bit grey, RGB or RGBA, 16-bit
+grey; no interlace) that every reader decodes to the same pixels.
 
-The bytes depend only on the pixels, the filter and ISA-L, so the same frame gives the
-same file in every process on a machine (ISA-L picks its code path by the CPU: another
-CPU may write other, equally valid bytes; the decoded pixels are the same).
+The bytes depend only on the pixels, the filter and zlib-ng's version, so the same
+frame gives the same file in every process (zlib-ng picks its code path by the CPU:
+another CPU may write other, equally valid bytes; the decoded pixels are the same).
+ISA-L's deflate (``isal``), 2-3x faster still, was used first and dropped for this: in
+about one file of a thousand it wrote other bytes for the same pixels in another process
+(``rastergen generate`` twice, concurrently; docs/benchmarks.md, "Throughput").
 """
 
 from __future__ import annotations
@@ -22,13 +24,13 @@ import zlib
 from typing import Literal
 
 import numpy as np
-from isal import isal_zlib
+from zlib_ng import zlib_ng
 
 Filter = Literal["none", "sub", "up"]
 _FILTER_BYTE = {"none": 0, "sub": 1, "up": 2}
 _COLOUR_TYPE = {1: 0, 3: 2, 4: 6}  # channels -> PNG colour type (grey, RGB, RGBA)
 _SIGNATURE = b"\x89PNG\r\n\x1a\n"
-LEVEL = 1  # ISA-L level: 1 compresses as well as 2 and 3 here, at the same speed
+LEVEL = 2  # zlib-ng level: 1 (its "quick" strategy) writes 1.4-2.8x the bytes, 3 costs 1.8x
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:
@@ -68,8 +70,13 @@ def encode_png(image: np.ndarray, filt: Filter = "up") -> bytes:
         raise ValueError(f"cannot write an array of shape {image.shape} as a PNG")
     if image.dtype == np.uint16 and channels != 1:
         raise ValueError("16-bit PNGs are written as one channel only")
-    h, w = image.shape[:2]
     image = np.ascontiguousarray(image)
+    return container(image, zlib_ng.compress(filtered(image, filt).data, LEVEL))
+
+
+def container(image: np.ndarray, idat: bytes) -> bytes:
+    """The PNG file of ``image`` (checked by ``encode_png``) around its zlib stream."""
+    h, w = image.shape[:2]
+    channels = image.shape[2] if image.ndim == 3 else 1
     header = struct.pack(">IIBBBBB", w, h, image.itemsize * 8, _COLOUR_TYPE[channels], 0, 0, 0)
-    data = isal_zlib.compress(filtered(image, filt).data, LEVEL)
-    return _SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", data) + _chunk(b"IEND", b"")
+    return _SIGNATURE + _chunk(b"IHDR", header) + _chunk(b"IDAT", idat) + _chunk(b"IEND", b"")

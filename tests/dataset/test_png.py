@@ -4,7 +4,11 @@ channel count and odd size."""
 
 from __future__ import annotations
 
+import hashlib
 import io
+import subprocess
+import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -55,6 +59,55 @@ def test_a_strided_view_is_written_as_its_pixels():
 def test_the_same_pixels_give_the_same_bytes():
     img = np.random.default_rng(4).integers(0, 256, (64, 64, 3), dtype=np.uint8)
     assert encode_png(img) == encode_png(img.copy())
+
+
+_ENCODE_IN_ORDER = """
+import hashlib, sys, threading
+import numpy as np
+from rastergen.dataset.png import encode_png
+sys.path.insert(0, sys.argv[1])
+from test_png import _frames
+frames = _frames()
+order = [int(k) for k in sys.argv[2].split(",")]
+out = {}
+def work(ks):
+    for k in ks:
+        out[k] = hashlib.sha256(encode_png(*frames[k])).hexdigest()
+threads = [threading.Thread(target=work, args=(order[i::2],)) for i in range(2)]
+[t.start() for t in threads]
+[t.join() for t in threads]
+print(" ".join(out[k] for k in range(len(frames))))
+"""
+
+
+def _frames() -> list[tuple[np.ndarray, str]]:
+    """Frame-like images (smooth gradients, flat label regions, noise) large enough
+    for many deflate blocks, with the filter the writer uses for each."""
+    rng = np.random.default_rng(11)
+    h, w = 360, 640
+    yy, xx = np.mgrid[0:h, 0:w]
+    rgb = np.stack([(xx // 3 + yy // 5) % 256, (yy // 2) % 256, (xx * yy // 97) % 256], -1)
+    rgb = (rgb + rng.integers(0, 3, rgb.shape)).astype(np.uint8)
+    label = ((xx // 57 + yy // 41) % 9).astype(np.uint8)
+    mask = (((xx - 300) ** 2 + (yy - 180) ** 2) < 90**2).astype(np.uint8)
+    depth = (4000 + xx * 3 + yy * 7).astype(np.uint16)
+    return [(rgb, "up"), (label, "up"), (mask, "none"), (depth, "up"), (rgb[::-1], "sub")]
+
+
+def test_other_processes_and_threads_write_the_same_bytes():
+    """The encoder's bytes depend on the pixels alone: two fresh processes, each encoding
+    the frames on two threads in another order, agree with this one, byte for byte
+    (the deflate used before, ISA-L's, did not always)."""
+    here = [hashlib.sha256(encode_png(im, f)).hexdigest() for im, f in _frames()]
+    for order in ("0,1,2,3,4", "4,2,3,0,1"):
+        proc = subprocess.run(
+            [sys.executable, "-c", _ENCODE_IN_ORDER, str(Path(__file__).parent), order],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=True,
+        )
+        assert proc.stdout.split() == here, order
 
 
 @pytest.mark.parametrize(
