@@ -179,7 +179,7 @@ def preview(frame: Frame, height: int = 180) -> np.ndarray:
         # resized, then BGR (a reversed-stride view of the full image costs 14 ms to copy)
         tiles.append(cv2.resize(a["rgb"], size, interpolation=cv2.INTER_AREA)[..., ::-1])
     names = ("component", "damage_state", "damage", "depth")
-    tiles += [colourise(n, a[n][np.ix_(rows, cols)]) for n in names if n in a]
+    tiles += [colourise(n, a[n].take(rows, 0).take(cols, 1)) for n in names if n in a]
     return np.concatenate(tiles, 1)
 
 

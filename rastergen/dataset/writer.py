@@ -26,6 +26,7 @@ an 8-bit label image 0.5 ms, depth 2-3 ms (libpng at zlib level 1: 40-58, 4 and
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from collections.abc import Callable
@@ -109,11 +110,19 @@ def depth_to_mm(depth: np.ndarray) -> np.ndarray:
     return mm.astype(np.uint16)
 
 
+@functools.cache
+def _bgr_lut(name: str) -> np.ndarray:
+    """(256, 3) BGR colours of index label set ``name``, one per id; ids past its last
+    label take the last label's colour."""
+    palette = np.asarray(INDEX_LABELS[name].palette(), np.uint8)[:, ::-1]
+    return np.ascontiguousarray(palette[np.minimum(np.arange(256), len(palette) - 1)])
+
+
 def colourise(name: str, array: np.ndarray) -> np.ndarray:
     """A BGR preview image of one pass."""
-    if name in INDEX_LABELS:
-        palette = np.asarray(INDEX_LABELS[name].palette(), np.uint8)
-        return palette[np.minimum(array, len(palette) - 1)][..., ::-1]
+    if name in INDEX_LABELS:  # one table lookup (fancy indexing cost 6x as much)
+        ids = array if array.dtype == np.uint8 else np.minimum(array, 255)
+        return np.take(_bgr_lut(name), ids, axis=0)
     if name == "instance":
         # a fixed pseudo-random colour per id (golden-ratio hue walk); 0 stays black
         hue = ((array.astype(np.float64) * 0.618033988749895) % 1.0 * 179).astype(np.uint8)

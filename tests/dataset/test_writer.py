@@ -5,13 +5,25 @@ import numpy as np
 import pytest
 
 from rastergen.cameras import Camera, look_at
-from rastergen.dataset.writer import depth_to_mm, write_frame
+from rastergen.dataset.writer import INDEX_LABELS, colourise, depth_to_mm, write_frame
 from rastergen.render.frame import Frame
 
 
 def test_depth_in_millimetres_keeps_zero_and_saturates():
     depth = np.array([[0.0, 1.2344, 65.5349, 70.0]], np.float32)
     assert depth_to_mm(depth).tolist() == [[0, 1234, 65535, 65535]]
+
+
+@pytest.mark.parametrize("name", sorted(INDEX_LABELS))
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.int32])
+def test_a_label_preview_paints_each_id_its_palette_colour(name, dtype):
+    """Every id, its label's colour (BGR); ids past the last label, the last colour."""
+    palette = INDEX_LABELS[name].palette()
+    top = 256 if dtype == np.uint8 else 700
+    ids = np.arange(top, dtype=dtype).reshape(-1, 4)
+    got = colourise(name, ids)
+    want = [palette[min(int(i), len(palette) - 1)][::-1] for i in ids.ravel()]
+    assert got.dtype == np.uint8 and got.reshape(-1, 3).tolist() == [list(c) for c in want]
 
 
 def test_written_files_hold_the_arrays_exactly(tmp_path):
