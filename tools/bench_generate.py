@@ -12,6 +12,11 @@ frames rendered with the same renderer and nothing written. The paper's figure i
 is used when warm (run it once cold to see the cold analysis time). Not a test.
 
     python tools/bench_generate.py [--config configs/quickstart.yaml] [--rounds 3]
+    python tools/bench_generate.py --every-frame-at-size   # close-ups too
+
+A survey with its own ``size`` (the quickstart's close-ups, 1280x720) renders at it in
+both columns; ``--every-frame-at-size`` drops those sizes, so that every frame is
+1920x1080 in one column and 640x360 in the other.
 """
 
 from __future__ import annotations
@@ -46,6 +51,13 @@ STAGES = (
 )
 
 
+def _every_frame_at(config):
+    """``config`` with every survey at the run's image size (no survey's own size)."""
+    surveys = [s.model_copy(update={"size": None}) for s in config.dataset.surveys]
+    dataset = config.dataset.model_copy(update={"surveys": surveys})
+    return config.model_copy(update={"dataset": dataset})
+
+
 def _render_only(config, config_path: Path, cache: SceneCache) -> tuple[int, float]:
     """Frames and seconds to render every frame of building 0 without writing."""
     run = BuildingRun(config, 0, config.dataset.damaged, config_path.parent, cache=cache)
@@ -73,10 +85,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default=str(ROOT / "configs" / "quickstart.yaml"))
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--every-frame-at-size",
+        action="store_true",
+        help="render the surveys with a size of their own (close-ups) at the column's size too",
+    )
     args = parser.parse_args()
     path = Path(args.config)
     sizes = ((1920, 1080), (640, 360))
     configs = {s: load_config(path, {"render": {"width": s[0], "height": s[1]}}) for s in sizes}
+    if args.every_frame_at_size:
+        configs = {s: _every_frame_at(c) for s, c in configs.items()}
     # the stages of Table 10: one run per size without the prepared-scene cache
     stages = {s: _generate(c, path, None) for s, c in configs.items()}
     # frames/s: the frame loop and rendering alone, in interleaved rounds, the scene
