@@ -97,7 +97,8 @@ def _frames() -> list[tuple[np.ndarray, str]]:
 def test_other_processes_and_threads_write_the_same_bytes():
     """The encoder's bytes depend on the pixels alone: two fresh processes, each encoding
     the frames on two threads in another order, agree with this one, byte for byte
-    (the deflate used before, ISA-L's, did not always)."""
+    (the deflate used before, ISA-L's, did not always; this test never caught it, the
+    quickstart's in tests/test_determinism.py did, about one file of a thousand)."""
     here = [hashlib.sha256(encode_png(im, f)).hexdigest() for im, f in _frames()]
     for order in ("0,1,2,3,4", "4,2,3,0,1"):
         proc = subprocess.run(
