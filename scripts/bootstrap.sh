@@ -29,11 +29,13 @@ fi
 
 log() { printf '[rastergen setup] %s\n' "$*" >&2; }
 
+is_installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
+
 missing_packages() {
     local p
     command -v dpkg-query >/dev/null 2>&1 || return 0  # not Debian: nothing to check
     for p in "${SYSTEM_PACKAGES[@]}"; do
-        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || echo "$p"
+        is_installed "$p" || echo "$p"
     done
 }
 
@@ -68,6 +70,51 @@ install_system_packages() {
     log "installing system packages: $need"
     $sudo apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $need >/dev/null
+}
+
+# Debian 12 ships Mesa 22.3; bookworm-backports' Mesa 25.0 (the same LLVM 15) renders the
+# same bytes (the quickstart's dataset, file for file) and the generator's frame loop in
+# 0.86-0.87x the time (docs/benchmarks.md, "Throughput"), so on Debian 12 the setup takes
+# llvmpipe from there: it adds the backports suite to apt's sources (packages come from
+# it only when asked for by name) and installs the Mesa packages this machine has from
+# it. RASTERGEN_DISTRO_MESA=1 keeps Debian's own Mesa; the other systems keep theirs.
+BACKPORTS_LIST=/etc/apt/sources.list.d/rastergen-bookworm-backports.list
+MESA_PACKAGES=(libegl-mesa0 libgl1-mesa-dri libgbm1 mesa-libgallium)
+MESA_ALSO=(libglx-mesa0 libgl1-mesa-dev libegl1-mesa-dev libgbm-dev mesa-vulkan-drivers)
+
+mesa_from_backports() {
+    [ "${RASTERGEN_DISTRO_MESA:-0}" = "1" ] && return 0
+    command -v dpkg-query >/dev/null 2>&1 && [ -r /etc/os-release ] || return 0
+    local release
+    release=$(. /etc/os-release && echo "${ID:-}:${VERSION_CODENAME:-}")
+    [ "$release" = "debian:bookworm" ] || return 0
+    local have
+    have=$(dpkg-query -W -f='${Version}' libgl1-mesa-dri 2>/dev/null || true)
+    [ -n "$have" ] && dpkg --compare-versions "$have" ge 25 && return 0
+    local sudo=""
+    if [ "$(id -u)" -ne 0 ]; then
+        if command -v sudo >/dev/null 2>&1; then sudo="sudo"; else
+            log "keeping Debian's Mesa ${have:-}: Mesa 25 from bookworm-backports needs root"
+            return 0
+        fi
+    fi
+    local pkgs=("${MESA_PACKAGES[@]}") p
+    for p in "${MESA_ALSO[@]}"; do
+        if is_installed "$p"; then pkgs+=("$p"); fi  # one version of Mesa at a time
+    done
+    log "installing Mesa 25 (llvmpipe) from bookworm-backports: ${pkgs[*]} (RASTERGEN_DISTRO_MESA=1 keeps Debian's)"
+    local added=0
+    if [ ! -f "$BACKPORTS_LIST" ]; then
+        echo "deb http://deb.debian.org/debian bookworm-backports main" | $sudo tee "$BACKPORTS_LIST" >/dev/null
+        added=1
+    fi
+    if ! { $sudo apt-get update -qq \
+        && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends \
+            -t bookworm-backports "${pkgs[@]}" >/dev/null; }; then
+        log "could not install Mesa 25 from bookworm-backports; rendering with Debian's Mesa ${have:-}"
+        # the suite goes again if it came with this try (apt's later updates need not reach it)
+        if [ "$added" = 1 ]; then $sudo rm -f "$BACKPORTS_LIST"; fi
+    fi
 }
 
 make_venv() {
@@ -113,6 +160,7 @@ install_cycles() {  # its own environment: bpy 4.5 needs numpy < 2, rastergen ha
 }
 
 install_system_packages
+mesa_from_backports
 make_venv
 install_package
 install_cycles
