@@ -31,6 +31,10 @@ log() { printf '[rastergen setup] %s\n' "$*" >&2; }
 
 is_installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 
+as_root() {  # what runs a command as root here: nothing (root), "sudo", or fails
+    if [ "$(id -u)" -eq 0 ]; then echo ""; elif command -v sudo >/dev/null 2>&1; then echo sudo; else return 1; fi
+}
+
 missing_packages() {
     local p
     command -v dpkg-query >/dev/null 2>&1 || return 0  # not Debian: nothing to check
@@ -59,13 +63,11 @@ install_system_packages() {
         need=$(echo "$need" | tr ' ' '\n' | grep -v '^python3' | tr '\n' ' ' || true)
     fi
     [ -z "${need// /}" ] && return 0
-    local sudo=""
-    if [ "$(id -u)" -ne 0 ]; then
-        if command -v sudo >/dev/null 2>&1; then sudo="sudo"; else
-            log "missing system packages: $need"
-            log "install them as root: apt-get install $need"
-            exit 1
-        fi
+    local sudo
+    if ! sudo=$(as_root); then
+        log "missing system packages: $need"
+        log "install them as root: apt-get install $need"
+        exit 1
     fi
     log "installing system packages: $need"
     $sudo apt-get update -qq
@@ -91,12 +93,10 @@ mesa_from_backports() {
     local have
     have=$(dpkg-query -W -f='${Version}' libgl1-mesa-dri 2>/dev/null || true)
     [ -n "$have" ] && dpkg --compare-versions "$have" ge 25 && return 0
-    local sudo=""
-    if [ "$(id -u)" -ne 0 ]; then
-        if command -v sudo >/dev/null 2>&1; then sudo="sudo"; else
-            log "keeping Debian's Mesa ${have:-}: Mesa 25 from bookworm-backports needs root"
-            return 0
-        fi
+    local sudo
+    if ! sudo=$(as_root); then
+        log "keeping Debian's Mesa ${have:-}: Mesa 25 from bookworm-backports needs root"
+        return 0
     fi
     local pkgs=("${MESA_PACKAGES[@]}") p
     for p in "${MESA_ALSO[@]}"; do
