@@ -200,16 +200,20 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if config.dataset is None:
         raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
     t0 = time.perf_counter()
-    result = generate(
-        config,
-        Path(args.config),
-        Path(args.out),
-        args.resume,
-        args.force,
-        cache=_cache(args),
-        write_threads=args.write_threads,
-        write_queue=args.write_queue,
-    )
+    kwargs: dict[str, Any] = {
+        "resume": args.resume,
+        "force": args.force,
+        "cache": _cache(args),
+        "write_threads": args.write_threads,
+        "write_queue": args.write_queue,
+    }
+    if args.ray is not None:
+        from rastergen.cluster import generate_on_ray
+
+        ray = _ray_options(args, kwargs["cache"])
+        result = generate_on_ray(config, Path(args.config), Path(args.out), ray, **kwargs)
+    else:
+        result = generate(config, Path(args.config), Path(args.out), **kwargs)
     dt = time.perf_counter() - t0
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in result.timing.items())
     _say(
@@ -230,15 +234,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if config.sweep is None:
         raise ConfigError(["sweep: missing; a config for 'sweep' needs a sweep section"])
     out = Path(args.out)
-    result = run_sweep(
-        config,
-        Path(args.config),
-        out,
-        args.resume,
-        args.force,
-        workers=args.workers,
-        cache=_cache(args),
-    )
+    cache = _cache(args)
+    kwargs: dict[str, Any] = {"workers": args.workers, "cache": cache}
+    if args.ray is not None:
+        from rastergen.cluster.sweep import sweep_on_ray
+
+        options = _ray_options(args, cache)
+        result = sweep_on_ray(
+            config, Path(args.config), out, options, args.resume, args.force, **kwargs
+        )
+    else:
+        result = run_sweep(config, Path(args.config), out, args.resume, args.force, **kwargs)
     rows = [r.row for r in result.results]
     feasible = sum(bool(r.get("feasible")) for r in rows)
     rate = f", {result.scored / result.seconds:.2f} plans/s" if result.scored else ""
@@ -426,6 +432,55 @@ def _cache_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _ray_options(args: argparse.Namespace, cache: SceneCache | None) -> Any:
+    """The ``RayOptions`` of ``--ray [ADDRESS]`` and its companions."""
+    from rastergen.cluster import RayOptions
+
+    if cache is None:
+        raise ConfigError(
+            [
+                "--no-cache: --ray shares prepared scenes between workers through the scene "
+                "cache; drop --no-cache (and see --cache-dir)"
+            ]
+        )
+    return RayOptions(
+        address=None if args.ray == "local" else args.ray,
+        num_cpus=args.ray_cpus,
+        render_cpus=args.render_cpus,
+        **({"chunk_frames": args.ray_chunk} if getattr(args, "ray_chunk", None) else {}),
+    )
+
+
+def _ray_arguments(p: argparse.ArgumentParser, chunks: bool) -> None:
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        metavar="ADDRESS",
+        help="run the shards as Ray tasks (extra rastergen[ray]): no ADDRESS starts a "
+        "local Ray on this machine; auto, HOST:PORT or ray://HOST:PORT joins a cluster "
+        "(docs/cluster.md)",
+    )
+    p.add_argument(
+        "--ray-cpus",
+        type=_workers,
+        help="CPUs of the local Ray instance that --ray without ADDRESS starts "
+        "(default: every core)",
+    )
+    p.add_argument(
+        "--render-cpus",
+        type=_workers,
+        default=2,
+        help="with --ray: CPUs of each render task, its worker's llvmpipe threads (default 2)",
+    )
+    if chunks:
+        p.add_argument(
+            "--ray-chunk",
+            type=_workers,
+            help="with --ray: frames per render task, at most (default 16; no file changes)",
+        )
+
+
 def _positive(text: str) -> float:
     try:
         v = float(text)
@@ -535,6 +590,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="frames at most waiting to be written; rendering waits beyond (default 4)",
     )
     _cache_options(p)
+    _ray_arguments(p, chunks=True)
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("sweep", help=cmd_sweep.__doc__, description=cmd_sweep.__doc__)
@@ -552,6 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="worker processes, one renderer each (default: one per core; 1 with --no-cache)",
     )
     _cache_options(p)
+    _ray_arguments(p, chunks=False)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("tune", help=cmd_tune.__doc__, description=cmd_tune.__doc__)

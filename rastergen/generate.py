@@ -20,7 +20,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -40,7 +40,7 @@ from rastergen.dataset.folder import (
 from rastergen.dataset.queue import WriteQueue
 from rastergen.errors import ConfigError
 from rastergen.pipeline import BuildingRun, Timing, stage, survey_seeds
-from rastergen.render import renderer_for
+from rastergen.render import Renderer, renderer_for
 from rastergen.render.camera_model import camera_shot, flight_directions
 from rastergen.render.frame import Frame
 from rastergen.spec import RunConfig
@@ -55,20 +55,30 @@ class FrameJob:
     view: View
 
 
+def building_jobs(run: BuildingRun) -> list[FrameJob]:
+    """The frames of one building in generation order: survey, view (its shards)."""
+    assert run.config.dataset is not None
+    jobs = []
+    for s, views in enumerate(run.views):
+        name = run.config.dataset.surveys[s].plan.name
+        for v in views:
+            jobs.append(FrameJob(f"{building_id(run.k)}_{name}_{v.index:04d}", run.k, s, v))
+    return jobs
+
+
 def frame_jobs(runs: list[BuildingRun]) -> list[FrameJob]:
     """Every frame of the dataset in generation order: building, survey, view."""
-    jobs = []
-    for run in runs:
-        assert run.config.dataset is not None
-        for s, views in enumerate(run.views):
-            name = run.config.dataset.surveys[s].plan.name
-            for v in views:
-                jobs.append(FrameJob(f"{building_id(run.k)}_{name}_{v.index:04d}", run.k, s, v))
+    jobs = [job for run in runs for job in building_jobs(run)]
     if not jobs:
-        assert runs and runs[0].config.dataset is not None
-        names = ", ".join(s.plan.name for s in runs[0].config.dataset.surveys)
-        raise ConfigError([f"dataset.surveys: {names} give no views of any building"])
+        no_views(runs[0].config)
     return jobs
+
+
+def no_views(config: RunConfig) -> NoReturn:
+    """Raise the error of a dataset whose surveys give no views at all."""
+    assert config.dataset is not None
+    names = ", ".join(s.plan.name for s in config.dataset.surveys)
+    raise ConfigError([f"dataset.surveys: {names} give no views of any building"])
 
 
 def render_passes(config: RunConfig) -> list[str]:
@@ -123,6 +133,51 @@ class GenerateResult:
     timing: dict[str, float]
 
 
+def open_run(
+    config: RunConfig, out: Path, resume: bool, force: bool, write_threads: int, write_queue: int
+) -> tuple[WriteQueue[str], str, dict[str, dict[str, Any]]]:
+    """Every check that comes before a file is written: the dataset section, the writer
+    sizes, the output folder (``open_dataset``); returns the write queue, the config
+    hash and the complete frames already in ``out``."""
+    if config.dataset is None:
+        raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
+    writes: WriteQueue[str] = WriteQueue(write_threads, write_queue)  # checked before any file
+    digest = config_hash(config.model_dump(mode="json"))
+    return writes, digest, open_dataset(out, digest, resume, force)
+
+
+def building_record(config: RunConfig, run: BuildingRun) -> str:
+    """The text of ``buildings/<b>.json``: id, split and ``BuildingRun.record``."""
+    record = {"id": building_id(run.k), "split": split_of(config, run.k)}
+    record.update(run.record())
+    return json.dumps(record, indent=1) + "\n"
+
+
+def render_frames(
+    run: BuildingRun,
+    todo: list[FrameJob],
+    renderer: Renderer,
+    writes: WriteQueue[str],
+    out: Path,
+    timing: Timing,
+    written: Callable[[list[str]], None],
+) -> None:
+    """Render ``todo`` (frames of ``run``'s building, in frame order) and write their
+    files into ``out`` on the write queue; ``written`` gets their manifest lines in frame
+    order as they are done. The frame loop of one process and of a Ray worker alike."""
+    passes = render_passes(run.config)
+    modelled = timing if run.config.render.camera_model else None
+    for job in todo:
+        with timing.stage("render"):
+            scene = run.survey_scene(job.survey)
+            frame = renderer.render(scene, job.view.camera, passes)
+        with stage(modelled, "camera model"):  # timed when on
+            frame, shot = _camera_model(frame, scene.exposure, job, run)
+        # blocks while write_queue frames wait to be written (memory)
+        written(writes.submit(_finish, frame, out, job, run, timing, shot))
+    written(writes.drain())
+
+
 def generate(
     config: RunConfig,
     config_path: Path,
@@ -139,14 +194,11 @@ def generate(
     building's prepared scene comes from (or goes to) the prepared-scene store;
     ``on_progress(done, total)`` is called after each frame written. Frames are written
     on ``write_threads`` threads while the next ones render, at most ``write_queue``
-    frames waiting (``rastergen.dataset.queue``); neither changes a file."""
-    if config.dataset is None:
-        raise ConfigError(["dataset: missing; a config for 'generate' needs a dataset section"])
-    writes: WriteQueue[str] = WriteQueue(write_threads, write_queue)  # checked before any file
-    resolved = config.model_dump(mode="json")
-    digest = config_hash(resolved)
-    done = open_dataset(out, digest, resume, force)
+    frames waiting (``rastergen.dataset.queue``); neither changes a file. The same run
+    sharded over a Ray cluster: ``rastergen.cluster.generate_on_ray``."""
+    writes, digest, done = open_run(config, out, resume, force, write_threads, write_queue)
     opts = config.dataset
+    assert opts is not None
     timing = Timing()
     base_dir = Path(config_path).parent
     runs = [
@@ -155,7 +207,7 @@ def generate(
     ]
     jobs = frame_jobs(runs)
     out.mkdir(parents=True, exist_ok=True)
-    write_meta(out, config, resolved, digest, len(jobs))
+    write_meta(out, config, config.model_dump(mode="json"), digest, len(jobs))
     bar = Progress(
         len(jobs),
         sum(j.frame in done for j in jobs),
@@ -165,8 +217,16 @@ def generate(
         on_progress,
     )
     made = 0
-    passes = render_passes(config)
     manifest = open(out / "manifest.jsonl", "a", encoding="utf-8")  # noqa: SIM115
+
+    def written(lines: list[str]) -> None:  # in frame order: the manifest's
+        nonlocal made
+        for line in lines:
+            manifest.write(line)
+            manifest.flush()
+            bar.tick()
+            made += 1
+
     try:
         with renderer_for(config.render) as renderer, writes:
             for run in runs:
@@ -174,34 +234,14 @@ def generate(
                 todo = [j for j in mine if j.frame not in done]
                 if not todo:
                     continue
-                record = {"id": building_id(run.k), "split": split_of(config, run.k)}
-                record.update(run.record())
                 write_text(
-                    out / "buildings" / f"{building_id(run.k)}.json",
-                    json.dumps(record, indent=1) + "\n",
+                    out / "buildings" / f"{building_id(run.k)}.json", building_record(config, run)
                 )
                 first = run.survey_scene(todo[0].survey)  # analysis ... scene, timed apart
                 with timing.stage("upload"):  # textures and mipmaps: the first frame's cost
                     renderer.prepare(first)
-
-                def written(lines: list[str]) -> None:  # in frame order: the manifest's
-                    for line in lines:
-                        manifest.write(line)
-                        manifest.flush()
-                        bar.tick()
-
                 with timing.stage("frame loop"):  # rendering and writing (they overlap)
-                    for job in todo:
-                        with timing.stage("render"):
-                            scene = run.survey_scene(job.survey)
-                            frame = renderer.render(scene, job.view.camera, passes)
-                        modelled = timing if config.render.camera_model else None
-                        with stage(modelled, "camera model"):  # timed when on
-                            frame, shot = _camera_model(frame, scene.exposure, job, run)
-                        # blocks while write_queue frames wait to be written (memory)
-                        written(writes.submit(_finish, frame, out, job, run, timing, shot))
-                        made += 1
-                    written(writes.drain())
+                    render_frames(run, todo, renderer, writes, out, timing, written)
                     os.fsync(manifest.fileno())
                 if opts.contact_sheet:
                     with timing.stage("write"):
@@ -210,6 +250,11 @@ def generate(
         manifest.close()
         if cache is not None:
             cache.wait()  # the prepared scenes written while the frames rendered
+    return finish_run(out, made, timing)
+
+
+def finish_run(out: Path, made: int, timing: Timing) -> GenerateResult:
+    """``timing.json`` and the result of a run that made ``made`` frames."""
     complete = len(read_manifest(out))
     write_text(out / "timing.json", json.dumps(timing.seconds, indent=1) + "\n")
     return GenerateResult(complete, made, timing.seconds)

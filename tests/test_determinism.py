@@ -150,14 +150,19 @@ def assert_same_files(a: Path, b: Path) -> None:
 
 def test_generate_quickstart_gives_the_same_bytes_in_two_processes(tmp_path, quickstart):
     """Both processes start on an empty scene cache: one prepares the building while the
-    other waits for its entry and reads it; a third run opens it warm. Made, read
-    after waiting, and read warm: the same bytes."""
+    other waits for its entry and reads it; a third run opens it warm, a fourth runs on
+    Ray. Made, read after waiting, read warm and sharded: the same bytes."""
     cache = ["--cache-dir", str(tmp_path / "scenes")]
     a, b = run_pair(["generate", str(quickstart), *cache], tmp_path)
     assert_same_files(a, b)
     assert len(list((tmp_path / "scenes").glob("*.rgscene"))) == 1
     (warm,) = run_pair(["generate", str(quickstart), *cache], tmp_path, ("3",))
     assert_same_files(a, warm)
+    # sharded on a local Ray instance: shards in tasks of 4 frames on two render workers,
+    # results arriving out of frame order; the driver writes the same bytes
+    ray = ["--ray", "--ray-cpus", "2", "--render-cpus", "1", "--ray-chunk", "4"]
+    (sharded,) = run_pair(["generate", str(quickstart), *cache, *ray], tmp_path, ("4",))
+    assert_same_files(a, sharded)
     # the whole dataset is there: 55 frames, each with its label and depth files
     lines = (a / "manifest.jsonl").read_text(encoding="utf-8").splitlines()
     assert len(lines) == 55 and len(list((a / "depth").glob("*.png"))) == 55

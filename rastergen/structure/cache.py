@@ -26,6 +26,11 @@ PANEL_MODEL_REVISION = 1
 
 
 def default_cache_dir() -> Path:
+    """``$RASTERGEN_PANEL_CACHE_DIR``, else ``$XDG_CACHE_HOME/rastergen/panels``
+    (``~/.cache/rastergen/panels``)."""
+    env = os.environ.get("RASTERGEN_PANEL_CACHE_DIR")
+    if env:
+        return Path(env).expanduser()
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "rastergen" / "panels"
 

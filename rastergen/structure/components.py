@@ -35,7 +35,7 @@ class WallType:
     cached: bool
 
 
-def _grid(p: PanelSpec, n: int) -> tuple[int, int]:
+def panel_grid(p: PanelSpec, n: int) -> tuple[int, int]:
     return n, max(2, round(n * p.height / p.width))
 
 
@@ -47,7 +47,7 @@ def wall_types(spec: BuildingSpec, opts: LocalOptions) -> dict[str, tuple[PanelS
                 p = replace(
                     panel_spec(spec, facade, story, bay, opts.mesh_m), step_m=opts.step_mm / 1000
                 )
-                key = panel_key(p, _grid(p, opts.grid))
+                key = panel_key(p, panel_grid(p, opts.grid))
                 types.setdefault(key, (p, []))[1].append(f"wall/{facade}/s{story}/b{bay}")
     return types
 
@@ -65,7 +65,7 @@ def analyse_walls(
         def run(item: tuple[str, tuple[PanelSpec, list[str]]]) -> WallType:
             nonlocal hits
             key, (p, walls) = item
-            fields, hit = cached_panel(p, _grid(p, opts.grid), cache, opts.timeout_s)
+            fields, hit = cached_panel(p, panel_grid(p, opts.grid), cache, opts.timeout_s)
             with lock:
                 hits += hit
                 bar.update(cached=hits)

@@ -25,6 +25,7 @@ import multiprocessing
 import os
 import shutil
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -279,7 +280,7 @@ def _cell(v: Any) -> Any:
 _session: SweepSession | None = None
 
 
-def _init_worker(
+def init_worker(
     config: RunConfig,
     base_dir: Path,
     cache_root: Path,
@@ -287,7 +288,10 @@ def _init_worker(
     digest: str,
     workers: int,
 ) -> None:
+    """Open this worker process's ``SweepSession`` (``score_job`` scores with it)."""
     global _session
+    if _session is not None:
+        _session.close()
     # llvmpipe rasterizes on as many threads as there are cores; with a worker per core
     # that oversubscribes them (set LP_NUM_THREADS yourself to choose)
     os.environ.setdefault("LP_NUM_THREADS", str(max(1, (os.cpu_count() or 1) // workers)))
@@ -295,9 +299,15 @@ def _init_worker(
     _session = SweepSession(config, base_dir, SceneCache(cache_root), surface, digest)
 
 
-def _work(job: tuple[int, str, dict[str, Any]]) -> dict[str, Any]:
+def score_job(job: tuple[int, str, dict[str, Any]]) -> dict[str, Any]:
     assert _session is not None
     return _session.score_plan(*job).to_json()
+
+
+#: scores jobs elsewhere: (``init_worker``'s arguments, jobs) -> ``score_job`` results
+Executor = Callable[
+    [tuple[Any, ...], list[tuple[int, str, dict[str, Any]]]], Iterator[dict[str, Any]]
+]
 
 
 # -- the sweep ----------------------------------------------------------------------
@@ -408,8 +418,12 @@ def run_sweep(
     cache: SceneCache | None = None,
     progress: bool = True,
     report: bool = True,
+    executor: Executor | None = None,
 ) -> SweepResult:
-    """Score every plan of ``config``'s sweep into ``out`` (module docstring)."""
+    """Score every plan of ``config``'s sweep into ``out`` (module docstring). With
+    ``executor`` (it needs ``cache``), the pending plans are scored by it instead of
+    worker processes here: ``executor(init_worker's arguments, jobs)`` yields each job's
+    ``score_job`` result in any order (``rastergen.cluster.sweep``: Ray tasks)."""
     from rastergen.sweep.report import write_outputs
 
     spec = sweep_spec(config)
@@ -439,7 +453,14 @@ def run_sweep(
         with progress_.task(
             "plans", total=len(ids), unit="plan", initial=len(done), enabled=progress
         ) as bar:
-            if n_workers == 1:
+            if executor is not None and pending:
+                if cache is None:
+                    raise ConfigError(["--no-cache: a sweep's executor needs the scene cache"])
+                args = (config, base_dir, cache.root, surface, surface_digest, n_workers)
+                for d in executor(args, pending):
+                    keep(PlanResult.from_json(d))
+                    bar.update()
+            elif n_workers == 1:
                 for job in pending:
                     keep(session.score_plan(*job))
                     bar.update()
@@ -447,8 +468,8 @@ def run_sweep(
                 assert cache is not None
                 ctx = multiprocessing.get_context("spawn")
                 args = (config, base_dir, cache.root, surface, surface_digest, n_workers)
-                with ctx.Pool(n_workers, initializer=_init_worker, initargs=args) as pool:
-                    for d in pool.imap_unordered(_work, pending):
+                with ctx.Pool(n_workers, initializer=init_worker, initargs=args) as pool:
+                    for d in pool.imap_unordered(score_job, pending):
                         keep(PlanResult.from_json(d))
                         bar.update()
         results = [done[i] for i in range(len(ids))]

@@ -132,6 +132,19 @@ def test_the_same_sweep_gives_the_same_tables_with_two_workers(swept, tmp_path):
     assert pq.read_table(two / "sweep.parquet").num_rows == 8
 
 
+def test_the_same_sweep_on_ray_gives_the_same_tables(swept, tmp_path):
+    """``--ray``: a local Ray instance of two CPUs, a renderer per CPU, plans in tasks."""
+    cfg, one = swept
+    out = tmp_path / "ray"
+    args = ["--ray", "--ray-cpus", "2", "--render-cpus", "1"]
+    assert main(["sweep", str(cfg), "--out", str(out), *args]) == 0
+    for name in ("sweep.csv", "sweep.parquet"):
+        assert (out / name).read_bytes() == (one / name).read_bytes()
+    for pid in (f"p{i:04d}" for i in range(8)):
+        a = (one / "results" / f"{pid}.json").read_bytes()
+        assert (out / "results" / f"{pid}.json").read_bytes() == a
+
+
 def test_a_killed_sweep_resumes_to_the_same_table(swept, tmp_path):
     cfg, one = swept
     out = tmp_path / "killed"
