@@ -220,6 +220,14 @@ def cmd_generate(args: argparse.Namespace) -> int:
         f"{result.frames} frames in {args.out} ({result.made} made in {dt:.1f} s"
         f"{f', {result.made / dt:.2f} frames/s' if result.made else ''}; {stages})"
     )
+    stats = json.loads((Path(args.out) / "stats.json").read_text(encoding="utf-8"))
+    mix = stats["components"]
+    if sum(mix["total"].values()):
+        states = ", ".join(
+            f"{s} {n} ({100 * mix['share'][s]:.1f} %)" for s, n in mix["total"].items()
+        )
+        _say(f"  components: {states}")
+    _say(f"  statistics: {Path(args.out) / 'report.md'}")
     return 0
 
 

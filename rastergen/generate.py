@@ -31,6 +31,7 @@ from rastergen.dataset.folder import (
     config_hash,
     contact_sheet,
     open_dataset,
+    pixel_counts,
     read_manifest,
     split_of,
     write_frame_files,
@@ -38,6 +39,7 @@ from rastergen.dataset.folder import (
     write_text,
 )
 from rastergen.dataset.queue import WriteQueue
+from rastergen.dataset.stats import write_stats
 from rastergen.errors import ConfigError
 from rastergen.pipeline import BuildingRun, Timing, stage, survey_seeds
 from rastergen.render import Renderer, renderer_for
@@ -253,10 +255,17 @@ def generate(
     return finish_run(out, made, timing)
 
 
-def finish_run(out: Path, made: int, timing: Timing) -> GenerateResult:
-    """``timing.json`` and the result of a run that made ``made`` frames."""
+def finish_run(
+    out: Path, made: int, timing: Timing, extra: dict[str, Any] | None = None
+) -> GenerateResult:
+    """``stats.json``, ``report.md`` (``rastergen.dataset.stats``), ``timing.json`` (the
+    stages' seconds, and ``extra``: a Ray run's tasks) and the result of a run that made
+    ``made`` frames."""
     complete = len(read_manifest(out))
-    write_text(out / "timing.json", json.dumps(timing.seconds, indent=1) + "\n")
+    with timing.stage("write"):
+        write_stats(out)
+    text = json.dumps({**timing.seconds, **(extra or {})}, indent=1)
+    write_text(out / "timing.json", text + "\n")
     return GenerateResult(complete, made, timing.seconds)
 
 
@@ -300,6 +309,7 @@ def _finish(
         "sun": run.lighting[job.survey].to_json(),
         "seed": survey_seeds(config, job.building, survey.plan.name).child("views").label,
         "backend": frame.backend,
+        "pixels": pixel_counts(frame),
         "files": files,
         **shot,  # camera_model, jpeg_quality (when on)
     }

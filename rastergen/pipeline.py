@@ -27,9 +27,10 @@ Every command of the CLI, the dataset generator and the benchmarks call these.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -40,7 +41,12 @@ from rastergen.cameras.plans import plan_views
 from rastergen.cameras.poses import View
 from rastergen.core.scene import Scene, SceneMesh
 from rastergen.core.sky import Sky, Sun
-from rastergen.damage.building import ComponentDamage, damage_building, damage_table
+from rastergen.damage.building import (
+    ComponentDamage,
+    component_states,
+    damage_building,
+    damage_table,
+)
 from rastergen.errors import ConfigError
 from rastergen.geometry import Building, build_building
 from rastergen.materials.compose import textured_meshes
@@ -57,8 +63,10 @@ from rastergen.spec import load_config as _load_config
 from rastergen.store.cache import SceneCache, scene_key
 from rastergen.store.prepared import PreparedScene
 from rastergen.structure.components import WallType, analyse_walls
-from rastergen.structure.ground_motion import GroundMotion, motion_from_spec
+from rastergen.structure.ground_motion import GroundMotion, building_motion, motion_from_spec
 from rastergen.structure.response import GlobalResponse, global_response
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "BuildingRun",
@@ -119,6 +127,9 @@ class StructuralResponse:
     motion: GroundMotion
     global_: GlobalResponse
     walls: tuple[WallType, ...]
+    #: with ``structure.ground_motion.target``: the PGAs tried, each with the share of
+    #: components it put in the target state or worse, and whether the last met it
+    target: dict[str, Any] | None = None
 
     def peak_drift(self) -> dict[str, list[float]]:
         return self.global_.peak_drift()
@@ -152,18 +163,70 @@ def analyse(
     of building ``k`` under the configured ground motion; ``base_dir`` resolves a motion
     file named relative to the config."""
     spec = building.spec
+    seeds = config.building_seeds(k)
+    gm = config.structure.ground_motion
+    target = None
     with stage(timing, "global analysis"):
-        motion = motion_from_spec(
-            config.structure.ground_motion,
-            config.building_seeds(k).child("ground_motion"),
-            base_dir=base_dir,
-        )
+        drawn = building_motion(gm, seeds.child("ground_motion", "draw").rng())
+        motion = motion_from_spec(drawn, seeds.child("ground_motion"), base_dir=base_dir)
         response = global_response(spec, motion, config.structure.global_timeout_s)
+        if gm.target is not None:
+
+            def at(pga: float) -> GroundMotion:  # the same motion at another PGA
+                again = drawn.model_copy(update={"pga_g": pga})
+                return motion_from_spec(again, seeds.child("ground_motion"), base_dir=base_dir)
+
+            motion, response, target = _reach_target(config, building, k, at, motion, response)
     walls: list[WallType] = []
     if local and config.structure.local.enabled:
         with stage(timing, "local analysis"):
             walls = analyse_walls(spec, config.structure.local)
-    return StructuralResponse(motion, response, tuple(walls))
+    return StructuralResponse(motion, response, tuple(walls), target)
+
+
+def _reach_target(
+    config: RunConfig,
+    building: Building,
+    k: int,
+    at: Callable[[float], GroundMotion],
+    motion: GroundMotion,
+    response: GlobalResponse,
+) -> tuple[GroundMotion, GlobalResponse, dict[str, Any]]:
+    """Raise the motion's PGA by ``target.step`` until the target share of components
+    is in the target state or worse, or ``target.max_pga_g`` is reached
+    (``rastergen.spec.structure.DamageTarget``)."""
+    target = config.structure.ground_motion.target
+    assert target is not None
+    pga = motion.pga
+    tries: list[list[float]] = []
+    while True:
+        states = component_states(
+            building, response.peak_drift(), config.damage, config.building_seeds(k)
+        )
+        share = sum(s >= target.state for s in states.values()) / max(1, len(states))
+        tries.append([round(pga, 4), round(share, 4)])
+        if share >= target.share or pga >= target.max_pga_g:
+            break
+        pga = min(pga * target.step, target.max_pga_g)
+        motion = at(pga)
+        response = global_response(building.spec, motion, config.structure.global_timeout_s)
+    record = {
+        "state": target.state,
+        "share": target.share,
+        "tries": tries,
+        "met": tries[-1][1] >= target.share,
+    }
+    if not record["met"]:
+        log.warning(
+            "%s: damage target (%.0f %% of components in DS%d or worse) not reached at the "
+            "largest PGA, %g g: %.1f %%",
+            building.spec.name,
+            100 * target.share,
+            target.state,
+            target.max_pga_g,
+            100 * tries[-1][1],
+        )
+    return motion, response, record
 
 
 def damage(
@@ -407,6 +470,11 @@ class BuildingRun:
         if self.damaged:
             motion = self.response.motion
             out["ground_motion"] = {"name": motion.name, "pga_g": float(motion.pga)}
+            gm = self.config.structure.ground_motion
+            if gm.draw is not None or gm.target is not None:  # which motion, and why
+                out["ground_motion"]["source"] = motion.source
+            if self.response.target is not None:
+                out["ground_motion"]["target"] = self.response.target
             out["peak_drift"] = {
                 d: [float(x) for x in v] for d, v in self.response.peak_drift().items()
             }

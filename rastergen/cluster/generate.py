@@ -137,25 +137,43 @@ def views_task(job: Job, k: int) -> list[tuple[str, int, int]]:
     return [(j.frame, j.survey, j.view.index) for j in building_jobs(run)]
 
 
-def panel_task(job: Job, k: int, key: str) -> dict[str, float]:
+def _info(kind: str, k: int, start: float, frames: int = 0) -> dict[str, Any]:
+    """What the driver keeps of a task for ``timing.json``: kind, building, frames,
+    start and end (epoch seconds) and node: the measured per-task costs that
+    ``tools/project_cluster.py`` schedules onto larger clusters."""
+    import ray
+
+    return {
+        "kind": kind,
+        "building": k,
+        "frames": frames,
+        "start": round(start, 3),
+        "end": round(time.time(), 3),
+        "node": ray.get_runtime_context().get_node_id()[:12],
+    }
+
+
+def panel_task(job: Job, k: int, key: str) -> tuple[None, dict[str, float], dict[str, Any]]:
     """FE wall panel ``key`` of building ``k``, analysed into the panel cache."""
+    start = time.time()
     opts = job.config.structure.local
     p, _ = wall_types(job.config.dataset_building_spec(k), opts)[key]
     t = time.perf_counter()
     folder = Path(opts.cache_dir) if opts.cache_dir else job.panel_dir
     cached_panel(p, panel_grid(p, opts.grid), folder, opts.timeout_s)
-    return {"local analysis": time.perf_counter() - t}
+    return None, {"local analysis": time.perf_counter() - t}, _info("panel", k, start)
 
 
-def prepare_task(job: Job, k: int, *panels: object) -> tuple[str, dict[str, float]]:
+def prepare_task(job: Job, k: int, *panels: object) -> tuple[str, dict[str, float], dict[str, Any]]:
     """Building ``k``'s prepared scene, from the scene cache or made and stored there
-    (after ``panels``, its FE panels); returns ``buildings/<b>.json`` and the stages'
-    seconds."""
+    (after ``panels``, its FE panels); returns ``buildings/<b>.json``, the stages'
+    seconds and the task's ``_info``."""
+    start = time.time()
     run = _run_for(job, k)
     text = building_record(job.config, run)
     assert run.cache is not None
     run.cache.wait()  # stored before the render tasks look for it
-    return text, run.timing.seconds
+    return text, run.timing.seconds, _info("prepare", k, start)
 
 
 def _scratch_root() -> Path:
@@ -172,10 +190,11 @@ def _scratch_root() -> Path:
 
 def frames_task(
     job: Job, chunk: Chunk, prepared: object
-) -> tuple[list[str], dict[str, bytes], dict[str, float]]:
+) -> tuple[tuple[list[str], dict[str, bytes]], dict[str, float], dict[str, Any]]:
     """Render and encode ``chunk`` (after ``prepared``, its building's prepare task);
-    returns its manifest lines in frame order, its files (path in the dataset ->
-    bytes) and the stages' seconds."""
+    returns its manifest lines in frame order and its files (path in the dataset ->
+    bytes), the stages' seconds and the task's ``_info``."""
+    start = time.time()
     run = _run_for(job, chunk.building)
     renderer = _renderer(job)
     views = {v.index: v for v in run.views[chunk.survey]}
@@ -196,7 +215,8 @@ def frames_task(
         for line in lines:
             for rel in json.loads(line)["files"].values():
                 files[rel] = (scratch / rel).read_bytes()
-        return lines, files, timing.seconds
+        info = _info("frames", chunk.building, start, len(todo))
+        return (lines, files), timing.seconds, info
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
@@ -288,6 +308,12 @@ def _drive(
     prepare_r = remote(prepare_task).options(num_cpus=1)
     frames_r = remote(frames_task).options(num_cpus=options.render_cpus)
     ref = ray.put(job)
+    tasks: list[dict[str, Any]] = []
+    cpus = int(ray.cluster_resources().get("CPU", 0))
+    # timing.json keeps every task of this run and of the runs it resumes (the parts
+    # of a dataset made in several sittings), also when this one is interrupted
+    parts = [*_earlier_parts(out), {"cpus": cpus, "tasks": tasks}]
+    finished = False
     try:
         with timing.stage("cameras (views tasks)"):
             frames = ray.get([views_r.remote(ref, k) for k in range(n)])
@@ -326,13 +352,29 @@ def _drive(
             pending[prepared[k]] = ("prepare", k)
         for i, c in enumerate(chunks):
             pending[frames_r.remote(ref, c, prepared[c.building])] = ("frames", i)
-        made = _collect(ray, pending, chunks, out, opts.contact_sheet, frames, timing, bar)
+        made = _collect(ray, pending, chunks, out, opts.contact_sheet, frames, timing, bar, tasks)
+        timing.add("wall", time.perf_counter() - t0)
+        result = finish_run(out, made, timing, {"ray": parts})
+        finished = True
+        return result
     except ray.exceptions.RayTaskError as err:
         raise _cause(err) from None
     except ray.exceptions.RayError as err:
         raise RastergenError(f"Ray failed: {err}") from None
-    timing.add("wall", time.perf_counter() - t0)
-    return finish_run(out, made, timing)
+    finally:
+        if not finished and (out / "dataset.json").is_file():
+            timing.add("wall", time.perf_counter() - t0)
+            text = json.dumps({**timing.seconds, "ray": parts}, indent=1)
+            write_text(out / "timing.json", text + "\n")
+
+
+def _earlier_parts(out: Path) -> list[dict[str, Any]]:
+    """The Ray tasks of the runs before this one on ``out`` (its ``timing.json``)."""
+    try:
+        parts = json.loads((out / "timing.json").read_text(encoding="utf-8")).get("ray", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return parts if isinstance(parts, list) else []
 
 
 def _collect(
@@ -344,9 +386,11 @@ def _collect(
     frames: list[list[tuple[str, int, int]]],
     timing: Timing,
     bar: Progress,
+    tasks: list[dict[str, Any]],
 ) -> int:
     """Take the tasks' results as they come: files into ``out``, the manifest in frame
-    order, contact sheets when a building is complete; returns the frames made."""
+    order, contact sheets when a building is complete, each task's ``_info`` into
+    ``tasks``; returns the frames made."""
     lines: dict[int, list[str]] = {}
     left = {k: sum(c.building == k for c in chunks) for k in {c.building for c in chunks}}
     head, made = 0, 0
@@ -354,16 +398,13 @@ def _collect(
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             kind, i = pending.pop(ready[0])
-            result = ray.get(ready[0])
-            if kind == "panel":
-                _add(timing, result)
-            elif kind == "prepare":
-                text, seconds = result
-                write_text(out / "buildings" / f"{building_id(i)}.json", text)
-                _add(timing, seconds)
-            else:
-                entries, files, seconds = result
-                _add(timing, seconds)
+            result, seconds, info = ray.get(ready[0])
+            _add(timing, seconds)
+            tasks.append(info)
+            if kind == "prepare":
+                write_text(out / "buildings" / f"{building_id(i)}.json", result)
+            elif kind == "frames":
+                entries, files = result
                 t = time.perf_counter()
                 for rel, data in files.items():
                     _write_bytes(out / rel, data)

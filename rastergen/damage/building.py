@@ -154,6 +154,23 @@ def _draw(
     return rng, sample_parameters(opts, state, rng)
 
 
+def component_states(
+    building: Building, peak_drift: dict[str, list[float]], opts: DamageOptions, seeds: Seeds
+) -> dict[str, int]:
+    """The damage state of every wall, column and beam at ``peak_drift``: the first draw
+    of each component's own stream, so exactly the states ``damage_building`` gives,
+    without their masks (what a damage-mix target needs to try an intensity)."""
+    out = {}
+    for comp in building.of_class(C.WALL):
+        assert comp.facade is not None, comp.name
+        drift = wall_drift(peak_drift, comp.facade, comp.story)
+        out[comp.name] = sample_state(opts.fragility, drift, seeds.child("damage", comp.name).rng())
+    for comp in building.of_class(C.COLUMN) + building.of_class(C.BEAM):
+        drift = member_drift(peak_drift, comp)
+        out[comp.name] = sample_state(opts.fragility, drift, seeds.child("damage", comp.name).rng())
+    return out
+
+
 def damage_walls(
     building: Building,
     peak_drift: dict[str, list[float]],

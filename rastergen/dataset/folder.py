@@ -6,7 +6,8 @@ Layout of a dataset folder::
     labels.json                every label set (ids, names, colours)
     split.json                 train / test building ids
     buildings/<b>.json         spec, peak drifts, damage table, split
-    manifest.jsonl             one line per complete frame (camera, pose, plan, sun, files)
+    manifest.jsonl             one line per complete frame (camera, pose, plan, sun, label
+                               pixel counts, files)
     images/<frame>.png         RGB (8-bit sRGB); images/<frame>.jpg with render.output
                                format jpg
     labels/<set>/<frame>.png   index PNGs: component_class, component, damage_state,
@@ -20,6 +21,8 @@ Layout of a dataset folder::
     normals/<frame>.npy        float32 world normals (dataset.normals)
     previews/<frame>.jpg       RGB beside colourised labels and depth
     previews/contact_<b>.jpg   contact sheet of a building's frames
+    stats.json, report.md      frames, components per damage state, label pixels, ground
+                               motions per building and split (``rastergen.dataset.stats``)
     timing.json                per-stage seconds of the last run (not part of the data)
 
 Every file is written under a temporary name and renamed into place; a frame is
@@ -60,6 +63,8 @@ _FILES = (
     "manifest.jsonl",
     "timing.json",
     "config.yaml",
+    "stats.json",
+    "report.md",
 )
 
 
@@ -138,6 +143,22 @@ def write_frame_files(
         )
         files["preview"] = rel(p)
     return files
+
+
+#: the label sets whose pixels each manifest line counts (``pixels``; ``stats.json``)
+COUNTED = ("component", "damage_state", "damage")
+
+
+def pixel_counts(frame: Frame) -> dict[str, dict[str, int]]:
+    """Per label set of ``COUNTED`` the frame has: its pixels per label name, nonzero
+    counts only, in id order."""
+    out: dict[str, dict[str, int]] = {}
+    for name in COUNTED:
+        if name in frame.arrays:
+            labels = LABEL_SETS[name].labels
+            counts = np.bincount(frame.arrays[name].ravel(), minlength=len(labels))
+            out[name] = {lab.name: int(counts[lab.id]) for lab in labels if counts[lab.id]}
+    return out
 
 
 def read_labels(out: Path, entry: dict[str, Any]) -> dict[str, np.ndarray]:

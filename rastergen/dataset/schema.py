@@ -185,6 +185,13 @@ MANIFEST_SCHEMA = {
                 },
             },
         },
+        "pixels": {  # label pixels of the frame per set and label name (nonzero only)
+            "type": "object",
+            "additionalProperties": {
+                "type": "object",
+                "additionalProperties": {"type": "integer", "minimum": 1},
+            },
+        },
         "files": {
             "type": "object",
             "anyOf": [  # the label sets one file each, or packed (dataset.pack_labels)

@@ -271,6 +271,23 @@ def _nigam_jennings(wn: np.ndarray, zeta: float, dt: float) -> tuple[np.ndarray,
     return trans, load
 
 
+def building_motion(spec: GroundMotionSpec, rng: np.random.Generator) -> GroundMotionSpec:
+    """The motion of one building of a dataset: ``spec`` itself without ``draw``; with
+    it, a record drawn uniformly from ``draw.records`` (none listed: ``spec``'s own
+    source), then a PGA drawn uniformly from ``draw.pga_g``, from ``rng`` (the
+    building's ``ground_motion/draw`` stream) in that order."""
+    draw = spec.draw
+    if draw is None:
+        return spec
+    update: dict[str, object] = {}
+    if draw.records:
+        choice = draw.records[int(rng.integers(len(draw.records)))]
+        update = {"source": "record", **choice.model_dump()}
+    lo, hi = draw.pga_g
+    update["pga_g"] = float(rng.uniform(lo, hi))
+    return spec.model_copy(update=update)
+
+
 def motion_from_spec(
     spec: GroundMotionSpec, seeds: Seeds, base_dir: Path | None = None
 ) -> GroundMotion:
