@@ -26,6 +26,7 @@ nav:
   - Camera model: camera_model.md
   - Dataset generation: dataset.md
   - Prepared scenes: store.md
+  - Scale-out on Ray: cluster.md
   - Flight-path sweeps: sweep.md
   - Trajectory tuner: tune.md
   - Benchmarks: benchmarks.md

@@ -13,6 +13,26 @@ def test_default_config_names_a_bundled_preset():
     assert config.building_spec().name == "corner-1"
 
 
+@pytest.mark.parametrize("name", ["quakecity.yaml", "quakecity-mini.yaml"])
+def test_the_quakecity_configs_survey_the_paper_split_with_drawn_motions(name):
+    """Twelve buildings, B12 the test split with UAV and ground surveys, and each
+    building's motion drawn over g/6 to g/4 from far-field and pulse records."""
+    config = load_config(REPO / "configs" / name)
+    assert config.building_count() == 12
+    assert config.dataset is not None and config.dataset.split.test_buildings == [11]
+    gm = config.structure.ground_motion
+    assert gm.draw is not None and gm.draw.pga_g == pytest.approx([1 / 6, 1 / 4], abs=1e-4)
+    assert {r.record_set for r in gm.draw.records} == {"farfield", "nearfield_pulse"}
+    assert gm.target is not None and (gm.target.state, gm.target.share) == (3, 0.1)
+    if name == "quakecity.yaml":  # at most 11 x 336 train and 336 + 336 + 332 test frames
+        per = [
+            s.plan.rings * s.plan.views_per_ring if s.plan.kind == "uav_survey" else s.plan.views
+            for s in config.dataset.surveys
+        ]
+        assert per == [336, 336, 332]
+        assert [s.buildings for s in config.dataset.surveys] == [None, [11], [11]]
+
+
 def test_building_by_path_and_family_by_name(tmp_path):
     (tmp_path / "b.yaml").write_text("building: {name: mine, stories: 2}\n")
     (tmp_path / "run.yaml").write_text("building: b.yaml\n")
