@@ -478,8 +478,8 @@ def _ray_arguments(p: argparse.ArgumentParser, chunks: bool) -> None:
     p.add_argument(
         "--render-cpus",
         type=_workers,
-        default=2,
-        help="with --ray: CPUs of each render task, its worker's llvmpipe threads (default 2)",
+        help="with --ray: CPUs of each render task, its worker's llvmpipe threads (default 2, "
+        "at most a node's CPUs)",
     )
     if chunks:
         p.add_argument(

@@ -42,7 +42,7 @@ from types import ModuleType
 from typing import Any
 
 from rastergen import progress as progress_
-from rastergen.cluster.session import RayOptions, check_shared, ray_session
+from rastergen.cluster.session import RayOptions, check_shared, ray_session, render_cpus
 from rastergen.dataset.folder import building_id, contact_sheet, write_meta, write_text
 from rastergen.dataset.queue import WriteQueue
 from rastergen.dataset.writer import atomic_write
@@ -269,17 +269,17 @@ def generate_on_ray(
         pass
     cache = cache or SceneCache()
     panel_dir = Path(config.structure.local.cache_dir or default_panel_dir())
-    job = Job(
-        os.urandom(8).hex(),
-        config,
-        Path(config_path).parent.resolve(),
-        cache.root.resolve(),
-        panel_dir.resolve(),
-        options.render_cpus,
-        write_threads,
-        write_queue,
-    )
     with ray_session(options) as ray:
+        job = Job(
+            os.urandom(8).hex(),
+            config,
+            Path(config_path).parent.resolve(),
+            cache.root.resolve(),
+            panel_dir.resolve(),
+            render_cpus(ray, options),
+            write_threads,
+            write_queue,
+        )
         check_shared(ray, {"scene cache": job.cache_root, "FE panel cache": job.panel_dir})
         writes, digest, done = open_run(config, out, resume, force, write_threads, write_queue)
         with writes:  # the workers write; the driver only renames their files into place
@@ -306,7 +306,7 @@ def _drive(
     views_r = remote(views_task).options(num_cpus=1)
     panel_r = remote(panel_task).options(num_cpus=1)
     prepare_r = remote(prepare_task).options(num_cpus=1)
-    frames_r = remote(frames_task).options(num_cpus=options.render_cpus)
+    frames_r = remote(frames_task).options(num_cpus=job.render_cpus)
     ref = ray.put(job)
     tasks: list[dict[str, Any]] = []
     cpus = int(ray.cluster_resources().get("CPU", 0))

@@ -37,14 +37,14 @@ class RayOptions:
 
     address: str | None = None  # None: a local Ray instance on this machine
     num_cpus: int | None = None  # a local instance's CPUs (default: this machine's cores)
-    render_cpus: int = 2  # CPUs of a render task: llvmpipe's threads in its worker
+    render_cpus: int | None = None  # CPUs of a render task (llvmpipe's threads); None: 2
     chunk_frames: int = 16  # frames per render task (a shard is one or more tasks)
 
     def __post_init__(self) -> None:
         problems = []
         if self.num_cpus is not None and self.num_cpus < 1:
             problems.append(f"--ray-cpus: {self.num_cpus}; allowed: 1 or more")
-        if self.render_cpus < 1:
+        if self.render_cpus is not None and self.render_cpus < 1:
             problems.append(f"--render-cpus: {self.render_cpus}; allowed: 1 or more")
         if self.chunk_frames < 1:
             problems.append(f"--ray-chunk: {self.chunk_frames} frames; allowed: 1 or more")
@@ -119,6 +119,26 @@ def ray_session(options: RayOptions) -> Iterator[ModuleType]:
         yield ray
     finally:
         ray.shutdown()
+
+
+def render_cpus(ray: ModuleType, options: RayOptions) -> int:
+    """The CPUs of each render task: ``options.render_cpus``, or 2 (at most the largest
+    node's CPUs); a value no node can give is refused (exit 2) rather than left
+    waiting for a node that never comes."""
+    largest = max(
+        (int(n.get("Resources", {}).get("CPU", 0)) for n in ray.nodes() if n.get("Alive")),
+        default=0,
+    )
+    if options.render_cpus is None:
+        return max(1, min(2, largest))
+    if options.render_cpus > largest:
+        raise ConfigError(
+            [
+                f"--render-cpus: {options.render_cpus}; allowed: at most {largest}, the CPUs of "
+                "the cluster's largest node (a render task runs on one node)"
+            ]
+        )
+    return options.render_cpus
 
 
 def probe(folders: list[str], token: str) -> list[str]:

@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from rastergen.cluster.session import RayOptions, check_shared, ray_session
+from rastergen.cluster.session import RayOptions, check_shared, ray_session, render_cpus
 from rastergen.errors import ConfigError, RastergenError
 from rastergen.spec import RunConfig
 from rastergen.store.cache import SceneCache
@@ -67,8 +67,9 @@ def sweep_on_ray(
     with ray_session(options) as ray:
         check_shared(ray, {"scene cache": cache.root.resolve()})
         token = os.urandom(8).hex()
+        cpus_per_task = render_cpus(ray, options)
         task = ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)(plans_task)
-        task = task.options(num_cpus=options.render_cpus)
+        task = task.options(num_cpus=cpus_per_task)
 
         def executor(
             args: tuple[Any, ...], jobs: list[tuple[int, str, dict[str, Any]]]
@@ -76,8 +77,8 @@ def sweep_on_ray(
             cpus = int(ray.cluster_resources().get("CPU", 1))
             args_ref = ray.put(args)
             pending = [
-                task.remote(token, args_ref, options.render_cpus, batch)
-                for batch in _batches(jobs, cpus, options.render_cpus)
+                task.remote(token, args_ref, cpus_per_task, batch)
+                for batch in _batches(jobs, cpus, cpus_per_task)
             ]
             try:
                 while pending:

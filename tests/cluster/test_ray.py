@@ -187,7 +187,8 @@ def test_a_ray_run_resumes_a_single_process_one(reference, tmp_path, monkeypatch
     manifest = out / "manifest.jsonl"
     lines = manifest.read_text(encoding="utf-8").splitlines(keepends=True)
     manifest.write_text("".join(lines[:6]) + lines[6][:40], encoding="utf-8")  # torn line
-    args = ["--resume", "--ray", "--ray-cpus", "2", "--ray-chunk", "2"]
+    # one CPU: render tasks default to what a node has (1), not 2 (never schedulable)
+    args = ["--resume", "--ray", "--ray-cpus", "1", "--ray-chunk", "2"]
     assert main(["generate", str(cfg), "--out", str(out), *cache, *args]) == 0
     assert _files(out) == _files(single)
 
@@ -222,10 +223,15 @@ def test_an_unreachable_ray_address_exits_3_naming_it_and_writes_nothing(
     assert "--ray: 'not an address'" in capsys.readouterr().err
 
 
-def test_ray_with_no_cache_exits_2(reference, tmp_path, capsys):
+def test_ray_with_no_cache_or_render_tasks_larger_than_a_node_exits_2(reference, tmp_path, capsys):
     cfg, _ = reference
-    assert main(["generate", str(cfg), "--out", str(tmp_path / "o"), "--ray", "--no-cache"]) == 2
+    out = tmp_path / "o"
+    assert main(["generate", str(cfg), "--out", str(out), "--ray", "--no-cache"]) == 2
     assert "--no-cache" in capsys.readouterr().err
+    args = ["--ray", "--ray-cpus", "1", "--render-cpus", "2"]
+    assert main(["generate", str(cfg), "--out", str(out), *args]) == 2
+    assert "--render-cpus: 2; allowed: at most 1" in capsys.readouterr().err
+    assert not out.exists()
 
 
 def test_the_shared_folder_probe_names_a_folder_that_a_node_does_not_see(tmp_path):
@@ -235,3 +241,21 @@ def test_the_shared_folder_probe_names_a_folder_that_a_node_does_not_see(tmp_pat
     (seen / ".rastergen-probe-abc").write_text("abc")
     (other / ".rastergen-probe-abc").write_text("another run's token")
     assert probe([str(seen), str(unseen), str(other)], "abc") == [str(unseen), str(other)]
+
+
+def test_an_error_inside_a_task_exits_as_it_does_without_ray(reference, tmp_path, capsys):
+    """A survey whose waypoint file is missing fails in the views tasks on the
+    workers: the same message and exit status as in one process, nothing written."""
+    cfg, _ = reference
+    data = yaml.safe_load(cfg.read_text())
+    data["dataset"]["surveys"].append({"plan": {"kind": "waypoints", "path": "missing.csv"}})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(data, sort_keys=False))
+    code = main(["generate", str(bad), "--out", str(tmp_path / "one")])
+    plain = capsys.readouterr().err
+    args = ["--ray", "--ray-cpus", "2"]
+    assert main(["generate", str(bad), "--out", str(tmp_path / "ray"), *args]) == code == 2
+    on_ray = capsys.readouterr().err
+    assert "missing.csv" in plain
+    assert on_ray.splitlines()[-3:] == plain.splitlines()[-3:]
+    assert not (tmp_path / "ray").exists() or not any((tmp_path / "ray").iterdir())
