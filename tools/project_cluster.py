@@ -97,29 +97,42 @@ def tasks_of(buildings: list[Building], chunk: int, render_cpus: int) -> list[Ta
 
 
 def schedule(tasks: list[Task], cpus: int) -> float:
-    """Makespan of list scheduling ``tasks`` onto a pool of ``cpus`` CPUs."""
-    done: set[int] = set()
-    waiting = list(tasks)
-    running: list[tuple[float, int, int]] = []  # (end, order, cpus)
-    free, now = cpus, 0.0
-    while waiting or running:
+    """Makespan of list scheduling ``tasks`` onto a pool of ``cpus`` CPUs: whenever
+    CPUs are free, the ready tasks are started in submission order, each one that fits
+    (a smaller task may pass a larger one that does not)."""
+    waiting_on = {t.order: len(t.needs) for t in tasks}
+    after: dict[int, list[int]] = {}
+    for t in tasks:
+        for n in t.needs:
+            after.setdefault(n, []).append(t.order)
+    by_order = {t.order: t for t in tasks}
+    ready = sorted(t.order for t in tasks if not t.needs)
+    running: list[tuple[float, int]] = []  # (end, order)
+    free, now, finished = cpus, 0.0, 0
+    while finished < len(tasks):
         keep = []
-        for t in waiting:
-            if t.cpus <= free and all(n in done for n in t.needs):
-                heapq.heappush(running, (now + t.seconds, t.order, t.cpus))
+        for o in ready:
+            t = by_order[o]
+            if free > 0 and t.cpus <= free:
+                heapq.heappush(running, (now + t.seconds, o))
                 free -= t.cpus
             else:
-                keep.append(t)
-        waiting = keep
+                keep.append(o)
+        ready = keep
         if not running:
-            raise SystemExit("a task needs more CPUs than a node has: lower --render-cpus")
-        end, order, c = heapq.heappop(running)
-        now, free = end, free + c
-        done.add(order)
-        while running and running[0][0] <= now:  # every task that ends at the same time
-            _, o, c = heapq.heappop(running)
-            free += c
-            done.add(o)
+            raise SystemExit("a task needs more CPUs than the cluster has: lower --render-cpus")
+        now = running[0][0]
+        woken = []
+        while running and running[0][0] <= now:  # every task that ends now
+            _, o = heapq.heappop(running)
+            free += by_order[o].cpus
+            finished += 1
+            for nxt in after.get(o, []):
+                waiting_on[nxt] -= 1
+                if waiting_on[nxt] == 0:
+                    woken.append(nxt)
+        if woken:
+            ready = sorted(ready + woken)
     return now
 
 

@@ -305,7 +305,10 @@ def _drive(
     remote = ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)
     views_r = remote(views_task).options(num_cpus=1)
     panel_r = remote(panel_task).options(num_cpus=1)
-    prepare_r = remote(prepare_task).options(num_cpus=1)
+    # a prepare runs its analyses two at a time and its damage and textures on two
+    # threads, and a QuakeCity building's peaks at about 10 GB: it takes a render
+    # task's CPUs, so that a node runs at most as many as it runs renderers
+    prepare_r = remote(prepare_task).options(num_cpus=job.render_cpus)
     frames_r = remote(frames_task).options(num_cpus=job.render_cpus)
     ref = ray.put(job)
     tasks: list[dict[str, Any]] = []
