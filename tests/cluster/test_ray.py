@@ -249,7 +249,7 @@ def test_an_error_inside_a_task_exits_as_it_does_without_ray(reference, tmp_path
     cfg, _ = reference
     data = yaml.safe_load(cfg.read_text())
     data["dataset"]["surveys"].append({"plan": {"kind": "waypoints", "path": "missing.csv"}})
-    bad = tmp_path / "bad.yaml"
+    bad = cfg.parent / "bad.yaml"  # beside the buildings it names
     bad.write_text(yaml.safe_dump(data, sort_keys=False))
     code = main(["generate", str(bad), "--out", str(tmp_path / "one")])
     plain = capsys.readouterr().err
