@@ -30,12 +30,15 @@ folders that every node must see at the same path (``check_shared``, at start).
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
+import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -96,6 +99,25 @@ class Chunk:
 
 # -- the tasks (run in Ray workers) ------------------------------------------------------
 _kept: dict[str, Any] = {}  # per worker process: the run token, its renderer and last building
+
+
+@contextmanager
+def light_spawn() -> Iterator[None]:
+    """While a task runs: processes it spawns (every OpenSees analysis runs in a fresh
+    one, ``rastergen.structure.worker``) import an empty ``__main__``. Ray runs its
+    worker as the script ``default_worker.py``, and ``multiprocessing``'s spawn re-runs
+    the parent's main script in every child: all of Ray, 0.45 s more per process
+    (0.55 against 0.10 s to start one, measured in a Ray task). A main module with a
+    ``__spec__`` is imported by name instead, so pointing it at
+    ``rastergen._spawn_main`` for the task's duration costs the children
+    nothing."""
+    main = sys.modules["__main__"]
+    saved = getattr(main, "__spec__", None)
+    main.__spec__ = importlib.util.find_spec("rastergen._spawn_main")
+    try:
+        yield
+    finally:
+        main.__spec__ = saved
 
 
 def _run_for(job: Job, k: int) -> BuildingRun:
@@ -160,7 +182,8 @@ def panel_task(job: Job, k: int, key: str) -> tuple[None, dict[str, float], dict
     p, _ = wall_types(job.config.dataset_building_spec(k), opts)[key]
     t = time.perf_counter()
     folder = Path(opts.cache_dir) if opts.cache_dir else job.panel_dir
-    cached_panel(p, panel_grid(p, opts.grid), folder, opts.timeout_s)
+    with light_spawn():
+        cached_panel(p, panel_grid(p, opts.grid), folder, opts.timeout_s)
     return None, {"local analysis": time.perf_counter() - t}, _info("panel", k, start)
 
 
@@ -170,7 +193,8 @@ def prepare_task(job: Job, k: int, *panels: object) -> tuple[str, dict[str, floa
     seconds and the task's ``_info``."""
     start = time.time()
     run = _run_for(job, k)
-    text = building_record(job.config, run)
+    with light_spawn():  # the global analyses, and panels not in the cache
+        text = building_record(job.config, run)
     assert run.cache is not None
     run.cache.wait()  # stored before the render tasks look for it
     return text, run.timing.seconds, _info("prepare", k, start)
