@@ -151,14 +151,19 @@ def main() -> None:
     args = parser.parse_args()
     timing = json.loads((args.dataset / "timing.json").read_text(encoding="utf-8"))
     per, wall, cpus = measured(timing)
-    data = [per[k] for k in sorted(per)]
+    # a building whose prepare or frames the run has not reached yet (an interrupted
+    # part) has no costs to replay: the projection uses the complete ones
+    complete = sorted(k for k, b in per.items() if b.prepare and b.frames)
+    if not complete:
+        raise SystemExit("no building of this run has both its prepare and its frames")
+    data = [per[k] for k in complete]
     manifest = (args.dataset / "manifest.jsonl").read_text(encoding="utf-8").splitlines()
     size = sum(
         (args.dataset / f).stat().st_size
         for line in manifest
         for f in json.loads(line)["files"].values()
     )
-    frames = sum(b.frames for b in data)
+    frames = sum(b.frames for b in per.values())
     write_s = timing.get("write (driver)", 0.0)
     mb_per_frame = size / max(1, len(manifest)) / 1e6
     mean_panel = statistics.fmean([s for b in data for s in b.panels] or [0.0])
@@ -168,8 +173,10 @@ def main() -> None:
     for i in range(args.buildings):
         b = data[i % len(data)]
         city.append(Building([mean_panel] * types[i % len(types)], b.prepare, b.frames, b.frame_s))
-    model = schedule(tasks_of(data, args.chunk, args.render_cpus), cpus)
-    print(f"measured: {len(data)} buildings, {frames} frames made by Ray tasks on {cpus} CPUs")
+    model = schedule(tasks_of([per[k] for k in sorted(per)], args.chunk, args.render_cpus), cpus)
+    print(f"measured: {len(per)} buildings, {frames} frames made by Ray tasks on {cpus} CPUs")
+    if len(complete) < len(per):
+        print(f"  complete (prepare and frames): {len(complete)}, used for the projection")
     print(f"  wall {_hours(wall)} (tasks' first start to last end, all parts)")
     print(f"  the model on {cpus} CPUs: {_hours(model)} ({model / max(wall, 1e-9):.2f}x measured)")
     print(
@@ -183,7 +190,7 @@ def main() -> None:
     print(f"  the driver wrote {drive_rate:.0f} frames/s at most ({write_s:.0f} s writing)")
     print()
     print(
-        f"| nodes ({args.cores} cores) | QuakeCity ({len(data)} buildings) | "
+        f"| nodes ({args.cores} cores) | its {len(data)} complete buildings | "
         f"city of {args.buildings} | driver load (city) |"
     )
     print("|---|---|---|---|")
