@@ -30,6 +30,7 @@ folders that every node must see at the same path (``check_shared``, at start).
 
 from __future__ import annotations
 
+import gc
 import importlib.util
 import json
 import os
@@ -197,7 +198,14 @@ def prepare_task(job: Job, k: int, *panels: object) -> tuple[str, dict[str, floa
         text = building_record(job.config, run)
     assert run.cache is not None
     run.cache.wait()  # stored before the render tasks look for it
-    return text, run.timing.seconds, _info("prepare", k, start)
+    seconds = run.timing.seconds
+    # a run that made its scene holds every stage's artefacts (the damage masks, the
+    # textures before upload: about 10 GB for a QuakeCity building); render tasks open
+    # the stored scene instead, so this worker lets it go
+    _kept.pop("run", None)
+    del run
+    gc.collect()
+    return text, seconds, _info("prepare", k, start)
 
 
 def _scratch_root() -> Path:
