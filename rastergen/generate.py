@@ -261,12 +261,12 @@ def finish_run(
     """``stats.json``, ``report.md`` (``rastergen.dataset.stats``), ``timing.json`` (the
     stages' seconds, and ``extra``: a Ray run's tasks) and the result of a run that made
     ``made`` frames."""
-    complete = len(read_manifest(out))
+    manifest = read_manifest(out)
     with timing.stage("write"):
-        write_stats(out)
+        write_stats(out, manifest)
     text = json.dumps({**timing.seconds, **(extra or {})}, indent=1)
     write_text(out / "timing.json", text + "\n")
-    return GenerateResult(complete, made, timing.seconds)
+    return GenerateResult(len(manifest), made, timing.seconds)
 
 
 def _camera_model(

@@ -46,11 +46,17 @@ from types import ModuleType
 from typing import Any
 
 from rastergen import progress as progress_
-from rastergen.cluster.session import RayOptions, check_shared, ray_session, render_cpus
+from rastergen.cluster.session import (
+    RayOptions,
+    check_shared,
+    ray_errors,
+    ray_session,
+    render_cpus,
+)
 from rastergen.dataset.folder import building_id, contact_sheet, write_meta, write_text
 from rastergen.dataset.queue import WriteQueue
 from rastergen.dataset.writer import atomic_write
-from rastergen.errors import ConfigError, RastergenError
+from rastergen.errors import ConfigError
 from rastergen.generate import (
     FrameJob,
     GenerateResult,
@@ -267,15 +273,6 @@ def _chunks(frames: list[tuple[str, int, int]], k: int, done: set[str], size: in
     return out
 
 
-def _cause(err: Exception) -> Exception:
-    """The user-facing error inside a failed task (a ``RastergenError`` keeps its exit
-    status and message), else a ``RastergenError`` naming what failed."""
-    cause = getattr(err, "cause", None)
-    if isinstance(cause, RastergenError):
-        return cause
-    return RastergenError(f"a Ray task failed: {cause or err}")
-
-
 def generate_on_ray(
     config: RunConfig,
     config_path: Path,
@@ -316,7 +313,8 @@ def generate_on_ray(
         writes, digest, done = open_run(config, out, resume, force, write_threads, write_queue)
         with writes:  # the workers write; the driver only renames their files into place
             pass
-        return _drive(ray, job, out, digest, done, options, progress, on_progress, t0)
+        with ray_errors(ray):  # a task's own error, as without Ray
+            return _drive(ray, job, out, digest, done, options, progress, on_progress, t0)
 
 
 def _drive(
@@ -392,10 +390,6 @@ def _drive(
         result = finish_run(out, made, timing, {"ray": parts})
         finished = True
         return result
-    except ray.exceptions.RayTaskError as err:
-        raise _cause(err) from None
-    except ray.exceptions.RayError as err:
-        raise RastergenError(f"Ray failed: {err}") from None
     finally:
         if not finished and (out / "dataset.json").is_file():
             timing.add("wall", time.perf_counter() - t0)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from rastergen.errors import ConfigError, EnvironmentProblem
+from rastergen.errors import ConfigError, EnvironmentProblem, RastergenError
 
 EXTRA = "pip install 'rastergen[ray]'"
 #: seconds to wait for an address to accept a TCP connection before giving up on it
@@ -139,6 +139,22 @@ def render_cpus(ray: ModuleType, options: RayOptions) -> int:
             ]
         )
     return options.render_cpus
+
+
+@contextmanager
+def ray_errors(ray: ModuleType) -> Iterator[None]:
+    """Ray's errors as the user sees them: the ``RastergenError`` raised inside a task
+    keeps its message and exit status; anything else is a ``RastergenError`` naming
+    what failed."""
+    try:
+        yield
+    except ray.exceptions.RayTaskError as err:
+        cause = getattr(err, "cause", None)
+        if isinstance(cause, RastergenError):
+            raise cause from None
+        raise RastergenError(f"a Ray task failed: {cause or err}") from None
+    except ray.exceptions.RayError as err:
+        raise RastergenError(f"Ray failed: {err}") from None
 
 
 def probe(folders: list[str], token: str) -> list[str]:

@@ -16,8 +16,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from rastergen.cluster.session import RayOptions, check_shared, ray_session, render_cpus
-from rastergen.errors import ConfigError, RastergenError
+from rastergen.cluster.session import (
+    RayOptions,
+    check_shared,
+    ray_errors,
+    ray_session,
+    render_cpus,
+)
+from rastergen.errors import ConfigError
 from rastergen.spec import RunConfig
 from rastergen.store.cache import SceneCache
 from rastergen.sweep import engine
@@ -80,17 +86,10 @@ def sweep_on_ray(
                 task.remote(token, args_ref, cpus_per_task, batch)
                 for batch in _batches(jobs, cpus, cpus_per_task)
             ]
-            try:
+            with ray_errors(ray):
                 while pending:
                     ready, pending = ray.wait(pending, num_returns=1)
                     yield from ray.get(ready[0])
-            except ray.exceptions.RayTaskError as err:
-                cause = getattr(err, "cause", None)
-                if isinstance(cause, RastergenError):
-                    raise cause from None
-                raise RastergenError(f"a Ray task failed: {cause or err}") from None
-            except ray.exceptions.RayError as err:
-                raise RastergenError(f"Ray failed: {err}") from None
 
         return run_sweep(
             config,

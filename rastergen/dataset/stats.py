@@ -37,9 +37,10 @@ def _buildings(out: Path) -> dict[str, dict[str, Any]]:
     return records
 
 
-def dataset_stats(out: Path) -> dict[str, Any]:
-    """The statistics of the dataset in ``out`` (module docstring)."""
-    entries = list(read_manifest(out).values())
+def dataset_stats(out: Path, manifest: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """The statistics of the dataset in ``out`` (module docstring); ``manifest``: its
+    complete frames when the caller has read them (``read_manifest``)."""
+    entries = list((read_manifest(out) if manifest is None else manifest).values())
     records = _buildings(out)
     frames: dict[str, Any] = {
         "total": len(entries),
@@ -152,9 +153,10 @@ def _share(n: int, total: int) -> str:
     return f"{n} ({100 * n / total:.3f} %)" if total else str(n)
 
 
-def write_stats(out: Path) -> dict[str, Any]:
-    """``stats.json`` and ``report.md`` of the dataset in ``out``; returns the stats."""
-    stats = dataset_stats(out)
+def write_stats(out: Path, manifest: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """``stats.json`` and ``report.md`` of the dataset in ``out`` (``manifest`` as for
+    ``dataset_stats``); returns the stats."""
+    stats = dataset_stats(out, manifest)
     write_text(out / "stats.json", json.dumps(stats, indent=1) + "\n")
     write_text(out / "report.md", report_markdown(stats) + "\n")
     return stats
