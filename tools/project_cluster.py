@@ -3,10 +3,9 @@
 A ``generate --ray`` run keeps every task it ran in its ``timing.json`` (kind,
 building, frames, start, end, node; over every resumed part). This tool takes those
 costs per building (its FE panel tasks, its prepare task, its seconds per frame) and
-schedules them, the way the driver submits them (per building its panels, then its
-prepare; then every frame task after its building's prepare), onto clusters of 1, 8
-and 64 nodes by event-driven list scheduling: whenever CPUs are free, the first
-waiting task whose inputs are done and that fits starts. It prints the projected wall
+replays them onto clusters of 1, 8 and 64 nodes through the driver's own admission
+(``rastergen.cluster.admission``): whenever a task ends, the ready work starts by
+priority (prepares, render tasks, panels) while its CPUs fit. It prints the projected wall
 time of the dataset itself and of a city of ``--buildings`` buildings (building ``b``
 costs what measured building ``b mod n`` cost; its FE panels are all new, at the
 measured mean seconds per panel times its own number of wall types), beside the
@@ -14,11 +13,12 @@ reference: the same model run on the measured machine's CPUs, against the wall t
 that machine measured.
 
 Assumptions (printed with the table): every node has ``--cores`` cores as fast as the
-measuring machine's; a render task takes ``--render-cpus`` of them and renders as fast
-per core as measured (two 1-thread renderers gave the frames/s of one 2-thread one,
-docs/benchmarks.md); tasks are packed onto the cluster's CPUs as one pool; the shared
-caches and the network keep up; the driver writes the files at the rate it was
-measured to (its load is printed: above 100 % the driver would bound the run).
+measuring machine's; a render or prepare task takes ``--render-cpus`` of them, a panel
+task one; frames render as fast per core as measured (two 1-thread renderers gave the
+frames/s of one 2-thread one, docs/benchmarks.md); tasks are packed onto the
+cluster's CPUs as one pool; the shared caches and the network keep up; the driver
+writes the files at the rate it was measured to (its load is printed: above 100 %
+the driver would bound the run).
 
     python tools/project_cluster.py out/quakecity [--buildings 100] [--cores 16]
 """
@@ -32,6 +32,8 @@ import statistics
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rastergen.cluster.admission import Admission, Work
+
 
 @dataclass
 class Building:
@@ -39,14 +41,6 @@ class Building:
     prepare: float = 0.0  # seconds of its prepare task
     frames: int = 0
     frame_s: float = 0.0  # seconds per frame of its frame tasks (on render_cpus CPUs)
-
-
-@dataclass(frozen=True)
-class Task:
-    order: int
-    cpus: int
-    seconds: float
-    needs: tuple[int, ...]  # orders of the tasks it waits for
 
 
 def measured(timing: dict) -> tuple[dict[int, Building], float, int]:
@@ -77,63 +71,43 @@ def measured(timing: dict) -> tuple[dict[int, Building], float, int]:
     return out, wall, cpus
 
 
-def tasks_of(buildings: list[Building], chunk: int, render_cpus: int) -> list[Task]:
-    """The driver's submission order: per building its panels, then its prepare; then
-    every frame task, after its building's prepare."""
-    tasks: list[Task] = []
+def tasks_of(buildings: list[Building], chunk: int, render_cpus: int) -> list[tuple[Work, float]]:
+    """The driver's work list and each work's seconds: per building its panels, then
+    its prepare (on ``render_cpus`` CPUs); then every frame task, after its building's
+    prepare."""
+    tasks: list[tuple[Work, float]] = []
     prepare_of = []
-    for b in buildings:
+    for k, b in enumerate(buildings):
         panel_ids = []
         for s in b.panels:
-            tasks.append(Task(len(tasks), 1, s, ()))
-            panel_ids.append(len(tasks) - 1)
-        tasks.append(Task(len(tasks), 1, b.prepare, tuple(panel_ids)))
-        prepare_of.append(len(tasks) - 1)
-    for i, b in enumerate(buildings):
+            panel_ids.append(len(tasks))
+            tasks.append((Work("panel", k, 1), s))
+        prepare_of.append(len(tasks))
+        tasks.append((Work("prepare", k, render_cpus, tuple(panel_ids)), b.prepare))
+    for k, b in enumerate(buildings):
         for a in range(0, b.frames, chunk):
             n = min(chunk, b.frames - a)
-            tasks.append(Task(len(tasks), render_cpus, n * b.frame_s, (prepare_of[i],)))
+            tasks.append((Work("frames", k, render_cpus, (prepare_of[k],)), n * b.frame_s))
     return tasks
 
 
-def schedule(tasks: list[Task], cpus: int) -> float:
-    """Makespan of list scheduling ``tasks`` onto a pool of ``cpus`` CPUs: whenever
-    CPUs are free, the ready tasks are started in submission order, each one that fits
-    (a smaller task may pass a larger one that does not)."""
-    waiting_on = {t.order: len(t.needs) for t in tasks}
-    after: dict[int, list[int]] = {}
-    for t in tasks:
-        for n in t.needs:
-            after.setdefault(n, []).append(t.order)
-    by_order = {t.order: t for t in tasks}
-    ready = sorted(t.order for t in tasks if not t.needs)
-    running: list[tuple[float, int]] = []  # (end, order)
-    free, now, finished = cpus, 0.0, 0
-    while finished < len(tasks):
-        keep = []
-        for o in ready:
-            t = by_order[o]
-            if free > 0 and t.cpus <= free:
-                heapq.heappush(running, (now + t.seconds, o))
-                free -= t.cpus
-            else:
-                keep.append(o)
-        ready = keep
+def schedule(tasks: list[tuple[Work, float]], cpus: int) -> float:
+    """Makespan of ``tasks`` (work, seconds) on a pool of ``cpus`` CPUs, started as the
+    driver starts them (``rastergen.cluster.admission.Admission``): whenever work ends,
+    the ready work by priority while it fits."""
+    queue = Admission([w for w, _ in tasks])
+    running: list[tuple[float, int]] = []  # (end, work)
+    now = 0.0
+    while True:
+        for i in queue.admit(cpus):
+            if queue.work[i].cpus > cpus:
+                raise SystemExit("a task needs more CPUs than the cluster has: lower --render-cpus")
+            heapq.heappush(running, (now + tasks[i][1], i))
         if not running:
-            raise SystemExit("a task needs more CPUs than the cluster has: lower --render-cpus")
+            return now
         now = running[0][0]
-        woken = []
         while running and running[0][0] <= now:  # every task that ends now
-            _, o = heapq.heappop(running)
-            free += by_order[o].cpus
-            finished += 1
-            for nxt in after.get(o, []):
-                waiting_on[nxt] -= 1
-                if waiting_on[nxt] == 0:
-                    woken.append(nxt)
-        if woken:
-            ready = sorted(ready + woken)
-    return now
+            queue.done(heapq.heappop(running)[1])
 
 
 def _hours(s: float) -> str:

@@ -41,11 +41,13 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 from rastergen import progress as progress_
+from rastergen.cluster.admission import Admission, Work
 from rastergen.cluster.session import (
     RayOptions,
     check_shared,
@@ -194,9 +196,9 @@ def panel_task(job: Job, k: int, key: str) -> tuple[None, dict[str, float], dict
     return None, {"local analysis": time.perf_counter() - t}, _info("panel", k, start)
 
 
-def prepare_task(job: Job, k: int, *panels: object) -> tuple[str, dict[str, float], dict[str, Any]]:
+def prepare_task(job: Job, k: int) -> tuple[str, dict[str, float], dict[str, Any]]:
     """Building ``k``'s prepared scene, from the scene cache or made and stored there
-    (after ``panels``, its FE panels); returns ``buildings/<b>.json``, the stages'
+    (the driver starts it after its FE panels); returns ``buildings/<b>.json``, the stages'
     seconds and the task's ``_info``."""
     start = time.time()
     run = _run_for(job, k)
@@ -227,9 +229,9 @@ def _scratch_root() -> Path:
 
 
 def frames_task(
-    job: Job, chunk: Chunk, prepared: object
+    job: Job, chunk: Chunk
 ) -> tuple[tuple[list[str], dict[str, bytes]], dict[str, float], dict[str, Any]]:
-    """Render and encode ``chunk`` (after ``prepared``, its building's prepare task);
+    """Render and encode ``chunk`` (the driver starts it after its building's prepare);
     returns its manifest lines in frame order and its files (path in the dataset ->
     bytes), the stages' seconds and the task's ``_info``."""
     start = time.time()
@@ -366,9 +368,12 @@ def _drive(
         chunks = [
             c for k in range(n) for c in _chunks(frames[k], k, set(done), options.chunk_frames)
         ]
-        pending: dict[Any, tuple[str, int]] = {}  # ref -> (kind, building or chunk index)
-        panels: dict[str, Any] = {}  # panel key -> the task analysing it (one per run)
-        prepared: dict[int, Any] = {}
+        # the driver's work list, in its order (rastergen.cluster.admission): per
+        # building its new FE panels, then its prepare; then the render tasks
+        work: list[Work] = []
+        start: list[Callable[[], Any]] = []  # per work: hand it to Ray, get its ref
+        panels: dict[str, int] = {}  # panel key -> its work (one per run)
+        prepared: dict[int, int] = {}
         cache = SceneCache(job.cache_root)
         for k in sorted({c.building for c in chunks}):
             needs = []
@@ -378,14 +383,36 @@ def _drive(
                 local = config.structure.local
                 for key in sorted(wall_types(config.dataset_building_spec(k), local)):
                     if key not in panels:  # a panel key: buildings share wall types
-                        panels[key] = panel_r.remote(ref, k, key)
-                        pending[panels[key]] = ("panel", k)
+                        panels[key] = len(work)
+                        work.append(Work("panel", k, 1))
+                        start.append(partial(panel_r.remote, ref, k, key))
                     needs.append(panels[key])
-            prepared[k] = prepare_r.remote(ref, k, *needs)
-            pending[prepared[k]] = ("prepare", k)
-        for i, c in enumerate(chunks):
-            pending[frames_r.remote(ref, c, prepared[c.building])] = ("frames", i)
-        made = _collect(ray, pending, chunks, out, opts.contact_sheet, frames, timing, bar, tasks)
+            prepared[k] = len(work)
+            work.append(Work("prepare", k, job.render_cpus, tuple(needs)))
+            start.append(partial(prepare_r.remote, ref, k))
+        first_chunk = len(work)
+        for c in chunks:
+            work.append(Work("frames", c.building, job.render_cpus, (prepared[c.building],)))
+            start.append(partial(frames_r.remote, ref, c))
+        queue = Admission(work)
+
+        def submit() -> dict[Any, int]:
+            cpus = int(ray.cluster_resources().get("CPU", 0))
+            return {start[i](): i for i in queue.admit(cpus)}
+
+        made = _collect(
+            ray,
+            queue,
+            submit,
+            first_chunk,
+            chunks,
+            out,
+            opts.contact_sheet,
+            frames,
+            timing,
+            bar,
+            tasks,
+        )
         timing.add("wall", time.perf_counter() - t0)
         result = finish_run(out, made, timing, {"ray": parts})
         finished = True
@@ -408,7 +435,9 @@ def _earlier_parts(out: Path) -> list[dict[str, Any]]:
 
 def _collect(
     ray: ModuleType,
-    pending: dict[Any, tuple[str, int]],
+    queue: Admission,
+    submit: Callable[[], dict[Any, int]],
+    first_chunk: int,
     chunks: list[Chunk],
     out: Path,
     sheets: bool,
@@ -417,22 +446,28 @@ def _collect(
     bar: Progress,
     tasks: list[dict[str, Any]],
 ) -> int:
-    """Take the tasks' results as they come: files into ``out``, the manifest in frame
-    order, contact sheets when a building is complete, each task's ``_info`` into
-    ``tasks``; returns the frames made."""
+    """Run ``queue``'s work (``submit`` hands Ray what it admits; work
+    ``first_chunk + i`` renders ``chunks[i]``) and take the results as they come:
+    files into ``out``, the manifest in frame order, contact sheets when a building
+    is complete, each task's ``_info`` into ``tasks``; returns the frames made."""
     lines: dict[int, list[str]] = {}
     left = {k: sum(c.building == k for c in chunks) for k in {c.building for c in chunks}}
     head, made = 0, 0
+    pending = submit()
     with open(out / "manifest.jsonl", "a", encoding="utf-8") as manifest:
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
-            kind, i = pending.pop(ready[0])
+            w = pending.pop(ready[0])
             result, seconds, info = ray.get(ready[0])
+            queue.done(w)
+            pending.update(submit())  # the next work runs while this result is written
             _add(timing, seconds)
             tasks.append(info)
+            kind, k = queue.work[w].kind, queue.work[w].building
             if kind == "prepare":
-                write_text(out / "buildings" / f"{building_id(i)}.json", result)
+                write_text(out / "buildings" / f"{building_id(k)}.json", result)
             elif kind == "frames":
+                i = w - first_chunk
                 entries, files = result
                 t = time.perf_counter()
                 for rel, data in files.items():
@@ -446,12 +481,14 @@ def _collect(
                         bar.tick()
                         made += 1
                     os.fsync(manifest.fileno())
-                    k = chunks[head].building
-                    left[k] -= 1
-                    if left[k] == 0 and sheets:
+                    b = chunks[head].building
+                    left[b] -= 1
+                    if left[b] == 0 and sheets:
                         with timing.stage("write (driver)"):
-                            contact_sheet(out, [f for f, _, _ in frames[k]], building_id(k))
+                            contact_sheet(out, [f for f, _, _ in frames[b]], building_id(b))
                     head += 1
+    if queue.unfinished:  # cannot happen: every work's inputs are earlier work
+        raise RuntimeError(f"{queue.unfinished} tasks were never ready")
     return made
 
 
