@@ -34,6 +34,10 @@ from pathlib import Path
 
 from rastergen.cluster.admission import Admission, Work
 
+#: a panel task shorter than this found its panel in the cache (analysed by a part
+#: interrupted before its building's prepare ran): it is left out of the costs
+CACHE_HIT_S = 1.0
+
 
 @dataclass
 class Building:
@@ -60,7 +64,8 @@ def measured(timing: dict) -> tuple[dict[int, Building], float, int]:
             b = out.setdefault(t["building"], Building())
             dt = t["end"] - t["start"]
             if t["kind"] == "panel":
-                b.panels.append(dt)
+                if dt >= CACHE_HIT_S:  # else a panel an earlier part had analysed
+                    b.panels.append(dt)
             elif t["kind"] == "prepare":
                 b.prepare = max(b.prepare, dt)
             else:
@@ -69,6 +74,20 @@ def measured(timing: dict) -> tuple[dict[int, Building], float, int]:
     for k, b in out.items():
         b.frame_s = frame_time.get(k, 0.0) / max(1, b.frames)
     return out, wall, cpus
+
+
+def per_kind(timing: dict) -> dict[str, dict[str, float]]:
+    """Per task kind over every part: count, seconds of the tasks and the sum of the
+    stage seconds they recorded (``stages``, by stage name)."""
+    out: dict[str, dict[str, float]] = {}
+    for part in timing.get("ray", []):
+        for t in part["tasks"]:
+            row = out.setdefault(t["kind"], {"tasks": 0, "seconds": 0.0})
+            row["tasks"] += 1
+            row["seconds"] += t["end"] - t["start"]
+            for stage, dt in t.get("stages", {}).items():
+                row[stage] = row.get(stage, 0.0) + dt
+    return out
 
 
 def tasks_of(buildings: list[Building], chunk: int, render_cpus: int) -> list[tuple[Work, float]]:
@@ -160,8 +179,22 @@ def main() -> None:
         f"{statistics.fmean([b.frame_s for b in data if b.frames]):.2f} s per frame "
         f"on {args.render_cpus} CPUs; {mb_per_frame:.2f} MB per frame"
     )
-    drive_rate = len(manifest) / write_s if write_s else float("inf")
-    print(f"  the driver wrote {drive_rate:.0f} frames/s at most ({write_s:.0f} s writing)")
+    print("  tasks over every part (seconds; stages where the tasks recorded them):")
+    for kind, row in sorted(per_kind(timing).items()):
+        stages = ", ".join(
+            f"{name} {dt:.0f}" for name, dt in row.items() if name not in ("tasks", "seconds")
+        )
+        print(
+            f"    {kind}: {row['tasks']:.0f} tasks, {row['seconds']:.0f} s"
+            + (f" ({stages})" if stages else "")
+        )
+    # timing.json's stage seconds are the last part's: so are the frames they wrote
+    last = sum(t["frames"] for t in timing["ray"][-1]["tasks"] if t["kind"] == "frames")
+    drive_rate = last / write_s if write_s and last else float("inf")
+    print(
+        f"  the driver wrote {drive_rate:.0f} frames/s at most "
+        f"({last} frames in {write_s:.0f} s writing, the last part)"
+    )
     print()
     print(
         f"| nodes ({args.cores} cores) | its {len(data)} complete buildings | "
@@ -173,8 +206,8 @@ def main() -> None:
     for n in (int(x) for x in args.nodes.split(",")):
         a = schedule(tasks_of(data, args.chunk, args.render_cpus), n * args.cores)
         c = schedule(city_tasks, n * args.cores)
-        load = city_frames / c / drive_rate if drive_rate else 0.0
-        print(f"| {n} | {_hours(a)} | {_hours(c)} | {100 * load:.0f} % |")
+        load = f"{100 * city_frames / c / drive_rate:.0f} %" if write_s and last else "not measured"
+        print(f"| {n} | {_hours(a)} | {_hours(c)} | {load} |")
 
 
 def _wall_types(config: dict) -> list[int]:

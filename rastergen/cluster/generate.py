@@ -449,7 +449,8 @@ def _collect(
     """Run ``queue``'s work (``submit`` hands Ray what it admits; work
     ``first_chunk + i`` renders ``chunks[i]``) and take the results as they come:
     files into ``out``, the manifest in frame order, contact sheets when a building
-    is complete, each task's ``_info`` into ``tasks``; returns the frames made."""
+    is complete, each task's ``_info`` and stage seconds into ``tasks``; returns the
+    frames made."""
     lines: dict[int, list[str]] = {}
     left = {k: sum(c.building == k for c in chunks) for k in {c.building for c in chunks}}
     head, made = 0, 0
@@ -462,7 +463,8 @@ def _collect(
             queue.done(w)
             pending.update(submit())  # the next work runs while this result is written
             _add(timing, seconds)
-            tasks.append(info)
+            # its stages' seconds too: a dataset made in resumed parts keeps them all
+            tasks.append({**info, "stages": {s: round(dt, 3) for s, dt in seconds.items()}})
             kind, k = queue.work[w].kind, queue.work[w].building
             if kind == "prepare":
                 write_text(out / "buildings" / f"{building_id(k)}.json", result)
