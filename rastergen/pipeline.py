@@ -47,6 +47,7 @@ from rastergen.damage.building import (
     damage_building,
     damage_table,
 )
+from rastergen.dataset.instances import instance_table
 from rastergen.errors import ConfigError
 from rastergen.geometry import Building, build_building
 from rastergen.materials.compose import textured_meshes
@@ -429,6 +430,8 @@ class BuildingRun:
         with self.timing.stage("prepare"):  # the upload plan: pages and mip chains
             all_meshes = scene(meshes, town, building).meshes
             plan = plan_upload(all_meshes)
+        # what every instance id of the frames is (rastergen.dataset.instances)
+        record["instances"] = instance_table(building, all_meshes, record.get("damage", ()))
         if self.config.render.ambient_occlusion:
             with self.timing.stage("bake"):  # ambient occlusion (rastergen.render.bake)
                 plan = bake_ambient(
@@ -457,9 +460,11 @@ class BuildingRun:
         return self._scenes[survey]
 
     def record(self) -> dict[str, Any]:
-        """What a dataset keeps of the building: spec, seed, and when damaged the ground
-        motion, peak drifts, the periods and convergence of the global analysis per
-        direction, and the damage table (kept in the prepared scene)."""
+        """What a dataset keeps of the building (kept in the prepared scene): spec, seed,
+        the instance table (every instance id its frames can show,
+        ``rastergen.dataset.instances``) and, when damaged, the ground motion, peak
+        drifts, the periods and convergence of the global analysis per direction and the
+        damage table."""
         return dict(self.prepared.record)
 
     def _record(self) -> dict[str, Any]:

@@ -1,5 +1,6 @@
-"""JSON schemas (draft 2020-12) of a dataset's ``labels.json`` and ``manifest.jsonl``
-lines, for users who load a dataset with their own tools (and for the tests)."""
+"""JSON schemas (draft 2020-12) of a dataset's ``labels.json``, ``manifest.jsonl``
+lines and ``buildings/<b>.json`` (its instance table included), for users who load a
+dataset with their own tools (and for the tests)."""
 
 from __future__ import annotations
 
@@ -201,5 +202,60 @@ MANIFEST_SCHEMA = {
             "required": ["depth_mm"],
             "additionalProperties": {"type": "string"},
         },
+    },
+}
+
+_NUMBER_OR_NULL = {"type": ["number", "null"]}
+_INT_OR_NULL = {"type": ["integer", "null"]}
+
+#: one entry of ``buildings/<b>.json``'s ``instances`` (``rastergen.dataset.instances``):
+#: what an id of ``labels/instance`` is
+INSTANCE_SCHEMA = {
+    "type": "object",
+    "required": ["id", "name", "scene", "scene_id"],
+    "additionalProperties": False,
+    "properties": {
+        "id": {"type": "integer", "minimum": 1, "maximum": 65535},  # the 16-bit pixel
+        "name": {"type": "string"},  # e.g. wall/south/s1/b0, tree/3
+        "scene": {"type": "string"},  # its scene label's name
+        "scene_id": {"type": "integer", "minimum": 0},  # its scene label's id
+        # a building component's
+        "class": {"type": "string"},  # component_class label name
+        "class_id": {"type": "integer", "minimum": 1},
+        "component": {"type": "string"},  # the paper's key (component label)
+        "component_id": {"type": "integer", "minimum": 1},
+        "story": {"type": "integer", "minimum": 1},
+        "facade": {"enum": ["south", "east", "north", "west", None]},
+        "bay": _INT_OR_NULL,
+        "axis": {"enum": ["x", "y", "z", None]},
+        "parent": _INT_OR_NULL,  # the wall an opening element sits in
+        "damage_state": {"enum": [0, 1, 2, 3, None]},  # DS; None: not assessed
+        # a damaged component's parameters (the paper's Table 4)
+        "drift": _NUMBER_OR_NULL,
+        "crack_width_mm": {"type": "number", "minimum": 0},
+        "crack_length_ratio": {"type": "number", "minimum": 0},
+        "crack_count": {"type": "integer", "minimum": 0},
+        "spall_radius_ratio": {"type": "number", "minimum": 0},
+        "spall_area_ratio": {"type": "number", "minimum": 0},
+        "exposed_rebar": {"type": "boolean"},
+    },
+}
+
+#: ``buildings/<b>.json``: the building's record (``BuildingRun.record``) and split
+BUILDING_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "rastergen buildings/<b>.json (one building)",
+    "type": "object",
+    "required": ["id", "split", "spec", "seed", "instances"],
+    "properties": {
+        "id": {"type": "string", "pattern": "^b[0-9]{2,}$"},
+        "split": {"type": "string"},
+        "spec": {"type": "object"},
+        "seed": {"type": "string"},
+        "instances": {"type": "array", "items": INSTANCE_SCHEMA},
+        "damage": {"type": "array", "items": {"type": "object"}},
+        "ground_motion": {"type": "object"},
+        "peak_drift": {"type": "object"},
+        "response": {"type": "object"},
     },
 }

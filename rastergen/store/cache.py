@@ -85,6 +85,7 @@ _MODEL_SOURCES = (
     "labels.py",
     "seeding.py",
     "pipeline.py",
+    "dataset/instances.py",  # the record's instance table
     "render/pages.py",
     "render/upload.py",
     "render/bake.py",
