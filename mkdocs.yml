@@ -29,6 +29,7 @@ nav:
   - Scale-out on Ray: cluster.md
   - Flight-path sweeps: sweep.md
   - Trajectory tuner: tune.md
+  - Evaluating a model: evaluate.md
   - Benchmarks: benchmarks.md
   - Development: development.md
 validation:

@@ -268,6 +268,36 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Score a model's predictions (index PNGs per label set, named like the frames)
+    against a dataset's ground truth: IoU, precision, recall and F1 per class, by split,
+    building, plan kind, damage state and GSD; boundary-tolerant mask scores;
+    confusion matrices; a Markdown, HTML and JSON report."""
+    from rastergen.evaluate.report import write_report
+    from rastergen.evaluate.run import evaluate, metrics
+
+    dataset, predictions = Path(args.dataset), Path(args.predictions)
+    if args.tolerance < 0:
+        raise ConfigError([f"--tolerance: {args.tolerance}; a distance in pixels, >= 0"])
+    out = Path(args.out) if args.out else predictions.with_name(predictions.name + "-eval")
+    sets = args.sets.split(",") if args.sets else None
+    results = evaluate(dataset, predictions, sets, args.tolerance)
+    m = metrics(results, args.tolerance)
+    write_report(out, m, f"{predictions.name} on {dataset.name}")
+    for s, r in m["sets"].items():
+        miss = f", {r['missing']} frames without a prediction" if r["missing"] else ""
+        _say(f"{s}: {r['frames']} frames, mean IoU {_score(r['all']['mean_iou'])}{miss}")
+        if "tolerant" in r:
+            t = r["tolerant"]["all"]
+            _say(f"  within {args.tolerance:g} px: F1 {_score(t['f1'])}")
+    _say(f"  report: {out / 'report.html'}; metrics: {out / 'metrics.json'}")
+    return 0
+
+
+def _score(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Edit a flight path around the config's damaged building in the browser: live
     raster view, coverage and crack recall as you drag, save as plan YAML, CSV or
@@ -618,6 +648,23 @@ def build_parser() -> argparse.ArgumentParser:
     _cache_options(p)
     _ray_arguments(p, chunks=False)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("evaluate", help=cmd_evaluate.__doc__, description=cmd_evaluate.__doc__)
+    p.add_argument("dataset", help="a dataset folder (rastergen generate)")
+    p.add_argument(
+        "predictions",
+        help="folder with a sub-folder of PNGs per label set scored (component, "
+        "damage_state, crack, ...), each named like its frame",
+    )
+    p.add_argument("--out", help="evaluation folder (default: PREDICTIONS-eval beside it)")
+    p.add_argument("--sets", help="comma-separated label sets to score (default: every one found)")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=2.0,
+        help="pixels within which a mask's pixel counts as matched, for the tolerant score",
+    )
+    p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("tune", help=cmd_tune.__doc__, description=cmd_tune.__doc__)
     p.add_argument("config", help="run config YAML")

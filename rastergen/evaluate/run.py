@@ -1,0 +1,286 @@
+"""``rastergen evaluate DATASET PREDICTIONS``: a model's label images scored against a
+dataset's ground truth, the way the paper's Table 7 scores damage states by acquisition
+strategy.
+
+Predictions are index PNGs named like the dataset's frames, one folder per label set:
+``PREDICTIONS/<set>/<frame>.png``, where ``<set>`` is one of ``component_class``,
+``component``, ``damage_state``, ``damage``, ``scene`` (8- or 16-bit, the values the
+dataset's ``labels.json`` gives) or a mask, ``crack``, ``spall``, ``rebar`` (0/1, or
+0/255 as public crack datasets ship them). Each set found is scored over the frames
+of the dataset it holds:
+
+* per class IoU, precision, recall, F1; mean IoU, frequency-weighted IoU, accuracy
+  (``rastergen.evaluate.metrics``);
+* broken down by split, building and plan kind (the paper's acquisition strategies:
+  UAV survey, facade, ground), whole frames each; and, pixel by pixel, by the
+  component damage state under the pixel (truth's ``damage_state``) and by the
+  pixel's ground sampling distance (depth / focal length, mm per pixel, in
+  ``GSD_BINS_MM``);
+* for a mask, also the boundary-tolerant score: precision, recall and F1 with a match
+  within ``tolerance`` pixels (``--tolerance``, default 2).
+
+Frames of the dataset without a prediction are counted and listed per set, not
+scored. A prediction whose size is not its frame's, or that holds a value with no
+label, is an error (exit 2) naming the file and the value; so is a folder that shares
+no frame with the dataset. Results go to ``OUT``: ``metrics.json`` for machines,
+``report.md`` and ``report.html`` for people, ``confusion/<set>.csv`` and
+``confusion/<set>.png`` per set (every file written atomically).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from rastergen.dataset.folder import INDEX_SETS, MASKS, read_labels, read_manifest
+from rastergen.errors import RastergenError
+from rastergen.evaluate.metrics import Tolerant, confusion, scores
+from rastergen.labels import LABEL_SETS
+
+#: ground sampling distance bins, mm per pixel: [0, 1), [1, 2), ... [16, inf)
+GSD_BINS_MM = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0)
+#: the ``damage_state`` truth of a pixel, for the breakdown (id = DS + 1; 0: none)
+STATE_NAMES = ("not_a_component", "DS0", "DS1", "DS2", "DS3")
+#: frame-level breakdowns: the manifest field each reads
+FRAME_GROUPS = ("split", "building", "kind")
+
+
+class EvaluateError(RastergenError):
+    """Predictions that do not fit the dataset: names the file and the value. Exit 2."""
+
+    exit_code = 2
+
+
+def class_names(name: str) -> tuple[str, ...]:
+    """The classes of label set ``name`` in id order (a mask: background, itself)."""
+    if name in MASKS:
+        return ("background", name)
+    return tuple(lab.name for lab in LABEL_SETS[name].labels)
+
+
+SETS = (*INDEX_SETS, *MASKS)
+
+
+def gsd_bin_names() -> tuple[str, ...]:
+    edges = GSD_BINS_MM
+    out = [f"{a:g}-{b:g} mm/px" for a, b in pairwise(edges)]
+    return (*out, f">= {edges[-1]:g} mm/px")
+
+
+@dataclass
+class SetResult:
+    """What one label set's evaluation sums over frames."""
+
+    name: str
+    classes: tuple[str, ...]
+    all: np.ndarray  # (n, n) confusion
+    groups: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    tolerant: dict[str, Tolerant] = field(default_factory=dict)  # "all" and frame groups
+    frames: int = 0
+    missing: list[str] = field(default_factory=list)
+
+    def add(self, kind: str, value: str, c: np.ndarray) -> None:
+        group = self.groups.setdefault(kind, {})
+        if value in group:
+            group[value] += c
+        else:
+            group[value] = c.copy()
+
+
+def _read_prediction(path: Path, shape: tuple[int, int], n: int, mask: bool) -> np.ndarray:
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise EvaluateError(f"{path}: not an image")
+    if img.ndim == 3:  # a grey PNG saved as RGB(A): every channel must agree
+        if not all(np.array_equal(img[..., 0], img[..., i]) for i in range(1, 3)):
+            raise EvaluateError(f"{path}: a colour image; a prediction is an index PNG")
+        img = np.ascontiguousarray(img[..., 0])
+    if img.shape != shape:
+        h, w = img.shape
+        raise EvaluateError(f"{path}: {w}x{h}, but frame {path.stem} is {shape[1]}x{shape[0]}")
+    if mask:
+        if img.size and img.max() == 255 and np.isin(img, (0, 255)).all():  # 0/255
+            img = (img == 255).astype(np.uint8)
+        bad = img > 1
+    else:
+        bad = img >= n
+    if bad.any():
+        y, x = np.argwhere(bad)[0]
+        allowed = "0/1 or 0/255" if mask else f"0..{n - 1}"
+        raise EvaluateError(
+            f"{path}: value {int(img[y, x])} at pixel ({x}, {y}); this label set has {allowed}"
+        )
+    return img
+
+
+def _frames(dataset: Path) -> dict[str, dict[str, Any]]:
+    if not (dataset / "manifest.jsonl").is_file():
+        raise EvaluateError(f"{dataset}: not a dataset (no manifest.jsonl)")
+    frames = read_manifest(dataset)
+    if not frames:
+        raise EvaluateError(f"{dataset}: the manifest lists no complete frame")
+    return frames
+
+
+def found_sets(predictions: Path) -> list[str]:
+    """The label sets ``predictions`` holds a folder of PNGs for, in ``SETS`` order."""
+    if not predictions.is_dir():
+        raise EvaluateError(f"{predictions}: no such folder of predictions")
+    sets = [s for s in SETS if any((predictions / s).glob("*.png"))]
+    if not sets:
+        raise EvaluateError(
+            f"{predictions}: no predictions: expected PNGs in one of its folders "
+            f"{', '.join(SETS)}, named like the dataset's frames"
+        )
+    return sets
+
+
+def evaluate(
+    dataset: Path,
+    predictions: Path,
+    sets: list[str] | None = None,
+    tolerance: float = 2.0,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, SetResult]:
+    """Score the predictions (module docstring); per set its ``SetResult``."""
+    frames = _frames(dataset)
+    chosen = sets or found_sets(predictions)
+    for s in chosen:
+        if s not in SETS:
+            raise EvaluateError(f"--sets: {s!r} is not a label set; allowed: {', '.join(SETS)}")
+    results = {s: _empty(s) for s in chosen}
+    for s in chosen:  # predictions of frames the dataset does not have
+        stray = sorted(p.name for p in (predictions / s).glob("*.png") if p.stem not in frames)
+        if stray and len(stray) == len(list((predictions / s).glob("*.png"))):
+            raise EvaluateError(
+                f"{predictions / s / stray[0]}: no frame {Path(stray[0]).stem!r} in {dataset}; "
+                f"the predictions of {s!r} share no frame with the dataset"
+            )
+    nbins = len(GSD_BINS_MM)
+    for i, (frame, entry) in enumerate(frames.items()):
+        todo = [s for s in chosen if (predictions / s / f"{frame}.png").is_file()]
+        for s in chosen:
+            if s not in todo:
+                results[s].missing.append(frame)
+        if todo:
+            truth = read_labels(dataset, entry)
+            state = truth.get("damage_state")
+            gsd = _gsd_bins(dataset, entry)
+            for s in todo:
+                r = results[s]
+                n = len(r.classes)
+                t = truth[s]
+                p = _read_prediction(predictions / s / f"{frame}.png", t.shape, n, s in MASKS)
+                c = confusion(t, p, n)[0]
+                r.all += c
+                r.frames += 1
+                for g in FRAME_GROUPS:
+                    r.add(g, str(entry[g]), c)
+                if state is not None:
+                    by_state = confusion(t, p, n, state, len(STATE_NAMES))
+                    for k, name in enumerate(STATE_NAMES):
+                        if by_state[k].any():
+                            r.add("damage_state", name, by_state[k])
+                if gsd is not None:
+                    by_gsd = confusion(t, p, n, gsd, nbins)
+                    for k, name in enumerate(gsd_bin_names()):
+                        if by_gsd[k].any():
+                            r.add("gsd", name, by_gsd[k])
+                if s in MASKS:
+                    one = Tolerant()
+                    one.add(t, p, tolerance)
+                    for key in ("all", *(f"{g}={entry[g]}" for g in FRAME_GROUPS)):
+                        r.tolerant.setdefault(key, Tolerant())
+                        r.tolerant[key] += one
+        if progress is not None:
+            progress(i + 1, len(frames))
+    if all(r.frames == 0 for r in results.values()):
+        first = chosen[0]
+        raise EvaluateError(
+            f"{predictions / first}: no prediction is named like a frame of {dataset} "
+            f"(e.g. {next(iter(frames))}.png)"
+        )
+    return results
+
+
+def _empty(s: str) -> SetResult:
+    names = class_names(s)
+    return SetResult(s, names, np.zeros((len(names), len(names)), np.int64))
+
+
+def _gsd_bins(dataset: Path, entry: dict[str, Any]) -> np.ndarray | None:
+    """(H, W) int GSD bin per pixel (-1: no surface), from the frame's depth (mm) and
+    focal length (px): a pixel at depth z spans z / f metres."""
+    rel = entry["files"].get("depth_mm")
+    if rel is None:
+        return None
+    depth = cv2.imread(str(dataset / rel), cv2.IMREAD_UNCHANGED)
+    if depth is None:
+        return None
+    f = float(entry["camera"]["K"][0][0])
+    gsd = depth.astype(np.float64) / f  # mm of surface per pixel
+    bins = np.searchsorted(np.asarray(GSD_BINS_MM), gsd, side="right") - 1
+    bins[depth == 0] = -1
+    return bins.astype(np.int64)
+
+
+def metrics(results: dict[str, SetResult], tolerance: float) -> dict[str, Any]:
+    """The JSON of ``metrics.json``: per set its scores overall, per breakdown, the
+    tolerant scores of masks, and the frames scored and missing."""
+    out: dict[str, Any] = {"tolerance_px": tolerance, "gsd_bins_mm": list(GSD_BINS_MM), "sets": {}}
+    for s, r in results.items():
+        entry: dict[str, Any] = {
+            "frames": r.frames,
+            "missing": len(r.missing),
+            "missing_frames": r.missing[:20],
+            "all": scores(r.all, r.classes),
+            "confusion": r.all.tolist(),
+            "classes": list(r.classes),
+            "by": {
+                kind: {value: scores(group[value], r.classes) for value in _ordered(kind, group)}
+                for kind, group in r.groups.items()
+            },
+        }
+        if r.tolerant:
+            entry["tolerant"] = {k: t.scores() for k, t in sorted(r.tolerant.items())}
+        out["sets"][s] = entry
+    return out
+
+
+def _ordered(kind: str, group: dict[str, np.ndarray]) -> list[str]:
+    """A breakdown's values in their natural order: damage states and GSD bins as
+    defined, splits, buildings and plan kinds by name."""
+    order = {"damage_state": STATE_NAMES, "gsd": gsd_bin_names()}.get(kind)
+    if order is None:
+        return sorted(group)
+    return [v for v in order if v in group]
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+def iter_rows(result: dict[str, Any]) -> Iterator[tuple[str, str, dict[str, Any]]]:
+    """(breakdown, value, scores) of one set's ``metrics`` entry: ``all`` first."""
+    yield "all", "", result["all"]
+    for kind, group in result["by"].items():
+        for value, s in group.items():
+            yield kind, value, s
+
+
+def to_json(m: dict[str, Any]) -> str:
+    return json.dumps(_json_safe(m), indent=1, sort_keys=False) + "\n"
