@@ -298,6 +298,20 @@ def _score(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
 
+def cmd_baseline(args: argparse.Namespace) -> int:
+    """A reference predictor with no trained weights, to run the evaluation loop: a
+    classical crack detector (Frangi or black-hat filtering of the RGB) and a
+    majority-class damage-state predictor; writes predictions rastergen evaluate reads."""
+    from rastergen.evaluate.baseline import run_baseline
+
+    info = run_baseline(Path(args.dataset), Path(args.out), args.detector, args.threshold)
+    _say(
+        f"{info['frames']} frames predicted into {args.out}: cracks by {args.detector}, "
+        f"every component pixel {info['damage_state']['majority']}"
+    )
+    return 0
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Edit a flight path around the config's damaged building in the browser: live
     raster view, coverage and crack recall as you drag, save as plan YAML, CSV or
@@ -665,6 +679,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="pixels within which a mask's pixel counts as matched, for the tolerant score",
     )
     p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("baseline", help=cmd_baseline.__doc__, description=cmd_baseline.__doc__)
+    p.add_argument("dataset", help="a dataset folder (rastergen generate)")
+    p.add_argument("--out", required=True, help="predictions folder (crack/, damage_state/)")
+    p.add_argument(
+        "--detector", default="frangi", help="crack detector: frangi (default) or blackhat"
+    )
+    p.add_argument(
+        "--threshold",
+        type=float,
+        help="frangi: share of the frame's largest response (default 0.15); blackhat: grey "
+        "levels (default 25)",
+    )
+    p.set_defaults(func=cmd_baseline)
 
     p = sub.add_parser("tune", help=cmd_tune.__doc__, description=cmd_tune.__doc__)
     p.add_argument("config", help="run config YAML")
