@@ -312,6 +312,18 @@ def cmd_baseline(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    """A dataset's labels as COCO instances (components, exact RLE masks, damage states)
+    and COCO panoptic (components as things, the scene classes as stuff)."""
+    from rastergen.dataset.coco import export
+
+    formats = tuple(args.format.split(","))
+    written = export(Path(args.dataset), Path(args.out), formats, args.split)
+    for path in written:
+        _say(f"  {path}")
+    return 0
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Edit a flight path around the config's damaged building in the browser: live
     raster view, coverage and crack recall as you drag, save as plan YAML, CSV or
@@ -693,6 +705,15 @@ def build_parser() -> argparse.ArgumentParser:
         "levels (default 25)",
     )
     p.set_defaults(func=cmd_baseline)
+
+    p = sub.add_parser("export", help=cmd_export.__doc__, description=cmd_export.__doc__)
+    p.add_argument("dataset", help="a dataset folder (rastergen generate)")
+    p.add_argument("--out", required=True, help="folder for the COCO files")
+    p.add_argument(
+        "--format", default="instances,panoptic", help="instances, panoptic or both (default)"
+    )
+    p.add_argument("--split", help="only this split's frames (default: every frame)")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("tune", help=cmd_tune.__doc__, description=cmd_tune.__doc__)
     p.add_argument("config", help="run config YAML")
