@@ -84,7 +84,10 @@ class FrameDataset:
                 raise ConfigError([f"{entry['frame']}: the dataset has no {s!r} labels"])
             item[s] = labels[s]
         if self.depth:
-            mm = cv2.imread(str(self.root / entry["files"]["depth_mm"]), cv2.IMREAD_UNCHANGED)
+            rel = entry["files"]["depth_mm"]
+            mm = cv2.imread(str(self.root / rel), cv2.IMREAD_UNCHANGED)
+            if mm is None:
+                raise ConfigError([f"{rel}: missing or not an image"])
             item["depth"] = mm.astype(np.float32) / 1000.0
         item["meta"] = entry
         item["instances"] = self.instances(entry["building"])
