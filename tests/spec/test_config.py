@@ -33,6 +33,20 @@ def test_the_quakecity_configs_survey_the_paper_split_with_drawn_motions(name):
         assert [s.buildings for s in config.dataset.surveys] == [None, [11], [11]]
 
 
+def test_the_table7_config_surveys_quakecitys_b12_by_uav_and_from_the_ground():
+    """One building, QuakeCity's B12 under its motions and target, in the test split,
+    with a UAV survey and ground photos: the two strategies of the paper's Table 7."""
+    config = load_config(REPO / "configs" / "table7.yaml")
+    city = load_config(REPO / "configs" / "quakecity.yaml")
+    assert config.building_count() == 1
+    assert config.dataset_building_spec(0) == city.dataset_building_spec(11)
+    assert config.dataset is not None and config.dataset.split.test_buildings == [0]
+    assert [s.plan.kind for s in config.dataset.surveys] == ["uav_survey", "ground"]
+    gm, qc = config.structure.ground_motion, city.structure.ground_motion
+    assert gm.target == qc.target and gm.draw is not None and qc.draw is not None
+    assert gm.draw.pga_g == qc.draw.pga_g
+
+
 def test_building_by_path_and_family_by_name(tmp_path):
     (tmp_path / "b.yaml").write_text("building: {name: mine, stories: 2}\n")
     (tmp_path / "run.yaml").write_text("building: b.yaml\n")
