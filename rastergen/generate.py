@@ -293,7 +293,10 @@ def _finish(
     config = run.config
     assert config.dataset is not None
     t = time.perf_counter()
-    files = write_frame_files(frame, out, job.frame, config.dataset, shot.get("jpeg_quality"))
+    widths = run.crack_widths_um if run.damaged else None
+    files = write_frame_files(
+        frame, out, job.frame, config.dataset, shot.get("jpeg_quality"), widths
+    )
     timing.add("write", time.perf_counter() - t)
     view = job.view
     survey = config.dataset.surveys[job.survey]

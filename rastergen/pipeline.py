@@ -37,6 +37,8 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from rastergen.cameras.plans import plan_views
 from rastergen.cameras.poses import View
 from rastergen.core.scene import Scene, SceneMesh
@@ -458,6 +460,18 @@ class BuildingRun:
             light = self.lighting[survey]
             self._scenes[survey] = self.scene(light.sun, light.sky)
         return self._scenes[survey]
+
+    @cached_property
+    def crack_widths_um(self) -> np.ndarray:
+        """(max id + 1,) uint16: each instance id's crack width in micrometres, 0 where
+        it has none (from the instance table: a component's cracks share one width)."""
+        rows = self.record().get("instances", [])
+        lut = np.zeros(max((int(e["id"]) for e in rows), default=0) + 1, np.uint16)
+        for e in rows:
+            width = e.get("crack_width_mm")
+            if width:
+                lut[int(e["id"])] = min(65535, round(float(width) * 1000))
+        return lut
 
     def record(self) -> dict[str, Any]:
         """What a dataset keeps of the building (kept in the prepared scene): spec, seed,

@@ -92,11 +92,42 @@ def _npy(path: Path, array: np.ndarray) -> None:
     atomic_write(path, write)
 
 
+#: a crack narrower than this share of its pixel's footprint (GSD) cannot be resolved
+#: in the frame: its pixels go into the ignore mask (as Tokaido marks unresolvable damage)
+RESOLVABLE_PX = 0.5
+
+
+def crack_width_labels(frame: Frame, widths_um: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The frame's crack width map, (H, W) uint16 micrometres (0: no crack), from its
+    crack pixels and their instance's crack width (``widths_um``, by instance id; a
+    component's cracks share one width, ``rastergen.damage.masks``), and its ignore
+    mask, (H, W) uint8 1 where the crack is narrower than ``RESOLVABLE_PX`` of the
+    pixel's GSD (depth / focal length); None without depth."""
+    a = frame.arrays
+    crack = a["damage"] == MASKS["crack"]
+    instance = a["instance"].astype(np.int64, copy=False)
+    lut = np.zeros(max(int(instance.max()) + 1, len(widths_um)), np.uint16)
+    lut[: len(widths_um)] = widths_um
+    width = np.where(crack, lut[instance], np.uint16(0)).astype(np.uint16)
+    if "depth" not in a:
+        return width, None
+    fx = float(frame.camera.K[0, 0])
+    gsd_um = a["depth"].astype(np.float64) * 1e6 / fx  # micrometres of surface per pixel
+    ignore = crack & (width < RESOLVABLE_PX * gsd_um)
+    return width, ignore.astype(np.uint8)
+
+
 def write_frame_files(
-    frame: Frame, out: Path, fid: str, options: DatasetOptions, jpeg_quality: int | None = None
+    frame: Frame,
+    out: Path,
+    fid: str,
+    options: DatasetOptions,
+    jpeg_quality: int | None = None,
+    crack_widths_um: np.ndarray | None = None,
 ) -> dict[str, str]:
-    """Every file of one frame (RGB as JPEG at ``jpeg_quality`` where given); returns
-    {kind: path relative to ``out``}."""
+    """Every file of one frame (RGB as JPEG at ``jpeg_quality`` where given; the crack
+    width map and ignore mask where ``crack_widths_um``, the crack width by instance id,
+    is given); returns {kind: path relative to ``out``}."""
     files: dict[str, str] = {}
     a = frame.arrays
 
@@ -124,6 +155,15 @@ def write_frame_files(
             p = out / "labels" / name / f"{fid}.png"
             write_png(p, (a["damage"] == value).view(np.uint8), "mask")
             files[name] = rel(p)
+    if crack_widths_um is not None and "damage" in a and "instance" in a:
+        width, ignore = crack_width_labels(frame, crack_widths_um)
+        p = out / "labels" / "crack_width" / f"{fid}.png"
+        write_png(p, width, "instance")
+        files["crack_width"] = rel(p)
+        if ignore is not None:
+            p = out / "labels" / "ignore" / f"{fid}.png"
+            write_png(p, ignore, "mask")
+            files["ignore"] = rel(p)
     if "depth" in a:
         p = out / "depth" / f"{fid}.png"
         write_png(p, depth_to_mm(a["depth"]), "depth")
@@ -163,7 +203,8 @@ def pixel_counts(frame: Frame) -> dict[str, dict[str, int]]:
 
 def read_labels(out: Path, entry: dict[str, Any]) -> dict[str, np.ndarray]:
     """Every label set of the frame of manifest line ``entry`` in the dataset ``out``, as
-    arrays: the index sets, ``instance`` (uint16) and the 0/1 masks, whether the
+    arrays: the index sets, ``instance`` (uint16), the 0/1 masks, and where the dataset
+    has them ``crack_width`` (uint16 micrometres) and ``ignore`` (0/1), whether the
     dataset packs its labels or not."""
     files, labels = entry["files"], {}
 
@@ -178,7 +219,7 @@ def read_labels(out: Path, entry: dict[str, Any]) -> dict[str, np.ndarray]:
         for name, c in zip(PACKED, (2, 1, 0, 3), strict=True):
             labels[name] = np.ascontiguousarray(bgra[..., c])
         labels["component"] = np.take(PAPER_COMPONENT_LUT, labels["component_class"])
-    for name in (*INDEX_SETS, "instance", *MASKS):
+    for name in (*INDEX_SETS, "instance", *MASKS, "crack_width", "ignore"):
         if name in files:
             labels[name] = read(name)
     if "damage" in labels:
@@ -215,12 +256,14 @@ def contact_sheet(out: Path, frames: list[str], bid: str, columns: int = 8) -> P
             thumbs.append(cv2.resize(img, (160, max(1, round(160 * h / w)))))
     if not thumbs:
         return None
-    th, tw = thumbs[0].shape[:2]
+    # every thumb 160 px wide; a cell as tall as the tallest (surveys of other aspect
+    # ratios: a 3:2 ring beside 16:9 close-ups), each thumb at its cell's top
+    th, tw = max(t.shape[0] for t in thumbs), 160
     rows = -(-len(thumbs) // columns)
     sheet = np.zeros((rows * th, min(columns, len(thumbs)) * tw, 3), np.uint8)
     for k, t in enumerate(thumbs):
         r, c = divmod(k, columns)
-        sheet[r * th : (r + 1) * th, c * tw : (c + 1) * tw] = t[:th, :tw]
+        sheet[r * th : r * th + t.shape[0], c * tw : (c + 1) * tw] = t
     p = out / "previews" / f"contact_{bid}.jpg"
     atomic_write(p, lambda tmp: cv2.imwrite(str(tmp), sheet, [cv2.IMWRITE_JPEG_QUALITY, 85]))
     return p

@@ -37,6 +37,8 @@ def confusion(
         counts = np.bincount(key, minlength=n * n)
         return counts.reshape(1, n, n)
     b = bins.astype(np.int64, copy=False).ravel()
+    if b.size and b.max() >= nbins:
+        raise ValueError(f"bin {int(b.max())} of {nbins} bins")
     keep = b >= 0
     counts = np.bincount(b[keep] * (n * n) + key[keep], minlength=nbins * n * n)
     return counts.reshape(nbins, n, n)

@@ -76,7 +76,9 @@ def tables(m: dict[str, Any]) -> list[tuple[str, str, Table]]:
                     *(_f(sc["classes"][n]["iou"]) for n in names),
                 ]
             )
-        out.append((s, "by split, building, plan kind, damage state and GSD", (head, rows)))
+        out.append(
+            (s, "by split, building, plan kind, damage state, GSD and crack width", (head, rows))
+        )
         if "tolerant" in r:
             k = m["tolerance_px"]
             head = [

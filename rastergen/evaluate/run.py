@@ -25,6 +25,10 @@ label, is an error (exit 2) naming the file and the value; so is a folder that s
 no frame with the dataset. Results go to ``OUT``: ``metrics.json`` for machines,
 ``report.md`` and ``report.html`` for people, ``confusion/<set>.csv`` and
 ``confusion/<set>.png`` per set (every file written atomically).
+
+The ``crack`` and ``damage`` sets leave out the truth's unresolvable crack pixels (the
+dataset's ``labels/ignore``: narrower than half the pixel's GSD) and break the true
+crack pixels down by the crack's width in pixels (``WIDTH_BINS_PX``).
 """
 
 from __future__ import annotations
@@ -51,6 +55,11 @@ GSD_BINS_MM = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0)
 STATE_NAMES = ("not_a_component", "DS0", "DS1", "DS2", "DS3")
 #: frame-level breakdowns: the manifest field each reads
 FRAME_GROUPS = ("split", "building", "kind")
+#: the sets whose scores leave out the truth's unresolvable cracks (``labels/ignore``)
+#: and break crack pixels down by the crack's width in pixels (``WIDTH_BINS_PX``)
+IGNORED = ("crack", "damage")
+#: crack width bins, pixels (width over GSD); below 0.5 px a crack is ignored
+WIDTH_BINS_PX = (0.5, 1.0, 2.0, 4.0)
 
 
 class EvaluateError(RastergenError):
@@ -67,6 +76,12 @@ def class_names(name: str) -> tuple[str, ...]:
 
 
 SETS = (*INDEX_SETS, *MASKS)
+
+
+def width_bin_names() -> tuple[str, ...]:
+    edges = WIDTH_BINS_PX
+    out = [f"{a:g}-{b:g} px" for a, b in pairwise(edges)]
+    return (*out, f">= {edges[-1]:g} px")
 
 
 def gsd_bin_names() -> tuple[str, ...]:
@@ -86,6 +101,7 @@ class SetResult:
     tolerant: dict[str, Tolerant] = field(default_factory=dict)  # "all" and frame groups
     frames: int = 0
     missing: list[str] = field(default_factory=list)
+    ignored: int = 0  # truth pixels left out: unresolvable cracks
 
     def add(self, kind: str, value: str, c: np.ndarray) -> None:
         group = self.groups.setdefault(kind, {})
@@ -164,7 +180,6 @@ def evaluate(
                 f"{predictions / s / stray[0]}: no frame {Path(stray[0]).stem!r} in {dataset}; "
                 f"the predictions of {s!r} share no frame with the dataset"
             )
-    nbins = len(GSD_BINS_MM)
     for i, (frame, entry) in enumerate(frames.items()):
         todo = [s for s in chosen if (predictions / s / f"{frame}.png").is_file()]
         for s in chosen:
@@ -172,34 +187,15 @@ def evaluate(
                 results[s].missing.append(frame)
         if todo:
             truth = read_labels(dataset, entry)
-            state = truth.get("damage_state")
-            gsd = _gsd_bins(dataset, entry)
+            gsd = _gsd_mm(dataset, entry)
             for s in todo:
                 r = results[s]
                 n = len(r.classes)
                 t = truth[s]
                 p = _read_prediction(predictions / s / f"{frame}.png", t.shape, n, s in MASKS)
-                c = confusion(t, p, n)[0]
-                r.all += c
-                r.frames += 1
-                for g in FRAME_GROUPS:
-                    r.add(g, str(entry[g]), c)
-                if state is not None:
-                    by_state = confusion(t, p, n, state, len(STATE_NAMES))
-                    for k, name in enumerate(STATE_NAMES):
-                        if by_state[k].any():
-                            r.add("damage_state", name, by_state[k])
-                if gsd is not None:
-                    by_gsd = confusion(t, p, n, gsd, nbins)
-                    for k, name in enumerate(gsd_bin_names()):
-                        if by_gsd[k].any():
-                            r.add("gsd", name, by_gsd[k])
-                if s in MASKS:
-                    one = Tolerant()
-                    one.add(t, p, tolerance)
-                    for key in ("all", *(f"{g}={entry[g]}" for g in FRAME_GROUPS)):
-                        r.tolerant.setdefault(key, Tolerant())
-                        r.tolerant[key] += one
+                _score_frame(
+                    r, entry, t, p, truth, gsd, s in IGNORED and "ignore" in truth, tolerance
+                )
         if progress is not None:
             progress(i + 1, len(frames))
     if all(r.frames == 0 for r in results.values()):
@@ -216,31 +212,90 @@ def _empty(s: str) -> SetResult:
     return SetResult(s, names, np.zeros((len(names), len(names)), np.int64))
 
 
-def _gsd_bins(dataset: Path, entry: dict[str, Any]) -> np.ndarray | None:
-    """(H, W) int GSD bin per pixel (-1: no surface), from the frame's depth (mm) and
-    focal length (px): a pixel at depth z spans z / f metres."""
+def _gsd_mm(dataset: Path, entry: dict[str, Any]) -> np.ndarray | None:
+    """(H, W) float64 GSD per pixel in mm (NaN: no surface), from the frame's depth (mm)
+    and focal length (px): a pixel at depth z spans z / f."""
     rel = entry["files"].get("depth_mm")
     if rel is None:
         return None
     depth = cv2.imread(str(dataset / rel), cv2.IMREAD_UNCHANGED)
     if depth is None:
-        return None
-    f = float(entry["camera"]["K"][0][0])
-    gsd = depth.astype(np.float64) / f  # mm of surface per pixel
-    bins = np.searchsorted(np.asarray(GSD_BINS_MM), gsd, side="right") - 1
-    bins[depth == 0] = -1
-    return bins.astype(np.int64)
+        raise EvaluateError(f"{dataset / rel}: missing or not an image")
+    gsd = depth.astype(np.float64) / float(entry["camera"]["K"][0][0])
+    gsd[depth == 0] = np.nan
+    return gsd
+
+
+def _bins(values: np.ndarray, edges: tuple[float, ...], keep: np.ndarray) -> np.ndarray:
+    """(H, W) int64 bin of each value over ``edges`` (the last bin open), -1 where not
+    ``keep`` or NaN."""
+    out = np.searchsorted(np.asarray(edges), np.nan_to_num(values, nan=-1.0), side="right") - 1
+    out[~keep | np.isnan(values)] = -1
+    return out.astype(np.int64)
+
+
+def _score_frame(
+    r: SetResult,
+    entry: dict[str, Any],
+    t: np.ndarray,
+    p: np.ndarray,
+    truth: dict[str, np.ndarray],
+    gsd: np.ndarray | None,
+    ignore: bool,
+    tolerance: float,
+) -> None:
+    """Add one frame's prediction ``p`` of set ``r`` against truth ``t`` to every
+    breakdown; ``ignore``: leave out the truth's unresolvable crack pixels."""
+    n = len(r.classes)
+    valid = truth["ignore"] == 0 if ignore else np.ones(t.shape, bool)
+    r.ignored += int((~valid).sum())
+    c = confusion(t, p, n, np.where(valid, 0, -1), 1)[0]
+    r.all += c
+    r.frames += 1
+    for g in FRAME_GROUPS:
+        r.add(g, str(entry[g]), c)
+    state = truth.get("damage_state")
+    if state is not None:
+        by = confusion(t, p, n, np.where(valid, state.astype(np.int64), -1), len(STATE_NAMES))
+        for k, name in enumerate(STATE_NAMES):
+            if by[k].any():
+                r.add("damage_state", name, by[k])
+    if gsd is not None:
+        by = confusion(t, p, n, _bins(gsd, GSD_BINS_MM, valid), len(GSD_BINS_MM))
+        for k, name in enumerate(gsd_bin_names()):
+            if by[k].any():
+                r.add("gsd", name, by[k])
+        width = truth.get("crack_width")
+        if width is not None and r.name in IGNORED:
+            crack = truth["damage"] == MASKS["crack"]
+            px = width.astype(np.float64) / 1000 / gsd  # the crack's width in pixels
+            by = confusion(t, p, n, _bins(px, WIDTH_BINS_PX, valid & crack), len(WIDTH_BINS_PX))
+            for k, name in enumerate(width_bin_names()):
+                if by[k].any():
+                    r.add("crack_width", name, by[k])
+    if r.name in MASKS:
+        one = Tolerant()
+        one.add(t & valid, p & valid, tolerance)
+        for key in ("all", *(f"{g}={entry[g]}" for g in FRAME_GROUPS)):
+            r.tolerant.setdefault(key, Tolerant())
+            r.tolerant[key] += one
 
 
 def metrics(results: dict[str, SetResult], tolerance: float) -> dict[str, Any]:
     """The JSON of ``metrics.json``: per set its scores overall, per breakdown, the
     tolerant scores of masks, and the frames scored and missing."""
-    out: dict[str, Any] = {"tolerance_px": tolerance, "gsd_bins_mm": list(GSD_BINS_MM), "sets": {}}
+    out: dict[str, Any] = {
+        "tolerance_px": tolerance,
+        "gsd_bins_mm": list(GSD_BINS_MM),
+        "crack_width_bins_px": list(WIDTH_BINS_PX),
+        "sets": {},
+    }
     for s, r in results.items():
         entry: dict[str, Any] = {
             "frames": r.frames,
             "missing": len(r.missing),
             "missing_frames": r.missing[:20],
+            "ignored_pixels": r.ignored,
             "all": scores(r.all, r.classes),
             "confusion": r.all.tolist(),
             "classes": list(r.classes),
@@ -258,7 +313,11 @@ def metrics(results: dict[str, SetResult], tolerance: float) -> dict[str, Any]:
 def _ordered(kind: str, group: dict[str, np.ndarray]) -> list[str]:
     """A breakdown's values in their natural order: damage states and GSD bins as
     defined, splits, buildings and plan kinds by name."""
-    order = {"damage_state": STATE_NAMES, "gsd": gsd_bin_names()}.get(kind)
+    order = {
+        "damage_state": STATE_NAMES,
+        "gsd": gsd_bin_names(),
+        "crack_width": width_bin_names(),
+    }.get(kind)
     if order is None:
         return sorted(group)
     return [v for v in order if v in group]

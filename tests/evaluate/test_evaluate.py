@@ -65,18 +65,62 @@ def test_confusion_by_bins_sums_to_the_whole():
 # -- on a generated dataset --------------------------------------------------------------
 
 
+#: close-ups of the testbed's south facade at 320x180: cracks 0.9-2.6 px wide
+CLOSEUP = {
+    "plan": {
+        "kind": "facade_pass",
+        "name": "closeup",
+        "facades": ["south"],
+        "standoff_m": 1.8,
+        "min_standoff_m": 1.5,
+        "z_min_m": 0.8,
+        "z_max_m": 2.0,
+        "overlap": 0.0,
+        "span_m": [0.5, 4.5],
+    },
+    "camera": {"sensor": "nikon_d3300", "focal_mm": 55, "far": 200},
+    "size": [320, 180],
+}
+
+
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory) -> Path:
-    """The bundled testbed (damaged, in its city) at 96x64, one UAV ring of 6 views and
-    a ground survey of 2."""
+    """The bundled testbed (damaged, in its city): a UAV ring of 6 views and 2 ground
+    photos at 96x64, where its cracks are far finer than a pixel (ignored), and 18
+    close-ups where they are 1-3 px wide."""
     tmp = tmp_path_factory.mktemp("evaluate")
     data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
     data["render"].update(width=96, height=64)
-    data["dataset"]["surveys"].append({"plan": {"kind": "ground", "views": 2}})
+    data["dataset"]["surveys"] += [{"plan": {"kind": "ground", "views": 2}}, CLOSEUP]
+    data["dataset"]["depth_float"] = True
     cfg = tmp / "testbed.yaml"
     cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     assert main(["generate", str(cfg), "--out", str(tmp / "ds")]) == 0
     return tmp / "ds"
+
+
+def test_crack_width_and_ignore_labels_follow_the_instance_table_and_the_gsd(dataset):
+    table = {
+        e["id"]: e
+        for e in json.loads((dataset / "buildings" / "b00.json").read_text())["instances"]
+    }
+    ignored = resolved = 0
+    for entry in read_manifest(dataset).values():
+        labels = read_labels(dataset, entry)
+        crack = labels["crack"] > 0
+        want = np.zeros(crack.shape, np.uint16)
+        for iid in np.unique(labels["instance"][crack]).tolist():
+            at = crack & (labels["instance"] == iid)
+            want[at] = round(table[iid]["crack_width_mm"] * 1000)
+        assert np.array_equal(labels["crack_width"], want)
+        assert (labels["crack_width"][crack] > 0).all()
+        depth = np.load(dataset / entry["files"]["depth"])  # float32 metres
+        gsd_um = depth.astype(np.float64) * 1e6 / entry["camera"]["K"][0][0]
+        ignore = crack & (labels["crack_width"] < 0.5 * gsd_um)
+        assert np.array_equal(labels["ignore"], ignore.astype(np.uint8))
+        ignored += int(ignore.sum())
+        resolved += int((crack & ~ignore).sum())
+    assert ignored > 0 and resolved > 0  # the hard case and the easy one
 
 
 def _perfect(dataset: Path, folder: Path, sets: tuple[str, ...]) -> None:
@@ -92,17 +136,21 @@ def test_perfect_predictions_score_one_everywhere(dataset, tmp_path, capsys):
     _perfect(dataset, pred, ("component", "damage_state", "crack", "spall"))
     assert main(["evaluate", str(dataset), str(pred), "--out", str(tmp_path / "ev")]) == 0
     m = json.loads((tmp_path / "ev" / "metrics.json").read_text(encoding="utf-8"))
+    frames = read_manifest(dataset)
+    ignore = sum(int(read_labels(dataset, e)["ignore"].sum()) for e in frames.values())
     for s in ("component", "damage_state", "crack", "spall"):
         r = m["sets"][s]
-        assert r["frames"] == 8 and r["missing"] == 0
-        assert set(r["by"]["kind"]) == {"uav_survey", "ground"}  # the two strategies
+        assert r["frames"] == len(frames) and r["missing"] == 0
+        assert set(r["by"]["kind"]) == {"uav_survey", "ground", "facade_pass"}
+        assert r["ignored_pixels"] == (ignore if s == "crack" else 0)
         assert r["all"]["mean_iou"] == 1.0 and r["all"]["accuracy"] == 1.0
         for kind, group in r["by"].items():
             for value, sc in group.items():
                 assert sc["mean_iou"] == 1.0, (s, kind, value)
         assert set(r["by"]) >= {"split", "building", "kind", "damage_state", "gsd"}
+    assert set(m["sets"]["crack"]["by"]["crack_width"]) == {"0.5-1 px", "1-2 px", "2-4 px"}
     assert m["sets"]["crack"]["tolerant"]["all"]["f1"] == 1.0
-    assert "damage_state: 8 frames, mean IoU 1.000" in capsys.readouterr().err
+    assert f"damage_state: {len(frames)} frames, mean IoU 1.000" in capsys.readouterr().err
     for name in ("report.md", "report.html", "confusion/component.csv", "confusion/crack.png"):
         assert (tmp_path / "ev" / name).is_file(), name
     assert cv2.imread(str(tmp_path / "ev" / "confusion" / "component.png")) is not None
@@ -112,7 +160,7 @@ def test_a_known_confusion_is_counted_and_missing_frames_are_reported(dataset, t
     pred = tmp_path / "ds1"
     truth_counts = np.zeros((5, 5), np.int64)
     frames = list(read_manifest(dataset).items())
-    for frame, entry in frames[:6]:  # the two ground frames have no prediction
+    for frame, entry in frames[:6]:  # the UAV ring only: the others have no prediction
         t = read_labels(dataset, entry)["damage_state"]
         p = t.copy()
         p[t == 4] = 3  # every DS3 pixel predicted DS2
@@ -124,8 +172,8 @@ def test_a_known_confusion_is_counted_and_missing_frames_are_reported(dataset, t
     m = json.loads((tmp_path / "ev" / "metrics.json").read_text(encoding="utf-8"))
     r = m["sets"]["damage_state"]
     assert r["confusion"] == truth_counts.tolist()
-    assert r["frames"] == 6 and r["missing"] == 2
-    assert r["missing_frames"] == [f for f, _ in frames[6:]]
+    assert r["frames"] == 6 and r["missing"] == len(frames) - 6
+    assert r["missing_frames"] == [f for f, _ in frames[6:26]]  # the first 20
     assert set(r["by"]["kind"]) == {"uav_survey"}
     assert r["all"]["classes"]["ds3"]["recall"] in (0.0, None)
     csv = (tmp_path / "ev" / "confusion" / "damage_state.csv").read_text().splitlines()
@@ -135,7 +183,30 @@ def test_a_known_confusion_is_counted_and_missing_frames_are_reported(dataset, t
     by = r["by"]["damage_state"]
     assert by["DS3"]["accuracy"] == 0.0 and by["DS3"]["pixels"] == truth_counts[4].sum() > 0
     assert by["DS1"]["accuracy"] == 1.0
-    assert "6 frames scored, 2 without a prediction" in (tmp_path / "ev" / "report.md").read_text()
+    report = (tmp_path / "ev" / "report.md").read_text()
+    assert f"6 frames scored, {len(frames) - 6} without a prediction" in report
+
+
+def test_crack_recall_by_width_in_pixels(dataset, tmp_path):
+    """A detector that misses every crack under 1 px wide: recall 0 in the 0.5-1 px bin
+    and 1 above; the ignored (finer than half a pixel) pixels count nowhere."""
+    pred = tmp_path / "wide"
+    (pred / "crack").mkdir(parents=True)
+    for frame, entry in read_manifest(dataset).items():
+        labels = read_labels(dataset, entry)
+        depth = np.load(dataset / entry["files"]["depth"]).astype(np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            px = labels["crack_width"] / (depth * 1e6 / entry["camera"]["K"][0][0])
+        found = (labels["crack"] > 0) & (px >= 1.0)
+        cv2.imwrite(str(pred / "crack" / f"{frame}.png"), found.astype(np.uint8))
+    assert main(["evaluate", str(dataset), str(pred), "--out", str(tmp_path / "ev")]) == 0
+    m = json.loads((tmp_path / "ev" / "metrics.json").read_text(encoding="utf-8"))
+    by = m["sets"]["crack"]["by"]["crack_width"]
+    assert by["0.5-1 px"]["classes"]["crack"]["recall"] == 0.0
+    assert by["1-2 px"]["classes"]["crack"]["recall"] == 1.0
+    assert by["2-4 px"]["classes"]["crack"]["recall"] == 1.0
+    # precision is 1: no predicted pixel falls outside a true crack
+    assert m["sets"]["crack"]["all"]["classes"]["crack"]["precision"] == 1.0
 
 
 def test_masks_may_be_0_255(dataset, tmp_path):
