@@ -274,14 +274,19 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     building, plan kind, damage state and GSD; boundary-tolerant mask scores;
     confusion matrices; a Markdown, HTML and JSON report."""
     from rastergen.evaluate.report import write_report
-    from rastergen.evaluate.run import evaluate, metrics
+    from rastergen.evaluate.run import evaluate, evaluate_masks, metrics
 
     dataset, predictions = Path(args.dataset), Path(args.predictions)
     if args.tolerance < 0:
         raise ConfigError([f"--tolerance: {args.tolerance}; a distance in pixels, >= 0"])
     out = Path(args.out) if args.out else predictions.with_name(predictions.name + "-eval")
     sets = args.sets.split(",") if args.sets else None
-    results = evaluate(dataset, predictions, sets, args.tolerance)
+    if args.masks is not None:  # masks from outside rastergen, as crack datasets ship them
+        if args.masks not in ("crack", "spall", "rebar"):
+            raise ConfigError([f"--masks: {args.masks!r}; allowed: crack, spall, rebar"])
+        results = evaluate_masks(dataset, predictions, args.masks, args.tolerance)
+    else:
+        results = evaluate(dataset, predictions, sets, args.tolerance)
     m = metrics(results, args.tolerance)
     write_report(out, m, f"{predictions.name} on {dataset.name}")
     for s, r in m["sets"].items():
@@ -676,7 +681,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("evaluate", help=cmd_evaluate.__doc__, description=cmd_evaluate.__doc__)
-    p.add_argument("dataset", help="a dataset folder (rastergen generate)")
+    p.add_argument(
+        "dataset", help="a dataset folder (rastergen generate), or with --masks a folder of masks"
+    )
     p.add_argument(
         "predictions",
         help="folder with a sub-folder of PNGs per label set scored (component, "
@@ -684,6 +691,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", help="evaluation folder (default: PREDICTIONS-eval beside it)")
     p.add_argument("--sets", help="comma-separated label sets to score (default: every one found)")
+    p.add_argument(
+        "--masks",
+        metavar="SET",
+        help="DATASET is a folder of SET (crack, spall, rebar) masks from outside rastergen "
+        "(real photos' ground truth, 0/255 images), matched to predictions by file name",
+    )
     p.add_argument(
         "--tolerance",
         type=float,

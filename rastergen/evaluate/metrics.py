@@ -125,3 +125,59 @@ def near(mask: np.ndarray, k: float) -> np.ndarray:
     # distance of every pixel to the nearest mask pixel (the exact Euclidean transform)
     dist = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     return dist <= k + 1e-6
+
+
+#: the bootstrap of the confidence intervals: resamples and seed (a fixed protocol, so
+#: that two evaluations of the same predictions give the same intervals)
+BOOTSTRAP = 1000
+SEED = 0
+
+
+def bootstrap_ci(
+    frames: np.ndarray,
+    names: tuple[str, ...],
+    tolerant: np.ndarray | None = None,
+    level: float = 0.95,
+) -> dict[str, Any]:
+    """95 % percentile intervals of the scores over frames: ``frames`` (F, n, n) holds
+    each frame's confusion; ``BOOTSTRAP`` resamples of the F frames with replacement
+    (seed ``SEED``) give the scores' spread. ``tolerant`` (F, 4): each frame's tolerant
+    counts (predicted, predicted near, truth, truth near). Returns, per score, [low,
+    high] (None where a resample has no score)."""
+    f = len(frames)
+    if f == 0:
+        return {}
+    rng = np.random.default_rng(SEED)
+    picks = rng.integers(0, f, (BOOTSTRAP, f))
+    weights = np.zeros((BOOTSTRAP, f), np.float64)
+    np.add.at(weights, (np.arange(BOOTSTRAP)[:, None], picks), 1.0)
+    n = frames.shape[1]
+    c = (weights @ frames.reshape(f, n * n).astype(np.float64)).reshape(BOOTSTRAP, n, n)
+    tp = np.einsum("bii->bi", c)
+    fp = c.sum(axis=1) - tp
+    fn = c.sum(axis=2) - tp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        iou = tp / (tp + fp + fn)
+        f1 = 2 * tp / (2 * tp + fp + fn)
+    lo, hi = 100 * (1 - level) / 2, 100 * (1 + level) / 2
+
+    def interval(x: np.ndarray) -> list[float] | None:
+        x = x[np.isfinite(x)]
+        if len(x) < BOOTSTRAP:  # some resample has no score: no interval
+            return None
+        return [float(np.percentile(x, lo)), float(np.percentile(x, hi))]
+
+    out: dict[str, Any] = {
+        "level": level,
+        "resamples": BOOTSTRAP,
+        "seed": SEED,
+        "mean_iou": interval(np.nanmean(np.where(np.isfinite(iou), iou, np.nan), axis=1)),
+        "iou": {name: interval(iou[:, i]) for i, name in enumerate(names)},
+        "f1": {name: interval(f1[:, i]) for i, name in enumerate(names)},
+    }
+    if tolerant is not None:
+        t = weights @ tolerant.astype(np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p, r = t[:, 1] / t[:, 0], t[:, 3] / t[:, 2]
+            out["tolerant_f1"] = interval(2 * p * r / (p + r))
+    return out

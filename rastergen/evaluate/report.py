@@ -28,6 +28,14 @@ def _f(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
 
+def _ci(x: list[float] | None) -> str:
+    return "-" if x is None else f"{x[0]:.3f} - {x[1]:.3f}"
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.4f} %"
+
+
 def tables(m: dict[str, Any]) -> list[tuple[str, str, Table]]:
     """(set, title, (header, rows)) of every table of the report, in order."""
     out: list[tuple[str, str, Table]] = []
@@ -79,6 +87,33 @@ def tables(m: dict[str, Any]) -> list[tuple[str, str, Table]]:
         out.append(
             (s, "by split, building, plan kind, damage state, GSD and crack width", (head, rows))
         )
+        ci = r.get("ci95")
+        if ci:
+            head = ["score", "95 % interval"]
+            rows = [["mean IoU", _ci(ci["mean_iou"])]]
+            rows += [[f"IoU {n}", _ci(ci["iou"][n])] for n in names]
+            rows += [[f"F1 {n}", _ci(ci["f1"][n])] for n in names]
+            if "tolerant_f1" in ci:
+                rows.append([f"F1 within {m['tolerance_px']:g} px", _ci(ci["tolerant_f1"])])
+            caption = (
+                f"confidence intervals: bootstrap over frames, {ci['resamples']} resamples, "
+                f"seed {ci['seed']} (percentile)"
+            )
+            out.append((s, caption, (head, rows)))
+        fa = r.get("false_alarms")
+        if fa:
+            head = ["frames without the class", "with an alarm", "frame rate", "pixel rate"]
+            rows = [
+                [
+                    str(fa["clean_frames"]),
+                    str(fa["frames_with_an_alarm"]),
+                    _f(fa["frame_rate"]),
+                    _pct(fa["pixel_rate"]),
+                ]
+            ]
+            out.append(
+                (s, "false alarms on undamaged surfaces (truth without the class)", (head, rows))
+            )
         if "tolerant" in r:
             k = m["tolerance_px"]
             head = [

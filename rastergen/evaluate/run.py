@@ -46,7 +46,7 @@ import numpy as np
 
 from rastergen.dataset.folder import INDEX_SETS, MASKS, read_labels, read_manifest
 from rastergen.errors import RastergenError
-from rastergen.evaluate.metrics import Tolerant, confusion, scores
+from rastergen.evaluate.metrics import Tolerant, bootstrap_ci, confusion, scores
 from rastergen.labels import LABEL_SETS
 
 #: ground sampling distance bins, mm per pixel: [0, 1), [1, 2), ... [16, inf)
@@ -102,6 +102,14 @@ class SetResult:
     frames: int = 0
     missing: list[str] = field(default_factory=list)
     ignored: int = 0  # truth pixels left out: unresolvable cracks
+    per_frame: list[np.ndarray] = field(default_factory=list)  # each frame's confusion
+    per_frame_tolerant: list[tuple[int, int, int, int]] = field(default_factory=list)
+    # frames whose truth has none of the mask's class (undamaged surfaces), and of them
+    # the frames and the pixels where the prediction has it: the false-alarm rate
+    clean_frames: int = 0
+    clean_alarms: int = 0
+    clean_pixels: int = 0
+    clean_alarm_pixels: int = 0
 
     def add(self, kind: str, value: str, c: np.ndarray) -> None:
         group = self.groups.setdefault(kind, {})
@@ -193,9 +201,9 @@ def evaluate(
                 n = len(r.classes)
                 t = truth[s]
                 p = _read_prediction(predictions / s / f"{frame}.png", t.shape, n, s in MASKS)
-                _score_frame(
-                    r, entry, t, p, truth, gsd, s in IGNORED and "ignore" in truth, tolerance
-                )
+                groups = {g: str(entry[g]) for g in FRAME_GROUPS}
+                ignore = s in IGNORED and "ignore" in truth
+                _score_frame(r, groups, t, p, truth, gsd, ignore, tolerance)
         if progress is not None:
             progress(i + 1, len(frames))
     if all(r.frames == 0 for r in results.values()):
@@ -205,6 +213,56 @@ def evaluate(
             f"(e.g. {next(iter(frames))}.png)"
         )
     return results
+
+
+#: image files a folder of masks from outside rastergen may hold
+MASK_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
+def _images(folder: Path) -> dict[str, Path]:
+    return {
+        p.stem: p
+        for p in sorted(folder.iterdir())
+        if p.is_file() and p.suffix.lower() in MASK_SUFFIXES
+    }
+
+
+def evaluate_masks(
+    truth: Path, predictions: Path, name: str = "crack", tolerance: float = 2.0
+) -> dict[str, SetResult]:
+    """Score binary predictions against masks from outside rastergen: ``truth`` is a
+    folder of masks as public crack datasets ship them (PNG, JPEG, BMP or TIFF; a pixel
+    is positive above grey level 127, so JPEG noise does not count), ``predictions``
+    holds ``<name>/<stem>.png`` or ``<stem>.png`` per mask (0/1 or 0/255), matched by
+    file stem. The same scores, tolerant score, confidence intervals and false-alarm
+    rate as on a dataset, without the breakdowns a dataset's metadata gives."""
+    if not truth.is_dir():
+        raise EvaluateError(f"{truth}: no such folder of masks")
+    masks = _images(truth)
+    if not masks:
+        raise EvaluateError(f"{truth}: no masks ({', '.join(MASK_SUFFIXES)} files)")
+    if not predictions.is_dir():
+        raise EvaluateError(f"{predictions}: no such folder of predictions")
+    folder = predictions / name if (predictions / name).is_dir() else predictions
+    preds = _images(folder)
+    if not set(preds) & set(masks):
+        first = next(iter(preds.values()), folder)
+        raise EvaluateError(
+            f"{first}: no prediction in {folder} is named like a mask of {truth} "
+            f"(e.g. {next(iter(masks))}.png)"
+        )
+    r = SetResult(name, ("background", name), np.zeros((2, 2), np.int64))
+    for stem, path in masks.items():
+        grey = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        if grey is None:
+            raise EvaluateError(f"{path}: not an image")
+        t = (grey > 127).astype(np.uint8)
+        if stem not in preds:
+            r.missing.append(stem)
+            continue
+        p = _read_prediction(preds[stem], t.shape, 2, True)
+        _score_frame(r, {}, t, p, {}, None, False, tolerance)
+    return {name: r}
 
 
 def _empty(s: str) -> SetResult:
@@ -234,9 +292,21 @@ def _bins(values: np.ndarray, edges: tuple[float, ...], keep: np.ndarray) -> np.
     return out.astype(np.int64)
 
 
+def _false_alarms(r: SetResult, t: np.ndarray, p: np.ndarray, valid: np.ndarray) -> None:
+    """A frame whose (valid) truth has no pixel of the mask's class: an undamaged
+    surface, where every predicted pixel is a false alarm."""
+    if (t[valid] > 0).any():
+        return
+    alarms = int((p[valid] > 0).sum())
+    r.clean_frames += 1
+    r.clean_alarms += alarms > 0
+    r.clean_pixels += int(valid.sum())
+    r.clean_alarm_pixels += alarms
+
+
 def _score_frame(
     r: SetResult,
-    entry: dict[str, Any],
+    groups: dict[str, str],
     t: np.ndarray,
     p: np.ndarray,
     truth: dict[str, np.ndarray],
@@ -245,15 +315,17 @@ def _score_frame(
     tolerance: float,
 ) -> None:
     """Add one frame's prediction ``p`` of set ``r`` against truth ``t`` to every
-    breakdown; ``ignore``: leave out the truth's unresolvable crack pixels."""
+    breakdown (``groups``: the frame's value of each frame-level one); ``ignore``: leave
+    out the truth's unresolvable crack pixels."""
     n = len(r.classes)
     valid = truth["ignore"] == 0 if ignore else np.ones(t.shape, bool)
     r.ignored += int((~valid).sum())
     c = confusion(t, p, n, np.where(valid, 0, -1), 1)[0]
     r.all += c
     r.frames += 1
-    for g in FRAME_GROUPS:
-        r.add(g, str(entry[g]), c)
+    r.per_frame.append(c)
+    for g, value in groups.items():
+        r.add(g, value, c)
     state = truth.get("damage_state")
     if state is not None:
         by = confusion(t, p, n, np.where(valid, state.astype(np.int64), -1), len(STATE_NAMES))
@@ -276,7 +348,9 @@ def _score_frame(
     if r.name in MASKS:
         one = Tolerant()
         one.add(t & valid, p & valid, tolerance)
-        for key in ("all", *(f"{g}={entry[g]}" for g in FRAME_GROUPS)):
+        r.per_frame_tolerant.append((one.predicted, one.predicted_near, one.truth, one.truth_near))
+        _false_alarms(r, t, p, valid)
+        for key in ("all", *(f"{g}={v}" for g, v in groups.items())):
             r.tolerant.setdefault(key, Tolerant())
             r.tolerant[key] += one
 
@@ -306,6 +380,16 @@ def metrics(results: dict[str, SetResult], tolerance: float) -> dict[str, Any]:
         }
         if r.tolerant:
             entry["tolerant"] = {k: t.scores() for k, t in sorted(r.tolerant.items())}
+        tol = np.asarray(r.per_frame_tolerant, np.int64) if r.per_frame_tolerant else None
+        if r.per_frame:
+            entry["ci95"] = bootstrap_ci(np.stack(r.per_frame), r.classes, tol)
+        if r.name in MASKS:
+            entry["false_alarms"] = {  # on frames whose truth shows none of the class
+                "clean_frames": r.clean_frames,
+                "frames_with_an_alarm": r.clean_alarms,
+                "frame_rate": r.clean_alarms / r.clean_frames if r.clean_frames else None,
+                "pixel_rate": (r.clean_alarm_pixels / r.clean_pixels if r.clean_pixels else None),
+            }
         out["sets"][s] = entry
     return out
 
