@@ -274,7 +274,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     building, plan kind, damage state and GSD; boundary-tolerant mask scores;
     confusion matrices; a Markdown, HTML and JSON report."""
     from rastergen.evaluate.report import write_report
-    from rastergen.evaluate.run import evaluate, evaluate_masks, metrics
+    from rastergen.evaluate.run import evaluate, evaluate_masks, found_sets, metrics
 
     dataset, predictions = Path(args.dataset), Path(args.predictions)
     if args.tolerance < 0:
@@ -286,8 +286,17 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             raise ConfigError([f"--masks: {args.masks!r}; allowed: crack, spall, rebar"])
         results = evaluate_masks(dataset, predictions, args.masks, args.tolerance)
     else:
-        results = evaluate(dataset, predictions, sets, args.tolerance)
+        instances = predictions / "instances.json"
+        if sets is None and instances.is_file() and not found_sets(predictions, required=False):
+            results = {}  # instance predictions alone
+        else:
+            results = evaluate(dataset, predictions, sets, args.tolerance)
     m = metrics(results, args.tolerance)
+    if args.masks is None and (predictions / "instances.json").is_file():
+        from rastergen.evaluate.instances import score_instances
+
+        m["instances"] = score_instances(dataset, predictions / "instances.json")
+        _say(f"instances: AP {_score(m['instances']['all']['AP'])} (COCO segm)")
     write_report(out, m, f"{predictions.name} on {dataset.name}")
     for s, r in m["sets"].items():
         miss = f", {r['missing']} frames without a prediction" if r["missing"] else ""

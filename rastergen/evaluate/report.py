@@ -139,6 +139,17 @@ def tables(m: dict[str, Any]) -> list[tuple[str, str, Table]]:
     return out
 
 
+def instance_table(m: dict[str, Any]) -> Table | None:
+    """COCO segm scores of instance predictions, overall and per plan kind."""
+    inst = m.get("instances")
+    if not inst:
+        return None
+    head = ["frames", "AP", "AP50", "AP75", "AP small", "AP medium", "AP large", "AR 100"]
+    keys = ("AP", "AP50", "AP75", "AP_small", "AP_medium", "AP_large", "AR_100")
+    rows = [[name, *(_f(v[k]) for k in keys)] for name, v in inst.items() if isinstance(v, dict)]
+    return head, rows
+
+
 def markdown(m: dict[str, Any], title: str) -> str:
     lines = [f"# {title}", ""]
     last = None
@@ -147,6 +158,19 @@ def markdown(m: dict[str, Any], title: str) -> str:
             lines += [f"## {s}", ""]
             last = s
         lines += [caption, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+        lines.append("")
+    inst = instance_table(m)
+    if inst is not None:
+        head, rows = inst
+        lines += [
+            "## instances",
+            "",
+            f"{m['instances']['detections']} detections, COCO segm",
+            "",
+            "| " + " | ".join(head) + " |",
+            "|" + "---|" * len(head),
+        ]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
         lines.append("")
     for s in m["sets"]:
@@ -171,6 +195,14 @@ def page(m: dict[str, Any], title: str) -> str:
             parts.append(f'<img src="confusion/{e(s)}.png" alt="confusion matrix of {e(s)}">')
             last = s
         parts.append(f"<p>{e(caption)}</p><table><tr>")
+        parts.append("".join(f"<th>{e(h)}</th>" for h in head) + "</tr>")
+        for row in rows:
+            parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+        parts.append("</table>")
+    inst = instance_table(m)
+    if inst is not None:
+        head, rows = inst
+        parts.append("<h2>instances</h2><p>COCO segm</p><table><tr>")
         parts.append("".join(f"<th>{e(h)}</th>" for h in head) + "</tr>")
         for row in rows:
             parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")

@@ -154,15 +154,16 @@ def _frames(dataset: Path) -> dict[str, dict[str, Any]]:
     return frames
 
 
-def found_sets(predictions: Path) -> list[str]:
-    """The label sets ``predictions`` holds a folder of PNGs for, in ``SETS`` order."""
+def found_sets(predictions: Path, required: bool = True) -> list[str]:
+    """The label sets ``predictions`` holds a folder of PNGs for, in ``SETS`` order
+    (none is an error where ``required``)."""
     if not predictions.is_dir():
         raise EvaluateError(f"{predictions}: no such folder of predictions")
     sets = [s for s in SETS if any((predictions / s).glob("*.png"))]
-    if not sets:
+    if not sets and required:
         raise EvaluateError(
             f"{predictions}: no predictions: expected PNGs in one of its folders "
-            f"{', '.join(SETS)}, named like the dataset's frames"
+            f"{', '.join(SETS)}, named like the dataset's frames, or instances.json"
         )
     return sets
 

@@ -165,3 +165,34 @@ def test_bad_export_arguments_exit_2(dataset, tmp_path, capsys):
     assert "--split: 'val' has no frame; the dataset's splits: ['train']" in capsys.readouterr().err
     with pytest.raises(Exception, match="'walls' is not a label set"):
         FrameDataset(dataset, sets=("walls",))
+
+
+def test_evaluate_scores_coco_instance_results_with_cocoeval(dataset, exported, tmp_path, capsys):
+    gt = json.loads((exported / "coco_instances.json").read_text())
+    perfect = [
+        {k: a[k] for k in ("image_id", "category_id", "segmentation")} | {"score": 1.0}
+        for a in gt["annotations"]
+    ]
+    pred = tmp_path / "perfect"
+    pred.mkdir()
+    (pred / "instances.json").write_text(json.dumps(perfect))
+    assert main(["evaluate", str(dataset), str(pred), "--out", str(tmp_path / "ev")]) == 0
+    m = json.loads((tmp_path / "ev" / "metrics.json").read_text())["instances"]
+    assert m["detections"] == len(gt["annotations"])
+    assert m["all"]["AP"] == 1.0 and m["all"]["AP50"] == 1.0
+    assert set(m) >= {"uav_survey", "ground"} and m["ground"]["AP"] == 1.0
+    assert "instances: AP 1.000 (COCO segm)" in capsys.readouterr().err
+    assert "| all | 1.000 | 1.000 |" in (tmp_path / "ev" / "report.md").read_text()
+    # the ground photos' detections dropped: their recall is 0, the UAV frames' stays 1
+    ground = {i["id"] for i in gt["images"] if i["kind"] == "ground"}
+    (pred / "instances.json").write_text(
+        json.dumps([d for d in perfect if d["image_id"] not in ground])
+    )
+    assert main(["evaluate", str(dataset), str(pred), "--out", str(tmp_path / "ev2")]) == 0
+    m = json.loads((tmp_path / "ev2" / "metrics.json").read_text())["instances"]
+    assert m["uav_survey"]["AP"] == 1.0 and m["ground"]["AR_100"] == 0.0
+    assert m["all"]["AR_100"] < 1.0
+    bad = [dict(perfect[0], image_id=999)]
+    (pred / "instances.json").write_text(json.dumps(bad))
+    assert main(["evaluate", str(dataset), str(pred)]) == 2
+    assert "detection 0: image_id 999; the dataset's are 1..8" in capsys.readouterr().err
