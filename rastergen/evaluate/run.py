@@ -102,6 +102,7 @@ class SetResult:
     frames: int = 0
     missing: list[str] = field(default_factory=list)
     ignored: int = 0  # truth pixels left out: unresolvable cracks
+    unmatched: int = 0  # prediction files named like no frame (not scored)
     per_frame: list[np.ndarray] = field(default_factory=list)  # each frame's confusion
     per_frame_tolerant: list[tuple[int, int, int, int]] = field(default_factory=list)
     # frames whose truth has none of the mask's class (undamaged surfaces), and of them
@@ -184,6 +185,7 @@ def evaluate(
     results = {s: _empty(s) for s in chosen}
     for s in chosen:  # predictions of frames the dataset does not have
         stray = sorted(p.name for p in (predictions / s).glob("*.png") if p.stem not in frames)
+        results[s].unmatched = len(stray)
         if stray and len(stray) == len(list((predictions / s).glob("*.png"))):
             raise EvaluateError(
                 f"{predictions / s / stray[0]}: no frame {Path(stray[0]).stem!r} in {dataset}; "
@@ -371,6 +373,7 @@ def metrics(results: dict[str, SetResult], tolerance: float) -> dict[str, Any]:
             "missing": len(r.missing),
             "missing_frames": r.missing[:20],
             "ignored_pixels": r.ignored,
+            "unmatched_predictions": r.unmatched,
             "all": scores(r.all, r.classes),
             "confusion": r.all.tolist(),
             "classes": list(r.classes),

@@ -172,6 +172,10 @@ def test_a_known_confusion_is_counted_and_missing_frames_are_reported(dataset, t
     m = json.loads((tmp_path / "ev" / "metrics.json").read_text(encoding="utf-8"))
     r = m["sets"]["damage_state"]
     assert r["confusion"] == truth_counts.tolist()
+    cv2.imwrite(str(pred / "damage_state" / "b09_uav_survey_0000.png"), p)  # no such frame
+    assert main(["evaluate", str(dataset), str(pred), "--out", str(tmp_path / "ev")]) == 0
+    r = json.loads((tmp_path / "ev" / "metrics.json").read_text())["sets"]["damage_state"]
+    assert r["unmatched_predictions"] == 1
     assert r["frames"] == 6 and r["missing"] == len(frames) - 6
     assert r["missing_frames"] == [f for f, _ in frames[6:26]]  # the first 20
     assert set(r["by"]["kind"]) == {"uav_survey"}
