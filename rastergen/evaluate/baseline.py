@@ -8,11 +8,12 @@ the evaluation loop end to end. It is a baseline, not the paper's network:
   0.15); ``blackhat``: the morphological black-hat (closing minus image) with a 7 px
   square, thresholded at ``threshold`` grey levels (default 25). Both keep connected
   pieces of at least ``MIN_PIXELS`` pixels.
-* **damage states**: the majority class. Every component pixel is predicted the damage
-  state that holds most component pixels in the dataset's training split (its
-  manifest's pixel counts), everything else ``not_a_component``. Which pixels are
-  components comes from the truth's ``component`` image: this baseline is given a
-  perfect component segmentation, and says so in its ``baseline.json``.
+* **damage states**: the majority class. Every pixel of a column, beam or wall (the
+  components that carry a damage state) is predicted the damage state that holds most
+  component pixels in the dataset's training split (its manifest's pixel counts),
+  everything else ``not_a_component``. Which pixels those are comes from the truth's
+  ``component_class`` image: this baseline is given a perfect component segmentation,
+  and says so in its ``baseline.json``.
 
 It writes ``OUT/crack/<frame>.png`` (0/1) and ``OUT/damage_state/<frame>.png``, the
 layout ``rastergen evaluate`` reads.
@@ -33,11 +34,14 @@ from scipy import ndimage
 from rastergen.dataset.folder import read_labels, read_manifest, write_text
 from rastergen.dataset.writer import atomic_write
 from rastergen.errors import ConfigError
-from rastergen.labels import DAMAGE_STATE
+from rastergen.labels import DAMAGE_STATE, ComponentClass
 
 SIGMAS = (1.0, 1.5, 2.0)  # Frangi scales, pixels
 MIN_PIXELS = 8  # smallest crack piece kept
 DETECTORS = {"frangi": 0.15, "blackhat": 25.0}  # detector -> default threshold
+#: the component classes that carry a damage state (``rastergen.damage``): the rest
+#: (openings, slabs, parapets, balconies) are ``not_a_component`` in ``damage_state``
+ASSESSED = (int(ComponentClass.COLUMN), int(ComponentClass.BEAM), int(ComponentClass.WALL))
 
 
 def frangi_dark(grey: np.ndarray, sigmas: tuple[float, ...] = SIGMAS) -> np.ndarray:
@@ -115,8 +119,8 @@ def run_baseline(
         if rgb is None:
             raise ConfigError([f"{entry['files']['rgb']}: missing or not an image"])
         crack = detect_cracks(cv2.cvtColor(rgb, cv2.COLOR_BGR2RGB), detector, threshold)
-        component = read_labels(dataset, entry)["component"]
-        ds = np.where(component > 0, state, 0).astype(np.uint8)
+        assessed = np.isin(read_labels(dataset, entry)["component_class"], ASSESSED)
+        ds = np.where(assessed, state, 0).astype(np.uint8)
         for name, image in (("crack", crack), ("damage_state", ds)):
             ok, data = cv2.imencode(".png", image)
             if not ok:
@@ -132,7 +136,8 @@ def run_baseline(
         },
         "damage_state": {
             "majority": DAMAGE_STATE.labels[state].name,
-            "component_pixels": "from the truth (a perfect component segmentation)",
+            "component_pixels": "columns, beams and walls of the truth's component_class "
+            "(a perfect component segmentation)",
         },
         "frames": len(frames),
     }

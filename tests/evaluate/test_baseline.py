@@ -78,17 +78,20 @@ def test_the_baseline_runs_the_loop_end_to_end(dataset, tmp_path, capsys):
     majority = max(counts, key=lambda k: counts[k])
     assert info["damage_state"]["majority"] == majority
     for frame, entry in frames.items():
-        component = read_labels(dataset, entry)["component"]
+        labels = read_labels(dataset, entry)
+        component = labels["component"]
         ds = cv2.imread(str(pred / "damage_state" / f"{frame}.png"), cv2.IMREAD_UNCHANGED)
-        want = np.where(component > 0, DAMAGE_STATE.by_name(majority).id, 0)
-        assert np.array_equal(ds, want)
+        want = np.where(labels["damage_state"] > 0, DAMAGE_STATE.by_name(majority).id, 0)
+        assert np.array_equal(ds, want)  # exactly the components that carry a state
         crack = cv2.imread(str(pred / "crack" / f"{frame}.png"), cv2.IMREAD_UNCHANGED)
         assert crack.shape == component.shape and set(np.unique(crack)) <= {0, 1}
     assert main(["evaluate", str(dataset), str(pred), "--out", str(tmp_path / "ev")]) == 0
     m = json.loads((tmp_path / "ev" / "metrics.json").read_text(encoding="utf-8"))
     ds = m["sets"]["damage_state"]["all"]
-    # the majority class is all of the components' recall, and none of the others'
+    # the majority class is all of its pixels' recall, none of the others'; and the
+    # pixels of no state are all found (the components are given)
     assert ds["classes"][majority]["recall"] == 1.0
+    assert ds["classes"]["not_a_component"]["recall"] == 1.0
     assert all(
         c["recall"] in (0.0, None)
         for n, c in ds["classes"].items()
