@@ -463,10 +463,11 @@ class BuildingRun:
 
     @cached_property
     def crack_widths_um(self) -> np.ndarray:
-        """(max id + 1,) uint16: each instance id's crack width in micrometres, 0 where
-        it has none (from the instance table: a component's cracks share one width)."""
+        """(65536,) uint16: each instance id's crack width in micrometres, 0 where it
+        has none (from the instance table: a component's cracks share one width);
+        indexed by a frame's 16-bit instance ids."""
         rows = self.record().get("instances", [])
-        lut = np.zeros(max((int(e["id"]) for e in rows), default=0) + 1, np.uint16)
+        lut = np.zeros(1 << 16, np.uint16)
         for e in rows:
             width = e.get("crack_width_mm")
             if width:

@@ -88,6 +88,31 @@ def _ray_uvs(mesh, camera):
 
 
 @pytest.fixture(scope="session")
+def testbed_dataset():
+    """``make(folder, width, height, surveys=(), **options)``: the bundled testbed
+    (damaged, in its city; ``configs/testing.yaml``) generated at ``width`` x ``height``
+    into ``folder/ds``, with ``surveys`` added to its UAV ring of 6 views and
+    ``options`` set in its dataset section; the config is kept as
+    ``folder/testbed.yaml``. Returns ``folder/ds``."""
+    import yaml
+
+    from rastergen.cli import main
+    from rastergen.resources import config_path
+
+    def make(folder: Path, width: int, height: int, surveys=(), **options) -> Path:
+        data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
+        data["render"].update(width=width, height=height)
+        data["dataset"]["surveys"] += list(surveys)
+        data["dataset"].update(options)
+        cfg = folder / "testbed.yaml"
+        cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        assert main(["generate", str(cfg), "--out", str(folder / "ds")]) == 0
+        return folder / "ds"
+
+    return make
+
+
+@pytest.fixture(scope="session")
 def ray_uvs():
     return _ray_uvs
 

@@ -489,7 +489,7 @@ def _collect(
                         with timing.stage("write (driver)"):
                             contact_sheet(out, [f for f, _, _ in frames[b]], building_id(b))
                     head += 1
-    if queue.unfinished:  # cannot happen: every work's inputs are earlier work
+    if queue.stuck:  # cannot happen: every work's inputs are earlier work
         raise RuntimeError(f"{queue.unfinished} tasks were never ready")
     return made
 

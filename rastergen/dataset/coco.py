@@ -158,48 +158,81 @@ def _components(
         yield int(iid), entry, instance == iid
 
 
-def coco_instances(dataset: Path, split: str | None = None) -> dict[str, Any]:
-    """The COCO instances JSON of ``dataset`` (module docstring)."""
-    tables = _tables(dataset)
-    images: list[dict[str, Any]] = []
-    annotations: list[dict[str, Any]] = []
-    for i, (frame, entry) in enumerate(_frames(dataset, split), start=1):
-        images.append(_image(i, frame, entry))
-        labels = read_labels(dataset, entry)
-        for iid, e, mask in _components(labels, tables[entry["building"]]):
-            annotations.append(
-                {
-                    "id": len(annotations) + 1,
-                    "image_id": i,
-                    "category_id": e["component_id"],
-                    "segmentation": rle_encode(mask),
-                    "area": int(mask.sum()),
-                    "bbox": _bbox(mask),
-                    "iscrowd": 0,
-                    "instance_id": iid,
-                    "name": e["name"],
-                    "damage_state": e.get("damage_state"),
-                }
-            )
+def _annotation(
+    k: int, image_id: int, iid: int, e: dict[str, Any], mask: np.ndarray
+) -> dict[str, Any]:
     return {
-        "info": {"description": f"rastergen dataset {dataset.name}", "version": "1.0"},
-        "licenses": [],
-        "images": images,
-        "annotations": annotations,
-        "categories": [
-            {k: c[k] for k in ("id", "name", "supercategory")} for c in thing_categories()
-        ],
+        "id": k,
+        "image_id": image_id,
+        "category_id": e["component_id"],
+        "segmentation": rle_encode(mask),
+        "area": int(mask.sum()),
+        "bbox": _bbox(mask),
+        "iscrowd": 0,
+        "instance_id": iid,
+        "name": e["name"],
+        "damage_state": e.get("damage_state"),
     }
 
 
+def _convert(
+    dataset: Path, split: str | None, instances: bool, panoptic: Path | None
+) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """One pass over the frames (each frame's labels read once): the COCO instances
+    JSON where ``instances``, and where ``panoptic`` is a folder the panoptic JSON, its
+    PNGs written into ``panoptic/panoptic/``."""
+    tables = _tables(dataset)
+    images: list[dict[str, Any]] = []
+    annotations: list[dict[str, Any]] = []
+    segments: list[dict[str, Any]] = []
+    if panoptic is not None:
+        (panoptic / "panoptic").mkdir(parents=True, exist_ok=True)
+    for i, (frame, entry) in enumerate(_frames(dataset, split), start=1):
+        images.append(_image(i, frame, entry))
+        labels = read_labels(dataset, entry, ("instance", "scene"))
+        comps = list(_components(labels, tables[entry["building"]]))
+        if instances:
+            for iid, e, mask in comps:
+                annotations.append(_annotation(len(annotations) + 1, i, iid, e, mask))
+        if panoptic is not None:
+            seg, info = panoptic_ids(labels, comps)
+            rgb = cv2.cvtColor(ids_to_rgb(seg), cv2.COLOR_RGB2BGR)
+            ok, data = cv2.imencode(".png", rgb)
+            if not ok:
+                raise OSError(f"{frame}: could not encode its panoptic PNG")
+            path = panoptic / "panoptic" / f"{frame}.png"
+            atomic_write(path, partial(Path.write_bytes, data=data.tobytes()))
+            segments.append({"image_id": i, "file_name": f"{frame}.png", "segments_info": info})
+    head = {
+        "info": {"description": f"rastergen dataset {dataset.name}", "version": "1.0"},
+        "licenses": [],
+        "images": images,
+    }
+    things = [{k: c[k] for k in ("id", "name", "supercategory")} for c in thing_categories()]
+    return (
+        {**head, "annotations": annotations, "categories": things} if instances else None,
+        {**head, "annotations": segments, "categories": thing_categories() + stuff_categories()}
+        if panoptic is not None
+        else None,
+    )
+
+
+def coco_instances(dataset: Path, split: str | None = None) -> dict[str, Any]:
+    """The COCO instances JSON of ``dataset`` (module docstring)."""
+    data, _ = _convert(dataset, split, True, None)
+    assert data is not None
+    return data
+
+
 def panoptic_ids(
-    labels: dict[str, np.ndarray], table: dict[int, dict[str, Any]]
+    labels: dict[str, np.ndarray], comps: list[tuple[int, dict[str, Any], np.ndarray]]
 ) -> tuple[np.ndarray, list[dict[str, Any]]]:
-    """(H, W) uint32 segment ids of a frame and its ``segments_info``."""
+    """(H, W) uint32 segment ids of a frame and its ``segments_info``; ``comps``: the
+    frame's components (``_components``)."""
     scene, instance = labels["scene"], labels["instance"]
     seg = (STUFF_SEGMENT + scene.astype(np.uint32)).astype(np.uint32)
     info: list[dict[str, Any]] = []
-    for iid, e, mask in _components(labels, table):
+    for iid, e, mask in comps:
         seg[mask] = iid
         info.append(
             {
@@ -239,31 +272,6 @@ def rgb_to_ids(rgb: np.ndarray) -> np.ndarray:
     return c[..., 0] + 256 * c[..., 1] + 65536 * c[..., 2]
 
 
-def write_panoptic(dataset: Path, out: Path, split: str | None = None) -> dict[str, Any]:
-    """``out/panoptic/<frame>.png`` and the JSON (returned; the caller writes it)."""
-    tables = _tables(dataset)
-    images: list[dict[str, Any]] = []
-    annotations: list[dict[str, Any]] = []
-    (out / "panoptic").mkdir(parents=True, exist_ok=True)
-    for i, (frame, entry) in enumerate(_frames(dataset, split), start=1):
-        images.append(_image(i, frame, entry))
-        seg, info = panoptic_ids(read_labels(dataset, entry), tables[entry["building"]])
-        ok, data = cv2.imencode(".png", cv2.cvtColor(ids_to_rgb(seg), cv2.COLOR_RGB2BGR))
-        if not ok:
-            raise OSError(f"{frame}: could not encode its panoptic PNG")
-        atomic_write(
-            out / "panoptic" / f"{frame}.png", partial(Path.write_bytes, data=data.tobytes())
-        )
-        annotations.append({"image_id": i, "file_name": f"{frame}.png", "segments_info": info})
-    return {
-        "info": {"description": f"rastergen dataset {dataset.name}", "version": "1.0"},
-        "licenses": [],
-        "images": images,
-        "annotations": annotations,
-        "categories": thing_categories() + stuff_categories(),
-    }
-
-
 def export(
     dataset: Path, out: Path, formats: tuple[str, ...], split: str | None = None
 ) -> list[Path]:
@@ -272,15 +280,14 @@ def export(
     if bad:
         raise ConfigError([f"--format: {bad[0]!r}; allowed: instances, panoptic"])
     out.mkdir(parents=True, exist_ok=True)
+    instances, panoptic = _convert(
+        dataset, split, "instances" in formats, out if "panoptic" in formats else None
+    )
     written = []
-    if "instances" in formats:
-        path = out / "coco_instances.json"
-        write_text(path, json.dumps(coco_instances(dataset, split)) + "\n")
-        written.append(path)
-    if "panoptic" in formats:
-        path = out / "coco_panoptic.json"
-        write_text(path, json.dumps(write_panoptic(dataset, out, split)) + "\n")
-        written.append(path)
+    for name, data in (("coco_instances.json", instances), ("coco_panoptic.json", panoptic)):
+        if data is not None:
+            write_text(out / name, json.dumps(data) + "\n")
+            written.append(out / name)
     return written
 
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -99,16 +100,14 @@ RESOLVABLE_PX = 0.5
 
 def crack_width_labels(frame: Frame, widths_um: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """The frame's crack width map, (H, W) uint16 micrometres (0: no crack), from its
-    crack pixels and their instance's crack width (``widths_um``, by instance id; a
-    component's cracks share one width, ``rastergen.damage.masks``), and its ignore
+    crack pixels and their instance's crack width (``widths_um``, by every 16-bit
+    instance id; a component's cracks share one width, ``rastergen.damage.masks``), and
+    its ignore
     mask, (H, W) uint8 1 where the crack is narrower than ``RESOLVABLE_PX`` of the
     pixel's GSD (depth / focal length); None without depth."""
     a = frame.arrays
     crack = a["damage"] == MASKS["crack"]
-    instance = a["instance"].astype(np.int64, copy=False)
-    lut = np.zeros(max(int(instance.max()) + 1, len(widths_um)), np.uint16)
-    lut[: len(widths_um)] = widths_um
-    width = np.where(crack, lut[instance], np.uint16(0)).astype(np.uint16)
+    width = np.where(crack, widths_um[a["instance"]], np.uint16(0)).astype(np.uint16)
     if "depth" not in a:
         return width, None
     fx = float(frame.camera.K[0, 0])
@@ -201,12 +200,18 @@ def pixel_counts(frame: Frame) -> dict[str, dict[str, int]]:
     return out
 
 
-def read_labels(out: Path, entry: dict[str, Any]) -> dict[str, np.ndarray]:
+def read_labels(
+    out: Path, entry: dict[str, Any], names: Collection[str] | None = None
+) -> dict[str, np.ndarray]:
     """Every label set of the frame of manifest line ``entry`` in the dataset ``out``, as
     arrays: the index sets, ``instance`` (uint16), the 0/1 masks, and where the dataset
     has them ``crack_width`` (uint16 micrometres) and ``ignore`` (0/1), whether the
-    dataset packs its labels or not."""
+    dataset packs its labels or not. ``names``: only these sets (and no file more than
+    they need: a mask the dataset does not keep comes from ``damage``)."""
     files, labels = entry["files"], {}
+    wanted = set(names) if names is not None else None
+    if wanted is not None and any(m in wanted and m not in files for m in MASKS):
+        wanted.add("damage")  # the masks of a packed dataset
 
     def read(key: str) -> np.ndarray:
         img = cv2.imread(str(out / files[key]), cv2.IMREAD_UNCHANGED)
@@ -214,13 +219,13 @@ def read_labels(out: Path, entry: dict[str, Any]) -> dict[str, np.ndarray]:
             raise ConfigError([f"{files[key]}: missing or not an image"])
         return img
 
-    if "packed" in files:
+    if "packed" in files and (wanted is None or wanted & {*PACKED, "component", *MASKS}):
         bgra = read("packed")  # OpenCV gives the channels as B, G, R, A
         for name, c in zip(PACKED, (2, 1, 0, 3), strict=True):
             labels[name] = np.ascontiguousarray(bgra[..., c])
         labels["component"] = np.take(PAPER_COMPONENT_LUT, labels["component_class"])
     for name in (*INDEX_SETS, "instance", *MASKS, "crack_width", "ignore"):
-        if name in files:
+        if name in files and (wanted is None or name in wanted):
             labels[name] = read(name)
     if "damage" in labels:
         for name, value in MASKS.items():

@@ -78,7 +78,7 @@ class FrameDataset:
         if bgr is None:
             raise ConfigError([f"{entry['files']['rgb']}: missing or not an image"])
         item: dict[str, Any] = {"rgb": cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)}
-        labels = read_labels(self.root, entry)
+        labels = read_labels(self.root, entry, self.sets)
         for s in self.sets:
             if s not in labels:
                 raise ConfigError([f"{entry['frame']}: the dataset has no {s!r} labels"])

@@ -119,7 +119,8 @@ def run_baseline(
         if rgb is None:
             raise ConfigError([f"{entry['files']['rgb']}: missing or not an image"])
         crack = detect_cracks(cv2.cvtColor(rgb, cv2.COLOR_BGR2RGB), detector, threshold)
-        assessed = np.isin(read_labels(dataset, entry)["component_class"], ASSESSED)
+        classes = read_labels(dataset, entry, ("component_class",))["component_class"]
+        assessed = np.isin(classes, ASSESSED)
         ds = np.where(assessed, state, 0).astype(np.uint8)
         for name, image in (("crack", crack), ("damage_state", ds)):
             ok, data = cv2.imencode(".png", image)

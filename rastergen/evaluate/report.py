@@ -37,7 +37,8 @@ def _pct(x: float | None) -> str:
 
 
 def tables(m: dict[str, Any]) -> list[tuple[str, str, Table]]:
-    """(set, title, (header, rows)) of every table of the report, in order."""
+    """(set, title, (header, rows)) of every table of the report, in order (instance
+    scores last, under "instances")."""
     out: list[tuple[str, str, Table]] = []
     for s, r in m["sets"].items():
         head = ["class", "IoU", "precision", "recall", "F1", "truth px", "predicted px"]
@@ -136,18 +137,13 @@ def tables(m: dict[str, Any]) -> list[tuple[str, str, Table]]:
                 for key, t in r["tolerant"].items()
             ]
             out.append((s, f"boundary-tolerant score: a match within {k:g} px", (head, rows)))
-    return out
-
-
-def instance_table(m: dict[str, Any]) -> Table | None:
-    """COCO segm scores of instance predictions, overall and per plan kind."""
     inst = m.get("instances")
-    if not inst:
-        return None
-    head = ["frames", "AP", "AP50", "AP75", "AP small", "AP medium", "AP large", "AR 100"]
-    keys = ("AP", "AP50", "AP75", "AP_small", "AP_medium", "AP_large", "AR_100")
-    rows = [[name, *(_f(v[k]) for k in keys)] for name, v in inst.items() if isinstance(v, dict)]
-    return head, rows
+    if inst:  # COCO segm scores of instance predictions, overall and per plan kind
+        head = ["frames", "AP", "AP50", "AP75", "AP small", "AP medium", "AP large", "AR 100"]
+        keys = ("AP", "AP50", "AP75", "AP_small", "AP_medium", "AP_large", "AR_100")
+        rows = [[n, *(_f(v[k]) for k in keys)] for n, v in inst.items() if isinstance(v, dict)]
+        out.append(("instances", f"{inst['detections']} detections, COCO segm", (head, rows)))
+    return out
 
 
 def markdown(m: dict[str, Any], title: str) -> str:
@@ -158,19 +154,6 @@ def markdown(m: dict[str, Any], title: str) -> str:
             lines += [f"## {s}", ""]
             last = s
         lines += [caption, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(row) + " |" for row in rows]
-        lines.append("")
-    inst = instance_table(m)
-    if inst is not None:
-        head, rows = inst
-        lines += [
-            "## instances",
-            "",
-            f"{m['instances']['detections']} detections, COCO segm",
-            "",
-            "| " + " | ".join(head) + " |",
-            "|" + "---|" * len(head),
-        ]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
         lines.append("")
     for s in m["sets"]:
@@ -192,17 +175,10 @@ def page(m: dict[str, Any], title: str) -> str:
     for s, caption, (head, rows) in tables(m):
         if s != last:
             parts.append(f"<h2>{e(s)}</h2>")
-            parts.append(f'<img src="confusion/{e(s)}.png" alt="confusion matrix of {e(s)}">')
+            if s in m["sets"]:
+                parts.append(f'<img src="confusion/{e(s)}.png" alt="confusion matrix of {e(s)}">')
             last = s
         parts.append(f"<p>{e(caption)}</p><table><tr>")
-        parts.append("".join(f"<th>{e(h)}</th>" for h in head) + "</tr>")
-        for row in rows:
-            parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
-        parts.append("</table>")
-    inst = instance_table(m)
-    if inst is not None:
-        head, rows = inst
-        parts.append("<h2>instances</h2><p>COCO segm</p><table><tr>")
         parts.append("".join(f"<th>{e(h)}</th>" for h in head) + "</tr>")
         for row in rows:
             parts.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")

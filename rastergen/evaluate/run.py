@@ -184,27 +184,32 @@ def evaluate(
             raise EvaluateError(f"--sets: {s!r} is not a label set; allowed: {', '.join(SETS)}")
     results = {s: _empty(s) for s in chosen}
     for s in chosen:  # predictions of frames the dataset does not have
-        stray = sorted(p.name for p in (predictions / s).glob("*.png") if p.stem not in frames)
+        files = list((predictions / s).glob("*.png"))
+        stray = sorted(p.name for p in files if p.stem not in frames)
         results[s].unmatched = len(stray)
-        if stray and len(stray) == len(list((predictions / s).glob("*.png"))):
+        if stray and len(stray) == len(files):
             raise EvaluateError(
                 f"{predictions / s / stray[0]}: no frame {Path(stray[0]).stem!r} in {dataset}; "
                 f"the predictions of {s!r} share no frame with the dataset"
             )
+    # the truth a frame's scores read: the sets scored, and what the breakdowns need
+    needs = {*chosen, "damage_state", "ignore"}
+    if needs & set(IGNORED):
+        needs |= {"crack_width", "damage"}
     for i, (frame, entry) in enumerate(frames.items()):
         todo = [s for s in chosen if (predictions / s / f"{frame}.png").is_file()]
         for s in chosen:
             if s not in todo:
                 results[s].missing.append(frame)
         if todo:
-            truth = read_labels(dataset, entry)
+            truth = read_labels(dataset, entry, needs)
             gsd = _gsd_mm(dataset, entry)
+            groups = {g: str(entry[g]) for g in FRAME_GROUPS}
             for s in todo:
                 r = results[s]
                 n = len(r.classes)
                 t = truth[s]
                 p = _read_prediction(predictions / s / f"{frame}.png", t.shape, n, s in MASKS)
-                groups = {g: str(entry[g]) for g in FRAME_GROUPS}
                 ignore = s in IGNORED and "ignore" in truth
                 _score_frame(r, groups, t, p, truth, gsd, ignore, tolerance)
         if progress is not None:

@@ -9,7 +9,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import yaml
 
 from rastergen.cli import main
 from rastergen.dataset.coco import (
@@ -22,7 +21,6 @@ from rastergen.dataset.coco import (
 from rastergen.dataset.folder import read_labels, read_manifest
 from rastergen.dataset.loader import FrameDataset
 from rastergen.labels import SceneClass
-from rastergen.resources import config_path
 
 mask_api = pytest.importorskip("pycocotools.mask")
 
@@ -50,15 +48,9 @@ def test_rle_is_cocos_own_encoding():
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("coco")
-    data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
-    data["render"].update(width=128, height=96)
-    data["dataset"]["surveys"].append({"plan": {"kind": "ground", "views": 2}})
-    cfg = tmp / "testbed.yaml"
-    cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    assert main(["generate", str(cfg), "--out", str(tmp / "ds")]) == 0
-    return tmp / "ds"
+def dataset(tmp_path_factory, testbed_dataset) -> Path:
+    ground = {"plan": {"kind": "ground", "views": 2}}
+    return testbed_dataset(tmp_path_factory.mktemp("coco"), 128, 96, [ground])
 
 
 @pytest.fixture(scope="module")

@@ -11,37 +11,26 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import yaml
 
-from rastergen.cli import main
 from rastergen.dataset.schema import BUILDING_SCHEMA
-from rastergen.resources import config_path
 
 pytestmark = pytest.mark.gl
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory) -> Path:
+def dataset(tmp_path_factory, testbed_dataset) -> Path:
     """The bundled testbed (damaged, in its city) at 160x120: a UAV ring around it and a
-    ring low and far out, whose frames take in the street (trees, cars, neighbours)."""
-    tmp = tmp_path_factory.mktemp("instances")
-    data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
-    data["render"].update(width=160, height=120)
-    data["dataset"]["surveys"].append(
-        {
-            "plan": {
-                "kind": "uav_survey",
-                "name": "far",
-                "rings": 1,
-                "views_per_ring": 4,
-                "standoff_m": 30,
-            }
+    ring far out, whose frames take in the street (trees, cars, neighbours)."""
+    far = {
+        "plan": {
+            "kind": "uav_survey",
+            "name": "far",
+            "rings": 1,
+            "views_per_ring": 4,
+            "standoff_m": 30,
         }
-    )
-    cfg = tmp / "testbed.yaml"
-    cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    assert main(["generate", str(cfg), "--out", str(tmp / "ds")]) == 0
-    return tmp / "ds"
+    }
+    return testbed_dataset(tmp_path_factory.mktemp("instances"), 160, 120, [far])
 
 
 def _read(dataset: Path, rel: str) -> np.ndarray:

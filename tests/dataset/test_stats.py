@@ -10,26 +10,18 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import yaml
 
 from rastergen.cli import main
 from rastergen.dataset.schema import MANIFEST_SCHEMA
 from rastergen.labels import LABEL_SETS
-from rastergen.resources import config_path
 
 pytestmark = pytest.mark.gl
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory) -> Path:
+def dataset(tmp_path_factory, testbed_dataset) -> Path:
     """The bundled testbed (damaged, in its city) at 96x64, one UAV ring of 6 views."""
-    tmp = tmp_path_factory.mktemp("stats")
-    data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
-    data["render"].update(width=96, height=64)
-    cfg = tmp / "testbed.yaml"
-    cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    assert main(["generate", str(cfg), "--out", str(tmp / "ds")]) == 0
-    return tmp / "ds"
+    return testbed_dataset(tmp_path_factory.mktemp("stats"), 96, 64)
 
 
 def test_stats_count_the_pixels_of_the_label_files_and_the_damage_tables(dataset):

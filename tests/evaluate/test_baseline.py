@@ -10,14 +10,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import yaml
 
 from rastergen.cli import main
 from rastergen.dataset.folder import read_labels, read_manifest
 from rastergen.evaluate.baseline import detect_cracks, frangi_dark
 from rastergen.evaluate.metrics import Tolerant
 from rastergen.labels import DAMAGE_STATE
-from rastergen.resources import config_path
 
 
 def _wall_with_a_crack() -> tuple[np.ndarray, np.ndarray]:
@@ -55,14 +53,8 @@ def test_frangi_responds_across_a_dark_line_not_a_bright_one():
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("baseline")
-    data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
-    data["render"].update(width=160, height=120)
-    cfg = tmp / "testbed.yaml"
-    cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    assert main(["generate", str(cfg), "--out", str(tmp / "ds")]) == 0
-    return tmp / "ds"
+def dataset(tmp_path_factory, testbed_dataset) -> Path:
+    return testbed_dataset(tmp_path_factory.mktemp("baseline"), 160, 120)
 
 
 def test_the_baseline_runs_the_loop_end_to_end(dataset, tmp_path, capsys):

@@ -10,13 +10,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import yaml
 
 from rastergen.cli import main
 from rastergen.dataset.folder import read_labels, read_manifest
 from rastergen.evaluate.metrics import Tolerant, confusion, scores
 from rastergen.evaluate.run import class_names
-from rastergen.resources import config_path
 
 # -- the scores, against closed forms ----------------------------------------------------
 
@@ -84,19 +82,13 @@ CLOSEUP = {
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory) -> Path:
+def dataset(tmp_path_factory, testbed_dataset) -> Path:
     """The bundled testbed (damaged, in its city): a UAV ring of 6 views and 2 ground
     photos at 96x64, where its cracks are far finer than a pixel (ignored), and 18
     close-ups where they are 1-3 px wide."""
+    surveys = [{"plan": {"kind": "ground", "views": 2}}, CLOSEUP]
     tmp = tmp_path_factory.mktemp("evaluate")
-    data = yaml.safe_load(config_path("testing.yaml").read_text(encoding="utf-8"))
-    data["render"].update(width=96, height=64)
-    data["dataset"]["surveys"] += [{"plan": {"kind": "ground", "views": 2}}, CLOSEUP]
-    data["dataset"]["depth_float"] = True
-    cfg = tmp / "testbed.yaml"
-    cfg.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    assert main(["generate", str(cfg), "--out", str(tmp / "ds")]) == 0
-    return tmp / "ds"
+    return testbed_dataset(tmp, 96, 64, surveys, depth_float=True)
 
 
 def test_crack_width_and_ignore_labels_follow_the_instance_table_and_the_gsd(dataset):
@@ -179,7 +171,7 @@ def test_a_known_confusion_is_counted_and_missing_frames_are_reported(dataset, t
     assert r["frames"] == 6 and r["missing"] == len(frames) - 6
     assert r["missing_frames"] == [f for f, _ in frames[6:26]]  # the first 20
     assert set(r["by"]["kind"]) == {"uav_survey"}
-    assert r["all"]["classes"]["ds3"]["recall"] in (0.0, None)
+    assert r["all"]["classes"]["ds3"]["recall"] == 0.0
     csv = (tmp_path / "ev" / "confusion" / "damage_state.csv").read_text().splitlines()
     assert csv[0] == "truth \\ prediction," + ",".join(class_names("damage_state"))
     assert [int(x) for x in csv[4].split(",")[1:]] == truth_counts[3].tolist()
